@@ -1,0 +1,30 @@
+# `make demo` / `make test` / `make bench` create .venv on first use and install the package
+# (editable, so models/ and diagrams/ are found next to the sources).
+PYTHON ?= python3
+VENV   ?= .venv
+BIN     = $(VENV)/bin
+STAMP   = $(VENV)/.installed
+# Meshcat may serve on localhost; any remote fetch (e.g. package://drake_models) fails fast.
+ENV     = DRAKE_ALLOW_NETWORK=meshcat MPLBACKEND=Agg
+OUT    ?= out
+
+.PHONY: demo test bench clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	mkdir -p $(OUT)
+	$(ENV) $(BIN)/handover-drake demo --out $(OUT)
+
+test: $(STAMP)
+	$(ENV) $(BIN)/python -m pytest -q
+
+bench: $(STAMP)
+	$(ENV) $(BIN)/handover-drake bench all
+
+clean:
+	rm -rf $(VENV) $(OUT) .pytest_cache

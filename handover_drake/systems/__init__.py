@@ -1,0 +1,1 @@
+"""Drake systems of the toolbox: one ``LeafSystem`` per module."""
