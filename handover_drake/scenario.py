@@ -1,0 +1,133 @@
+"""Scenario building blocks: dataclasses that a YAML file in ``diagrams/`` fills in.
+
+Files are read with ``pydrake.common.yaml.yaml_load_typed`` (see :func:`load_scenario`).  A field
+whose type is a ``Union`` picks its component by a YAML tag named after the system it builds,
+e.g. ``selector: !ConfidenceSelector {confidence: 0.99}``; each entry here has a ``build``
+method that returns that ``LeafSystem`` (from :mod:`handover_drake.systems`), so the tag in the
+file and the class in Python are the same name.
+"""
+
+
+import dataclasses
+import re
+import typing
+from pathlib import Path
+from typing import Optional, Union
+
+from pydrake.common.yaml import yaml_load_typed
+
+from handover_drake import stats
+from handover_drake.systems import confidence_selector, hysteresis_selector, threshold_selector
+from handover_drake.systems import contact_probability_estimator as estimator_module
+
+
+@dataclasses.dataclass
+class ContactProbabilityEstimator:
+    """Builds a :class:`~handover_drake.systems.contact_probability_estimator.ContactProbabilityEstimator`."""
+
+    window_size: int = 15
+    """T_k, ticks in the window (>= 2)."""
+    contact_distance: float = 0.02
+    """delta [m]: in contact when the true distance is at or below it."""
+    mode: str = "normal"
+    """"normal", "chi" or "exact" (see handover_drake.stats)."""
+    spread: str = "standard_error"
+    """"standard_error" (default) or "per_sample" (see handover_drake.stats)."""
+    noise_std: Optional[float] = None
+    """sigma~ [m], per-axis noise of the difference; None: derived from the scenario's sensors."""
+    min_valid: int = 2
+    """Fewest valid samples in the window for any evidence."""
+
+    def parameters(self, dimension: int, default_noise_std: float) -> stats.CriterionParameters:
+        """The criterion, with ``default_noise_std`` standing in for an unset ``noise_std``."""
+        sigma = default_noise_std if self.noise_std is None else self.noise_std
+        return stats.CriterionParameters(
+            dimension=dimension,
+            window_size=self.window_size,
+            contact_distance=self.contact_distance,
+            noise_std=sigma,
+            mode=self.mode,
+            spread=self.spread,
+            min_valid=self.min_valid,
+        )
+
+    def build(self, *, dimension: int, period: float, default_noise_std: float):
+        return estimator_module.ContactProbabilityEstimator(self.parameters(dimension, default_noise_std), period)
+
+
+@dataclasses.dataclass
+class ConfidenceSelector:
+    """Builds a :class:`~handover_drake.systems.confidence_selector.ConfidenceSelector` (eq. 9)."""
+
+    confidence: float = 0.99
+    """delta_p: contact once P(D <= delta) exceeds it."""
+    release: bool = False
+    """Return to free when P(D > delta) (lower-bound model) exceeds ``release_confidence``."""
+    release_confidence: Optional[float] = None
+    """Threshold for breaking contact; None: the same as ``confidence``."""
+
+    def build(self, *, contact_distance: float, period: float):
+        return confidence_selector.ConfidenceSelector(
+            self.confidence, period, release=self.release, release_confidence=self.release_confidence
+        )
+
+
+@dataclasses.dataclass
+class ThresholdSelector:
+    """Builds a :class:`~handover_drake.systems.threshold_selector.ThresholdSelector` (eq. 2)."""
+
+    contact_distance: Optional[float] = None
+    """delta [m]; None: the estimator's contact_distance."""
+
+    def build(self, *, contact_distance: float, period: float):
+        delta = contact_distance if self.contact_distance is None else self.contact_distance
+        return threshold_selector.ThresholdSelector(delta, period)
+
+
+@dataclasses.dataclass
+class HysteresisSelector:
+    """Builds a :class:`~handover_drake.systems.hysteresis_selector.HysteresisSelector`."""
+
+    enter_distance: Optional[float] = None
+    """Make contact at or below it [m]; None: the estimator's contact_distance."""
+    exit_distance: Optional[float] = None
+    """Break contact above it [m]; None: 1.5 x the enter distance."""
+
+    def build(self, *, contact_distance: float, period: float):
+        enter = contact_distance if self.enter_distance is None else self.enter_distance
+        leave = 1.5 * enter if self.exit_distance is None else self.exit_distance
+        return hysteresis_selector.HysteresisSelector(enter, leave, period)
+
+
+Selector = Union[ConfidenceSelector, ThresholdSelector, HysteresisSelector]
+"""Any transition selector entry; the YAML tag picks one."""
+
+SELECTOR_NAMES = {cls.__name__.lower().removesuffix("selector"): cls for cls in typing.get_args(Selector)}
+"""Short names for the command line: "confidence", "threshold", "hysteresis", ..."""
+
+
+def load_scenario(schema, path: str | Path | None = None, *, data: str | None = None):
+    """Read a scenario of dataclass type ``schema`` from a YAML file (or a YAML string).
+
+    Errors are ValueErrors that name the file; an unknown component tag lists the valid ones.
+    """
+    if (path is None) == (data is None):
+        raise ValueError("load_scenario: give exactly one of path and data")
+    if path is not None:
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"scenario file not found: {path}")
+    where = str(path) if path is not None else "<string>"
+    try:
+        if path is not None:
+            return yaml_load_typed(schema=schema, filename=str(path))
+        return yaml_load_typed(schema=schema, data=data)
+    except RuntimeError as error:
+        message = str(error)
+        tag = re.search(r"tag value '([^']*)' did not match any of the allowed type options for '([^']*)' \((.*)\)", message)
+        if tag:
+            valid = re.findall(r"\.(\w+)'>", tag.group(3))
+            raise ValueError(
+                f"{where}: unknown component '!{tag.group(1)}' for '{tag.group(2)}'; valid: {', '.join(valid)}"
+            ) from None
+        raise ValueError(f"{where}: {message}") from None

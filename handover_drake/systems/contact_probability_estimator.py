@@ -1,0 +1,78 @@
+"""ContactProbabilityEstimator: the paper's windowed contact probability as a Drake system."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from handover_drake.stats import CriterionParameters, RunningWindow, probabilities
+
+
+class ContactProbabilityEstimator(LeafSystem):
+    """P(true distance <= delta) over the last T_k samples of ||x - x^e|| (paper eq. 8).
+
+    Every ``period`` seconds it measures r = ||system_position - agent_position||, pushes it into
+    a running window kept in its discrete state (O(1) per tick) and updates its outputs, which
+    are held between ticks.  A NaN in either input (a lost marker) is a missing sample; see
+    :mod:`handover_drake.stats` for what the window does with it and for the three modes.
+
+    Input ports:
+        ``system_position`` (size d): the robot's grasp points x (stacked).
+        ``agent_position`` (size d): the object's grasp points x^e, as measured.
+    Output ports:
+        ``contact_probability`` (1): P(D <= delta), upper-bound model (for making contact).
+        ``separation_probability`` (1): P(D > delta), lower-bound model (for breaking contact).
+        ``distance_measured`` (1): the latest r (NaN for a missing sample).
+        ``distance_mean`` (1): window mean of r (NaN while the window is empty).
+        ``distance_spread`` (1): window standard deviation of r (NaN below two samples).
+
+    Parameters:
+        parameters: the criterion (d, T_k, delta, sigma~, mode, spread, min_valid).
+        period: tick [s]; match the sensor's sample time, so each sample enters once.
+
+    The outputs are state, so a sample taken at tick k is seen downstream at tick k + 1.
+    """
+
+    def __init__(self, parameters: CriterionParameters, period: float):
+        super().__init__()
+        if not period > 0:
+            raise ValueError(f"ContactProbabilityEstimator: period must be > 0, got {period!r}")
+        self._params = parameters
+        d = parameters.dimension
+        self._system = self.DeclareVectorInputPort("system_position", d)
+        self._agent = self.DeclareVectorInputPort("agent_position", d)
+        self._contact = self.DeclareDiscreteState(np.zeros(1))
+        self._separation = self.DeclareDiscreteState(np.zeros(1))
+        self._distance = self.DeclareDiscreteState(np.full(1, np.nan))
+        self._mean = self.DeclareDiscreteState(np.full(1, np.nan))
+        self._spread = self.DeclareDiscreteState(np.full(1, np.nan))
+        self._window_state = self.DeclareDiscreteState(RunningWindow.initial_state(parameters.window_size))
+        self.DeclareStateOutputPort("contact_probability", self._contact)
+        self.DeclareStateOutputPort("separation_probability", self._separation)
+        self.DeclareStateOutputPort("distance_measured", self._distance)
+        self.DeclareStateOutputPort("distance_mean", self._mean)
+        self.DeclareStateOutputPort("distance_spread", self._spread)
+        # One window object whose state array is pointed at the Context's state each tick.
+        self._window = RunningWindow(parameters.window_size)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._tick)
+
+    @property
+    def parameters(self) -> CriterionParameters:
+        """The criterion this estimator evaluates."""
+        return self._params
+
+    def _tick(self, context, discrete_state):
+        diff = self._system.Eval(context) - self._agent.Eval(context)
+        r = math.sqrt(diff.dot(diff))  # NaN propagates: a missing sample
+        window = self._window
+        window.state = discrete_state.get_mutable_value(self._window_state)
+        window.push(r)
+        n, mean, var, sum_sq = window.stats()
+        contact, separation = probabilities(n, mean, var, sum_sq, self._params)
+        discrete_state.get_mutable_value(self._contact)[0] = contact
+        discrete_state.get_mutable_value(self._separation)[0] = separation
+        discrete_state.get_mutable_value(self._distance)[0] = r
+        discrete_state.get_mutable_value(self._mean)[0] = mean
+        discrete_state.get_mutable_value(self._spread)[0] = math.sqrt(var) if var == var else math.nan
