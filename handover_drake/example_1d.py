@@ -63,6 +63,10 @@ class Example1dScenario:
     """The transition rule: ConfidenceSelector (eq. 9), ThresholdSelector (eq. 2), ..."""
 
     def __post_init__(self):
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first bad field (YAML loading bypasses __init__)."""
         if not self.duration > 0:
             raise ValueError(f"duration must be > 0, got {self.duration!r}")
         if not self.period > 0:
@@ -108,6 +112,7 @@ def build_example_1d(scenario: Example1dScenario, replace: dict | None = None) -
     after estimator outputs; switch: inputs ``u_contact``, ``u_free``, ``mode``, output ``u``.
     """
     check_slot_names(replace, SLOTS)
+    scenario.validate()
     s = scenario
     builder = DiagramBuilder()
     plant = builder.AddNamedSystem("plant", FirstOrderSystem(a=1.0, b=1.0, c=0.0, x0=0.1))

@@ -243,7 +243,8 @@ class RunningWindow:
 
     Sums are kept relative to a shift (the first valid value, then the mean at each refresh) to
     avoid cancellation in the variance, and are recomputed exactly from the buffer every
-    ``refresh_every`` pushes so rounding cannot accumulate (amortised O(T_k / refresh_every)).
+    ``refresh_every`` pushes so rounding cannot accumulate (amortised O(T_k / refresh_every)),
+    and at once when an outlier leaves the window.
     """
 
     # Layout of the state array: a header, then the ring buffer.
@@ -274,11 +275,15 @@ class RunningWindow:
         old = s[slot]
         count = s[1]
         shift = s[4]
+        cancelled = False
         if old == old:  # not NaN
             dev = old - shift
             count -= 1.0
             s[2] -= dev
             s[3] -= dev * dev
+            # Removing a far-off sample (an outlier) leaves the sums as small differences of
+            # large numbers: recompute them exactly rather than carry the rounding.
+            cancelled = dev * dev > 1e6 * abs(s[3])
         if value == value:
             if count == 0.0:
                 # Empty window: restart the sums exactly around the new sample.
@@ -295,7 +300,7 @@ class RunningWindow:
         s[slot] = value
         s[0] = head + 1 if head + 1 < self.size else 0
         s[5] += 1.0
-        if s[5] >= self.refresh_every:
+        if cancelled or s[5] >= self.refresh_every:
             self.refresh()
 
     def refresh(self) -> None:
