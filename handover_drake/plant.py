@@ -26,6 +26,7 @@ joints 1..7, the same order as :mod:`handover_drake.controller_plant`'s arms-onl
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -181,9 +182,30 @@ class Scene:
 
 
 def make_parser(plant: MultibodyPlant) -> Parser:
-    """A Parser for ``plant`` that knows only our local ``handover_drake_models`` package."""
-    parser = Parser(plant)
+    """A Parser for ``plant`` that knows only the local ``drake`` and ``handover_drake_models``
+    packages; ``package://drake_models/...`` is unknown to it, so nothing can be downloaded.
+
+    Works under any ``DRAKE_ALLOW_NETWORK`` setting (see the comment inside for why that needs
+    care).  Not thread-safe: it briefly changes the process environment.
+    """
+    # Parser() builds a default PackageMap, which registers the remote package ``drake_models``.
+    # With DRAKE_ALLOW_NETWORK set to anything without "package_map" (e.g. "meshcat" or "none"),
+    # that registration itself throws, although nothing is downloaded until a package:// URL of
+    # drake_models is resolved.  So allow it only while the Parser is constructed, then remove
+    # drake_models from the map: a reference to it then fails at once as "unknown package",
+    # whatever the environment says, instead of starting a download.
+    key = "DRAKE_ALLOW_NETWORK"
+    saved = os.environ.get(key)
+    if saved is not None:
+        os.environ[key] = "package_map"
+    try:
+        parser = Parser(plant)
+    finally:
+        if saved is not None:
+            os.environ[key] = saved
     package_map = parser.package_map()
+    if package_map.Contains("drake_models"):
+        package_map.Remove("drake_models")
     # AddPackageXml refuses duplicates, and another caller may have added it already.
     if not package_map.Contains(PACKAGE_NAME):
         package_map.AddPackageXml(str(MODELS_DIR / "package.xml"))
