@@ -24,8 +24,8 @@ joints 1..7, the same order as :mod:`handover_drake.controller_plant`'s arms-onl
 ``plant.GetPositions(context, instance)``.
 """
 
-from __future__ import annotations
-
+# No ``from __future__ import annotations`` here: yaml_load_typed reads the dataclass field types
+# at run time and cannot resolve string annotations.
 import os
 from dataclasses import dataclass, field
 
