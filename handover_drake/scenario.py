@@ -99,7 +99,67 @@ class HysteresisSelector:
         return hysteresis_selector.HysteresisSelector(enter, leave, period)
 
 
-Selector = Union[ConfidenceSelector, ThresholdSelector, HysteresisSelector]
+@dataclasses.dataclass
+class DebounceSelector:
+    """Builds a :class:`~handover_drake.systems.debounce_selector.DebounceSelector` (baseline)."""
+
+    contact_distance: Optional[float] = None
+    """delta [m]; None: the estimator's contact_distance."""
+    samples: int = 5
+    """k: consecutive valid samples on one side of delta needed to switch."""
+
+    def build(self, *, contact_distance: float, period: float):
+        from handover_drake.systems.debounce_selector import DebounceSelector as System
+
+        delta = contact_distance if self.contact_distance is None else self.contact_distance
+        return System(delta, period, self.samples)
+
+
+@dataclasses.dataclass
+class DwellSelector:
+    """Builds a :class:`~handover_drake.systems.dwell_selector.DwellSelector` (baseline)."""
+
+    contact_distance: Optional[float] = None
+    """delta [m]; None: the estimator's contact_distance."""
+    min_dwell: float = 0.05
+    """Minimum time in a mode [s]."""
+
+    def build(self, *, contact_distance: float, period: float):
+        from handover_drake.systems.dwell_selector import DwellSelector as System
+
+        delta = contact_distance if self.contact_distance is None else self.contact_distance
+        return System(delta, period, self.min_dwell)
+
+
+@dataclasses.dataclass
+class CusumSelector:
+    """Builds a :class:`~handover_drake.systems.cusum_selector.CusumSelector` (baseline).
+
+    Drift and alarm level are given in multiples of the noise sigma of r.  ``build`` receives no
+    noise level from the scenario builders, so set ``noise_std`` here; when it is None the
+    fallback is delta / 4 (a criterion is only meaningful when the noise is well below delta),
+    which is stated rather than hidden: set it for real use.
+    """
+
+    contact_distance: Optional[float] = None
+    """delta [m]; None: the estimator's contact_distance."""
+    noise_std: Optional[float] = None
+    """sigma [m] of the measured distance; None: contact_distance / 4 (see above)."""
+    drift_sigmas: float = 0.5
+    """Drift nu = drift_sigmas * sigma (half a one-sigma shift, the classic choice)."""
+    threshold_sigmas: float = 5.0
+    """Alarm level h = threshold_sigmas * sigma."""
+
+    def build(self, *, contact_distance: float, period: float, noise_std: Optional[float] = None):
+        from handover_drake.systems.cusum_selector import CusumSelector as System
+
+        delta = contact_distance if self.contact_distance is None else self.contact_distance
+        sigma = self.noise_std if self.noise_std is not None else noise_std
+        sigma = delta / 4.0 if sigma is None else sigma
+        return System(delta, period, self.drift_sigmas * sigma, self.threshold_sigmas * sigma)
+
+
+Selector = Union[ConfidenceSelector, ThresholdSelector, HysteresisSelector, DebounceSelector, DwellSelector, CusumSelector]
 """Any transition selector entry; the YAML tag picks one."""
 
 SELECTOR_NAMES = {cls.__name__.lower().removesuffix("selector"): cls for cls in typing.get_args(Selector)}
