@@ -15,6 +15,7 @@ COMMAND_MODULES = [
     "handover_drake.commands.bench",
     "handover_drake.commands.demo",
     "handover_drake.commands.example_1d",
+    "handover_drake.commands.show_scene",
 ]
 
 

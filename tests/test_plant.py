@@ -20,7 +20,8 @@ from pydrake.solvers import Solve
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain
 
 from handover_drake import iiwa_facts
 from handover_drake.commands import show_scene
@@ -437,28 +438,15 @@ def test_both_paddles_reach_the_box_in_the_handover_zone():
     # Acceptance: paddle on the grasp point within 0.1 mm, normals within 1 mrad.  IK is asked
     # for half of that so solver feasibility tolerances cannot decide the test.
     position_tol, angle_tol = 1e-4, 1e-3
-    ik = InverseKinematics(plant, plant_context, with_joint_limits=True)
-    q = ik.q()
+    q_sol = _solve_grasp_ik(scene, plant_context, position_tol / 2, angle_tol / 2)
+    iq = arm_position_indices(plant, scene.arm_instances)
+    q_start = plant.GetPositions(plant_context)
+    box_q = np.setdiff1d(np.arange(plant.num_positions()), iq)
     pairs = [
         (scene.left_paddle_contact, scene.grasp_left),
         (scene.right_paddle_contact, scene.grasp_right),
     ]
-    for paddle, grasp in pairs:
-        ik.AddPositionConstraint(paddle, [0, 0, 0], grasp, [-position_tol / 2] * 3,
-                                 [position_tol / 2] * 3)
-        # Paddle contact normal along the grasp frame's z (into the box); spin about it is free.
-        ik.AddAngleBetweenVectorsConstraint(grasp, [0, 0, 1], paddle, [0, 0, 1], 0.0,
-                                            angle_tol / 2)
-    iq = arm_position_indices(plant, scene.arm_instances)
-    q_start = plant.GetPositions(plant_context)
-    box_q = np.setdiff1d(np.arange(plant.num_positions()), iq)
-    prog = ik.get_mutable_prog()
-    prog.AddBoundingBoxConstraint(q_start[box_q], q_start[box_q], q[box_q])  # box held still
-    prog.AddQuadraticErrorCost(np.eye(len(iq)), scene.q0, q[iq])
-    result = Solve(prog, q_start)
-    assert result.is_success(), result.get_solution_result()
-    q_sol = result.GetSolution(q)
-    print(f"reach IK: {result.get_solver_id().name()}, arm q = {np.round(q_sol[iq], 4)}")
+    print(f"reach IK: arm q = {np.round(q_sol[iq], 4)}")
 
     plant.SetPositions(plant_context, q_sol)
     lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
@@ -477,6 +465,95 @@ def test_both_paddles_reach_the_box_in_the_handover_zone():
         assert distances.get(key, np.inf) > 0.0, key
     for arm in ("left_arm", "right_arm"):
         assert abs(distances[tuple(sorted((arm, "box")))]) <= 2 * position_tol
+
+
+def _solve_grasp_ik(scene, plant_context, position_tol, angle_tol):
+    """IK: both paddle contact frames on their grasp frames, box fixed, closest to q0."""
+    plant = scene.plant
+    ik = InverseKinematics(plant, plant_context, with_joint_limits=True)
+    q = ik.q()
+    for paddle, grasp in [
+        (scene.left_paddle_contact, scene.grasp_left),
+        (scene.right_paddle_contact, scene.grasp_right),
+    ]:
+        ik.AddPositionConstraint(paddle, [0, 0, 0], grasp, [-position_tol] * 3, [position_tol] * 3)
+        ik.AddAngleBetweenVectorsConstraint(grasp, [0, 0, 1], paddle, [0, 0, 1], 0.0, angle_tol)
+    iq = arm_position_indices(plant, scene.arm_instances)
+    q_start = plant.GetPositions(plant_context)
+    box_q = np.setdiff1d(np.arange(plant.num_positions()), iq)
+    prog = ik.get_mutable_prog()
+    prog.AddBoundingBoxConstraint(q_start[box_q], q_start[box_q], q[box_q])
+    prog.AddQuadraticErrorCost(np.eye(len(iq)), scene.q0, q[iq])
+    result = Solve(prog, q_start)
+    assert result.is_success(), result.get_solution_result()
+    return result.GetSolution(q)
+
+
+def _box_height_under_squeeze(squeeze: float, duration: float) -> np.ndarray:
+    """Box centre height [m] every 0.25 s with both paddles pushing ``squeeze`` newtons into
+    the box (constant J^T F on top of an InverseDynamicsController holding the touching pose)."""
+    config = SceneConfig()
+    config.box_pose = PoseConfig(xyz=list(config.handover_zone_centre))
+    diagram, scene = make_scene_diagram(config)
+    plant_context = scene.plant.GetMyContextFromRoot(diagram.CreateDefaultContext())
+    q_touch = _solve_grasp_ik(scene, plant_context, 1e-6, 1e-5)
+
+    builder = DiagramBuilder()
+    scene = build_scene(builder, config)
+    plant = scene.plant
+    iq = arm_position_indices(plant, scene.arm_instances)
+    iv = arm_velocity_indices(plant, scene.arm_instances)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q_touch)
+    tau = np.zeros(plant.num_velocities())
+    for paddle in scene.paddle_frames:
+        J = plant.CalcJacobianTranslationalVelocity(
+            context, JacobianWrtVariable.kV, paddle, [0, 0, 0], plant.world_frame(),
+            plant.world_frame(),
+        )
+        tau += J.T @ (squeeze * paddle.CalcPoseInWorld(context).rotation().matrix()[:, 2])
+    n = 2 * iiwa_facts.NUM_ARM_JOINTS
+    arms = make_arms_plant()
+    kp = np.full(n, 100.0)
+    controller = builder.AddSystem(
+        InverseDynamicsController(arms.plant, kp, np.zeros(n), 2.0 * np.sqrt(kp), False)
+    )
+    select = builder.AddSystem(MatrixGain(arm_state_selector(plant, scene.arm_instances)))
+    desired = builder.AddSystem(
+        ConstantVectorSource(np.concatenate([q_touch[iq], np.zeros(n)]))
+    )
+    push = builder.AddSystem(ConstantVectorSource(tau[iv]))
+    total = builder.AddSystem(Adder(2, n))
+    to_u = builder.AddSystem(MatrixGain(arm_actuation_matrix(plant, scene.arm_instances)))
+    builder.Connect(plant.get_state_output_port(), select.get_input_port())
+    builder.Connect(select.get_output_port(), controller.get_input_port_estimated_state())
+    builder.Connect(desired.get_output_port(), controller.get_input_port_desired_state())
+    builder.Connect(controller.get_output_port_control(), total.get_input_port(0))
+    builder.Connect(push.get_output_port(), total.get_input_port(1))
+    builder.Connect(total.get_output_port(), to_u.get_input_port())
+    builder.Connect(to_u.get_output_port(), plant.get_actuation_input_port())
+    simulator = Simulator(builder.Build())
+    sim_plant_context = plant.GetMyContextFromRoot(simulator.get_mutable_context())
+    plant.SetPositions(sim_plant_context, q_touch)
+    heights = []
+    for t in np.arange(0.25, duration + 1e-9, 0.25):
+        simulator.AdvanceTo(t)
+        heights.append(plant.GetPositions(sim_plant_context, scene.box)[6])
+    return np.array(heights)
+
+
+def test_paddles_hold_the_box_by_friction_only_with_enough_squeeze():
+    # Friction minimum per paddle: m g / (2 mu) with the box's 2.5 kg and the pair's mu 0.6.
+    box_mass = 2.5
+    f_min = box_mass * 9.81 / (2 * 0.6)
+    zone_z = SceneConfig().handover_zone_centre[2]
+    held = _box_height_under_squeeze(2.0 * f_min, duration=1.5)
+    print(f"squeeze {2 * f_min:.1f} N: box height {np.round(held, 4)}")
+    # Settles a little while the position-controlled arms give under the load, then stays.
+    assert held[-1] > zone_z - 0.05
+    assert abs(held[-1] - held[-3]) < 1e-3
+    dropped = _box_height_under_squeeze(0.7 * f_min, duration=1.0)
+    assert dropped[-1] < zone_z - 0.25  # fell onto the table (box centre 0.125 m above it)
 
 
 # ---------------------------------------------------------------------------------------------
