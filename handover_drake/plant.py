@@ -292,9 +292,10 @@ def build_scene(builder: DiagramBuilder, config: SceneConfig | None = None) -> S
 
 
 def make_scene_diagram(config: SceneConfig | None = None, meshcat=None) -> tuple[Diagram, Scene]:
-    """Build a Diagram holding only the scene (plant actuation fixed to nothing: connect or fix it
-    yourself); if ``meshcat`` (a ``pydrake.geometry.Meshcat``) is given, a ``MeshcatVisualizer``
-    drawing the illustration geometry is added."""
+    """Build a Diagram holding only the scene, for inspection, IK and drawing.  The plant's
+    actuation input stays unconnected (so it cannot be simulated as is: use :func:`build_scene`
+    in your own builder for that).  If ``meshcat`` (a ``pydrake.geometry.Meshcat``) is given, a
+    ``MeshcatVisualizer`` drawing the illustration geometry is added."""
     builder = DiagramBuilder()
     scene = build_scene(builder, config)
     if meshcat is not None:
