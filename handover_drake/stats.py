@@ -237,8 +237,9 @@ _HALF_GAMMA = math.gamma(1.5)
 class RunningWindow:
     """Statistics of the last ``size`` samples with an O(1) update per sample.
 
-    The whole state is one flat float array (``self.state``), so a Drake system can keep it in
-    its discrete state and two Contexts never share a window.  NaN samples occupy a slot but are
+    The whole state is one flat float array (``self.state``: a header, then the ring buffer;
+    entries past ``HEADER + size`` are the owner's and left alone), so a Drake system can keep
+    it in its discrete state and two Contexts never share a window.  NaN samples occupy a slot but are
     skipped by the statistics (see the module docstring).
 
     Sums are kept relative to a shift (the first valid value, then the mean at each refresh) to
@@ -257,8 +258,8 @@ class RunningWindow:
         self.size = int(size)
         self.refresh_every = int(refresh_every)
         self.state = self.initial_state(size) if state is None else state
-        if self.state.shape != (self.HEADER + self.size,):
-            raise ValueError(f"state must have shape ({self.HEADER + self.size},), got {self.state.shape}")
+        if self.state.ndim != 1 or self.state.size < self.HEADER + self.size:
+            raise ValueError(f"state must be a vector of at least {self.HEADER + self.size} values, got {self.state.shape}")
 
     @classmethod
     def initial_state(cls, size: int) -> np.ndarray:
@@ -267,46 +268,46 @@ class RunningWindow:
         state[cls.HEADER:] = np.nan
         return state
 
-    def push(self, value: float) -> None:
-        """Add one sample (NaN for a missing one), dropping the oldest."""
+    def push(self, value: float):
+        """Add one sample (NaN for a missing one), dropping the oldest; return :meth:`stats`.
+
+        The header is read into Python floats once and written back once: this runs every
+        tick of a Drake system, where each numpy element access costs as much as the arithmetic.
+        """
         s = self.state
-        head = int(s[0])
-        slot = self.HEADER + head
-        old = s[slot]
-        count = s[1]
-        shift = s[4]
+        head, count, s1, s2, shift, since = s[:6].tolist()
+        slot = self.HEADER + int(head)
+        old = s.item(slot)
         cancelled = False
         if old == old:  # not NaN
             dev = old - shift
             count -= 1.0
-            s[2] -= dev
-            s[3] -= dev * dev
+            s1 -= dev
+            s2 -= dev * dev
             # Removing a far-off sample (an outlier) leaves the sums as small differences of
             # large numbers: recompute them exactly rather than carry the rounding.
-            cancelled = dev * dev > 1e6 * abs(s[3])
+            cancelled = dev * dev > 1e6 * abs(s2)
         if value == value:
             if count == 0.0:
                 # Empty window: restart the sums exactly around the new sample.
-                shift = value
-                s[4] = value
-                s[2] = 0.0
-                s[3] = 0.0
+                shift, s1, s2 = value, 0.0, 0.0
             else:
                 dev = value - shift
-                s[2] += dev
-                s[3] += dev * dev
+                s1 += dev
+                s2 += dev * dev
             count += 1.0
-        s[1] = count
         s[slot] = value
-        s[0] = head + 1 if head + 1 < self.size else 0
-        s[5] += 1.0
-        if cancelled or s[5] >= self.refresh_every:
+        head = head + 1.0 if head + 1.0 < self.size else 0.0
+        s[:6] = (head, count, s1, s2, shift, since + 1.0)
+        if cancelled or since + 1.0 >= self.refresh_every:
             self.refresh()
+            return self.stats()
+        return self._stats(count, s1, s2, shift)
 
     def refresh(self) -> None:
         """Recompute the sums exactly from the buffer, shifted by the current mean."""
         s = self.state
-        values = s[self.HEADER:]
+        values = s[self.HEADER : self.HEADER + self.size]
         valid = values[~np.isnan(values)]
         s[1] = valid.size
         s[5] = 0.0
@@ -329,16 +330,16 @@ class RunningWindow:
 
         Mean is NaN for an empty window and the variance is NaN for fewer than two samples.
         """
-        s = self.state
-        n, s1, s2, shift = s[1], s[2], s[3], s[4]
-        if n == 0:
+        _, count, s1, s2, shift, _ = self.state[:6].tolist()
+        return self._stats(count, s1, s2, shift)
+
+    @staticmethod
+    def _stats(n, s1, s2, shift):
+        if n == 0.0:
             return 0.0, math.nan, math.nan, 0.0
         dev_mean = s1 / n
-        var = (s2 - s1 * dev_mean) / (n - 1) if n > 1 else math.nan
-        var = max(var, 0.0) if n > 1 else var
-        mean = shift + dev_mean
-        sum_sq = s2 + 2.0 * shift * s1 + n * shift * shift
-        return n, mean, var, sum_sq
+        var = max((s2 - s1 * dev_mean) / (n - 1.0), 0.0) if n > 1.0 else math.nan
+        return n, shift + dev_mean, var, s2 + 2.0 * shift * s1 + n * shift * shift
 
 
 def window_stats(distances, window_size: int):

@@ -43,20 +43,25 @@ class ContactProbabilityEstimator(LeafSystem):
         d = parameters.dimension
         self._system = self.DeclareVectorInputPort("system_position", d)
         self._agent = self.DeclareVectorInputPort("agent_position", d)
-        self._contact = self.DeclareDiscreteState(np.zeros(1))
-        self._separation = self.DeclareDiscreteState(np.zeros(1))
-        self._distance = self.DeclareDiscreteState(np.full(1, np.nan))
-        self._mean = self.DeclareDiscreteState(np.full(1, np.nan))
-        self._spread = self.DeclareDiscreteState(np.full(1, np.nan))
-        self._window_state = self.DeclareDiscreteState(RunningWindow.initial_state(parameters.window_size))
-        self.DeclareStateOutputPort("contact_probability", self._contact)
-        self.DeclareStateOutputPort("separation_probability", self._separation)
-        self.DeclareStateOutputPort("distance_measured", self._distance)
-        self.DeclareStateOutputPort("distance_mean", self._mean)
-        self.DeclareStateOutputPort("distance_spread", self._spread)
+        # One state group: the window, then the outputs, so a tick touches the state once.
+        window_state = RunningWindow.initial_state(parameters.window_size)
+        self._first_output = window_state.size
+        self._state = self.DeclareDiscreteState(np.concatenate([window_state, [0.0, 0.0, np.nan, np.nan, np.nan]]))
+        for index, name in enumerate(self.OUTPUTS, start=self._first_output):
+            self.DeclareVectorOutputPort(
+                name,
+                1,
+                lambda context, output, index=index: output.SetAtIndex(
+                    0, context.get_discrete_state(self._state).GetAtIndex(index)
+                ),
+                prerequisites_of_calc={self.discrete_state_ticket(self._state)},
+            )
         # One window object whose state array is pointed at the Context's state each tick.
         self._window = RunningWindow(parameters.window_size)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._tick)
+
+    OUTPUTS = ("contact_probability", "separation_probability", "distance_measured", "distance_mean", "distance_spread")
+    """Output port names, in the order of the outputs' state group."""
 
     @property
     def parameters(self) -> CriterionParameters:
@@ -64,15 +69,16 @@ class ContactProbabilityEstimator(LeafSystem):
         return self._params
 
     def _tick(self, context, discrete_state):
-        diff = self._system.Eval(context) - self._agent.Eval(context)
-        r = math.sqrt(diff.dot(diff))  # NaN propagates: a missing sample
+        # NaN propagates: a missing sample.  (math on lists beats numpy on 6-vectors here.)
+        r = math.dist(self._system.Eval(context).tolist(), self._agent.Eval(context).tolist())
         window = self._window
-        window.state = discrete_state.get_mutable_value(self._window_state)
-        window.push(r)
-        n, mean, var, sum_sq = window.stats()
+        state = window.state = discrete_state.get_mutable_value(self._state)
+        n, mean, var, sum_sq = window.push(r)
         contact, separation = probabilities(n, mean, var, sum_sq, self._params)
-        discrete_state.get_mutable_value(self._contact)[0] = contact
-        discrete_state.get_mutable_value(self._separation)[0] = separation
-        discrete_state.get_mutable_value(self._distance)[0] = r
-        discrete_state.get_mutable_value(self._mean)[0] = mean
-        discrete_state.get_mutable_value(self._spread)[0] = math.sqrt(var) if var == var else math.nan
+        state[self._first_output :] = (
+            contact,
+            separation,
+            r,
+            mean,
+            math.sqrt(var) if var == var else math.nan,
+        )
