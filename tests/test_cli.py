@@ -1,0 +1,53 @@
+"""The command line: the JSON it promises, the files it writes, the errors it gives."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from handover_drake import cli
+
+
+def _run(*args):
+    return subprocess.run([sys.executable, "-m", "handover_drake.cli", *args], capture_output=True, text=True)
+
+
+def test_example_1d_json_has_the_metrics():
+    out = _run("example-1d", "--selector", "threshold", "--seed", "4", "--duration", "1.0", "--json")
+    assert out.returncode == 0, out.stderr
+    metrics = json.loads(out.stdout)
+    for key in ("switches", "first_contact_time", "false_contact_time", "time_in_contact", "control_total_variation"):
+        assert key in metrics
+    assert metrics["selector"] == "ThresholdSelector"
+    assert metrics["switches"] >= 10
+    assert metrics["time_in_contact"] <= 1.0
+
+
+def test_example_1d_noise_override_and_plot(tmp_path):
+    plot = tmp_path / "run.png"
+    out = _run("example-1d", "--noise", "0", "--plot", str(plot), "--json")
+    assert out.returncode == 0, out.stderr
+    metrics = json.loads(out.stdout)
+    assert metrics["switches"] == 1 and metrics["noise_std"] == 0.0
+    assert plot.stat().st_size > 10_000
+
+
+def test_unknown_selector_is_refused():
+    with pytest.raises(SystemExit):
+        cli.main(["example-1d", "--selector", "magic"])
+
+
+def test_bench_estimator_json_keys():
+    out = _run("bench", "estimator", "--quick", "--json")
+    assert out.returncode == 0, out.stderr
+    figures = json.loads(out.stdout)
+    for key in ("estimator_us", "passthrough_us", "batch_samples_per_s"):
+        assert figures[key] > 0
+
+
+def test_demo_writes_the_figure(tmp_path):
+    out = _run("demo", "--out", str(tmp_path))
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "fig2.png").stat().st_size > 10_000
+    assert "switches" in out.stdout
