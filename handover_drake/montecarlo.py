@@ -264,7 +264,7 @@ def criterion_grid(scenario, window_sizes=(5, 15, 30), confidences=(0.9, 0.99, 0
     """Every criterion over its own parameter, scaled to the scenario's delta and sigma~.
 
     threshold: threshold / delta in {1, 0.9, 0.8, 0.7, 0.6}; hysteresis: band of +-w sigma~
-    around delta, w in {1, 2, 3, 4}; debounce: k in {1, 2, 4, 8, 16, 32}; dwell: min_dwell in
+    around delta, w in {1, 2, 3, 4}; debounce: k in {1, 2, 3, 5, 8, 16, 32}; dwell: min_dwell in
     {0.02, 0.05, 0.1, 0.2, 0.5} s; CUSUM: h in {2, 5, 10, 20, 40} sigma~ with drift 0.5 sigma~;
     confidence (each estimator mode): T_k in ``window_sizes`` x delta_p in ``confidences``,
     releasing on the separation probability when ``release``.
@@ -278,7 +278,7 @@ def criterion_grid(scenario, window_sizes=(5, 15, 30), confidences=(0.9, 0.99, 0
             if delta - w * sigma > 0:
                 out.append(Config("hysteresis", "band/sigma", w, cr.Criterion(
                     "hysteresis", dict(enter_distance=delta - w * sigma, exit_distance=delta + w * sigma))))
-        for k in (1, 2, 4, 8, 16, 32):
+        for k in (1, 2, 3, 5, 8, 16, 32):
             out.append(Config("debounce", "k", k, cr.Criterion("debounce", dict(contact_distance=delta, samples=k))))
         for dwell in (0.02, 0.05, 0.1, 0.2, 0.5):
             out.append(Config("dwell", "min_dwell", dwell, cr.Criterion(
