@@ -536,6 +536,7 @@ def bench_evaluation(quick: bool = False) -> dict:
       criteria; ``batch_equals_loop`` says whether they agreed.
     """
     trials = 4 if quick else 16
+    run_1d_closed_loop(1, executor="serial", base_seed=1)  # imports and first-build costs outside the timing
     start = time.perf_counter()
     run_1d_closed_loop(trials, executor="serial")
     serial = trials / (time.perf_counter() - start)
