@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+
+from handover_drake.systems.seeded import SeededSystem
 
 
-class NoisySensor(LeafSystem):
+class NoisySensor(SeededSystem):
     """Samples its input every ``period`` seconds (zero-order hold) and adds Gaussian noise.
 
     With probability ``dropout_probability`` a sample is lost: the output becomes NaN and
@@ -24,14 +25,12 @@ class NoisySensor(LeafSystem):
         period: sample time [s] (> 0); the first sample is taken at t = 0.
         noise_std: standard deviation of the noise, a scalar or one value per element (>= 0).
         dropout_probability: chance that a sample is lost, in [0, 1).
-        seed: default random seed.  The seed is a numeric parameter of the Context
-            (:meth:`set_seed`), and sample k's noise is drawn from a generator seeded with
-            (seed, k), so one seed reproduces a run bit for bit and Contexts never share
-            random state.
+        seed: default random seed, a parameter of the Context (:meth:`set_seed`); sample k's
+            noise comes from a generator seeded with (seed, k) (see :class:`SeededSystem`).
     """
 
     def __init__(self, size: int, period: float, noise_std=0.0, dropout_probability: float = 0.0, seed: int = 0):
-        super().__init__()
+        super().__init__(seed)
         if size < 1:
             raise ValueError(f"NoisySensor: size must be >= 1, got {size!r}")
         if not period > 0:
@@ -45,26 +44,14 @@ class NoisySensor(LeafSystem):
         self._std = std
         self._dropout = float(dropout_probability)
         self._input = self.DeclareVectorInputPort("value", size)
-        self._seed_index = self.DeclareNumericParameter(BasicVector([float(seed)]))
         self._measured = self.DeclareDiscreteState(np.full(size, np.nan))
         self._valid = self.DeclareDiscreteState(np.zeros(1))
-        self._tick = self.DeclareDiscreteState(np.zeros(1))
         self.DeclareStateOutputPort("measured", self._measured)
         self.DeclareStateOutputPort("valid", self._valid)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._sample)
 
-    def set_seed(self, context, seed: int) -> None:
-        """Set the random seed used by ``context`` (this system's own Context)."""
-        context.get_mutable_numeric_parameter(self._seed_index).SetAtIndex(0, float(seed))
-
-    def get_seed(self, context) -> int:
-        """The random seed of ``context``."""
-        return int(context.get_numeric_parameter(self._seed_index).GetAtIndex(0))
-
     def _sample(self, context, discrete_state):
-        tick = discrete_state.get_mutable_value(self._tick)
-        rng = np.random.default_rng((self.get_seed(context), int(tick[0])))
-        tick[0] += 1.0
+        rng = self.tick_rng(context, discrete_state)
         lost = self._dropout > 0.0 and rng.random() < self._dropout
         measured = discrete_state.get_mutable_value(self._measured)
         if lost:

@@ -1,0 +1,186 @@
+"""HumanCarrier: the person who brings the box, holds it while the robots close in, lets go."""
+
+import math
+
+import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.common.value import AbstractValue
+from pydrake.math import RotationMatrix
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.systems.framework import LeafSystem
+
+
+def minimum_jerk(s: float) -> tuple[float, float, float]:
+    """Minimum-jerk profile and its first two derivatives at normalised time s in [0, 1]."""
+    if s <= 0.0:
+        return 0.0, 0.0, 0.0
+    if s >= 1.0:
+        return 1.0, 0.0, 0.0
+    return (
+        10 * s**3 - 15 * s**4 + 6 * s**5,
+        30 * s**2 - 60 * s**3 + 30 * s**4,
+        60 * s - 180 * s**2 + 120 * s**3,
+    )
+
+
+class HumanCarrier(LeafSystem):
+    """A person moving the box by a spatial force, as a compliant hand would.
+
+    The hand tracks a human-like path: a minimum-jerk approach from ``start_position`` to
+    ``handover_position`` over ``approach_duration`` seconds, starting at ``start_time``, plus a
+    slow sway (``sway_amplitude`` at ``sway_frequency``, in y and z) that never stops while the
+    person holds the box.  The force is an impedance (``stiffness``, critically damped with the
+    box mass) on that path plus the box weight and the path's feed-forward acceleration; a
+    rotational impedance keeps the box upright.
+
+    The person lets go only after the robots' ``mode`` has been 1 (contact) without a break for
+    ``release_delay`` seconds; the whole force then ramps linearly to zero over
+    ``release_duration`` and stays zero.  ``released`` turns 1 when the ramp has finished.
+
+    A second person pushes once (paper Fig. 4d-f): ``push_force`` [N, world frame] for
+    ``push_duration`` seconds, ``push_delay`` seconds after the release finished (no push when
+    ``push_force`` is zero).
+
+    Input ports:
+        ``box_state`` (13): [qw qx qy qz x y z, w (3), v (3)] of the box.
+        ``mode`` (1): the robots' transition mode (0 free, 1 contact).
+    Output ports:
+        ``spatial_forces`` (abstract list of ExternallyAppliedSpatialForce): for the plant's
+            ``applied_spatial_force`` input.
+        ``released`` (1): 1 once the person has let go completely.
+        ``hand_force`` (3): the person's force on the box [N] (for plots; push excluded).
+    """
+
+    def __init__(
+        self,
+        box_body_index,
+        box_mass: float,
+        start_position,
+        handover_position,
+        start_time: float = 0.0,
+        approach_duration: float = 3.0,
+        sway_amplitude: float = 0.005,
+        sway_frequency: float = 0.4,
+        stiffness: float = 400.0,
+        rotational_stiffness: float = 10.0,
+        release_delay: float = 0.5,
+        release_duration: float = 0.5,
+        push_force=(0.0, 0.0, 0.0),
+        push_delay: float = 1.0,
+        push_duration: float = 0.3,
+        gravity: float = 9.81,
+        update_period: float = 1e-3,
+    ):
+        super().__init__()
+        positives = dict(box_mass=box_mass, approach_duration=approach_duration, stiffness=stiffness,
+                         release_duration=release_duration, update_period=update_period)
+        for name, value in positives.items():
+            if not value > 0:
+                raise ValueError(f"HumanCarrier: {name} must be > 0, got {value!r}")
+        for name, value in dict(release_delay=release_delay, push_delay=push_delay, push_duration=push_duration,
+                                sway_amplitude=sway_amplitude, rotational_stiffness=rotational_stiffness).items():
+            if not value >= 0:
+                raise ValueError(f"HumanCarrier: {name} must be >= 0, got {value!r}")
+        self._body = box_body_index
+        self._mass = float(box_mass)
+        self._p0 = np.asarray(start_position, dtype=float)
+        self._p1 = np.asarray(handover_position, dtype=float)
+        self._t0 = float(start_time)
+        self._T = float(approach_duration)
+        self._sway = float(sway_amplitude)
+        self._omega = 2 * math.pi * float(sway_frequency)
+        self._k = float(stiffness)
+        self._d = 2.0 * math.sqrt(self._k * self._mass)
+        self._kr = float(rotational_stiffness)
+        # Critical damping for the rotational impedance with the box's largest inertia (~0.04).
+        self._dr = 2.0 * math.sqrt(self._kr * 0.04)
+        self._release_delay = float(release_delay)
+        self._release_duration = float(release_duration)
+        self._push = np.asarray(push_force, dtype=float)
+        self._push_delay = float(push_delay)
+        self._push_duration = float(push_duration)
+        self._g = float(gravity)
+        self._box_state = self.DeclareVectorInputPort("box_state", 13)
+        self._mode = self.DeclareVectorInputPort("mode", 1)
+        # [time contact mode began (NaN if not in contact), time the release began (NaN: not yet)]
+        self._timers = self.DeclareDiscreteState(np.array([np.nan, np.nan]))
+        self.DeclarePeriodicDiscreteUpdateEvent(update_period, 0.0, self._watch_mode)
+        self.DeclareAbstractOutputPort(
+            "spatial_forces",
+            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._calc_forces,
+        )
+        self.DeclareVectorOutputPort("released", 1, self._calc_released,
+                                     prerequisites_of_calc={self.time_ticket(), self.discrete_state_ticket(self._timers)})
+        self.DeclareVectorOutputPort("hand_force", 3, self._calc_hand_force)
+
+    def hand_path(self, t: float):
+        """Position, velocity and acceleration of the hand's target at time t."""
+        s, ds, dds = minimum_jerk((t - self._t0) / self._T)
+        delta = self._p1 - self._p0
+        p = self._p0 + s * delta
+        v = ds / self._T * delta
+        a = dds / self._T**2 * delta
+        w = self._omega
+        sway = self._sway * np.array([0.0, math.sin(w * t), 0.5 * math.sin(0.7 * w * t)])
+        sway_v = self._sway * w * np.array([0.0, math.cos(w * t), 0.35 * math.cos(0.7 * w * t)])
+        sway_a = -self._sway * w * w * np.array([0.0, math.sin(w * t), 0.245 * math.sin(0.7 * w * t)])
+        return p + sway, v + sway_v, a + sway_a
+
+    def grip_scale(self, context) -> float:
+        """1 while holding, ramping to 0 during the release, 0 afterwards."""
+        release_start = context.get_discrete_state(self._timers).GetAtIndex(1)
+        if release_start != release_start:
+            return 1.0
+        return max(0.0, 1.0 - (context.get_time() - release_start) / self._release_duration)
+
+    def release_end_time(self, context) -> float:
+        """When the person has let go completely (NaN before the release began)."""
+        return context.get_discrete_state(self._timers).GetAtIndex(1) + self._release_duration
+
+    def _watch_mode(self, context, discrete_state):
+        timers = discrete_state.get_mutable_value(self._timers)
+        if timers[1] == timers[1]:
+            return  # already letting go: irreversible
+        t = context.get_time()
+        if self._mode.Eval(context)[0] >= 0.5:
+            if timers[0] != timers[0]:
+                timers[0] = t
+            elif t - timers[0] >= self._release_delay:
+                timers[1] = t
+        else:
+            timers[0] = np.nan
+
+    def _hand_wrench(self, context):
+        x = self._box_state.Eval(context)
+        t = context.get_time()
+        p_d, v_d, a_d = self.hand_path(t)
+        p, w, v = x[4:7], x[7:10], x[10:13]
+        force = self._k * (p_d - p) + self._d * (v_d - v) + self._mass * (a_d + np.array([0.0, 0.0, self._g]))
+        # Keep the box upright: torque along the rotation vector back to the identity.
+        R = RotationMatrix(Quaternion(x[:4] / np.linalg.norm(x[:4])))
+        angle_axis = R.ToAngleAxis()
+        rotation_vector = angle_axis.axis() * angle_axis.angle()
+        torque = -self._kr * rotation_vector - self._dr * w
+        return self.grip_scale(context) * force, self.grip_scale(context) * torque
+
+    def _calc_hand_force(self, context, output):
+        output.SetFromVector(self._hand_wrench(context)[0])
+
+    def _calc_released(self, context, output):
+        end = self.release_end_time(context)
+        output.SetAtIndex(0, 1.0 if end == end and context.get_time() >= end else 0.0)
+
+    def _calc_forces(self, context, output):
+        force, torque = self._hand_wrench(context)
+        end = self.release_end_time(context)
+        if end == end and np.any(self._push):
+            start = end + self._push_delay
+            if start <= context.get_time() < start + self._push_duration:
+                force = force + self._push
+        applied = ExternallyAppliedSpatialForce()
+        applied.body_index = self._body
+        applied.p_BoBq_B = np.zeros(3)
+        applied.F_Bq_W = SpatialForce(torque, force)
+        output.set_value([applied])

@@ -1,0 +1,114 @@
+"""MocapSensor and HumanCarrier on their own."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+
+from handover_drake.systems.human_carrier import HumanCarrier, minimum_jerk
+from handover_drake.systems.mocap_sensor import MocapSensor
+
+MARKERS = [[0.0, 0.0125, 0.0], [0.0, -0.0125, 0.0]]
+GRASPS = [[0.0, 0.1825, 0.0], [0.0, -0.1825, 0.0]]
+BOX_STATE = np.array([1.0, 0, 0, 0, 0.5, 0.1, 0.4] + [0.0] * 6)
+
+
+def _run_mocap(paddles, duration=2.0, seed=0, **kwargs):
+    builder = DiagramBuilder()
+    mocap = builder.AddSystem(MocapSensor(MARKERS, GRASPS, seed=seed, **kwargs))
+    box = builder.AddSystem(ConstantVectorSource(BOX_STATE))
+    paddle_source = builder.AddSystem(ConstantVectorSource(np.asarray(paddles, dtype=float)))
+    builder.Connect(box.get_output_port(), mocap.GetInputPort("box_state"))
+    builder.Connect(paddle_source.get_output_port(), mocap.GetInputPort("paddle_positions"))
+    logs = {name: LogVectorOutput(mocap.GetOutputPort(name), builder, 1 / 240) for name in ("marker_positions_measured", "valid", "box_pose_measured")}
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(duration)
+    context = simulator.get_context()
+    return {name: log.FindLog(context) for name, log in logs.items()}
+
+
+FAR = [0.5, 0.9, 0.4, 0.5, -0.7, 0.4]
+TOUCHING = [0.5, 0.1 + 0.1825, 0.4, 0.5, 0.1 - 0.1825, 0.4]
+
+
+def test_mocap_markers_are_inside_the_box_with_the_configured_noise():
+    logs = _run_mocap(FAR, noise_std=0.002)
+    markers = logs["marker_positions_measured"].data()[:, 2:]
+    truth = np.array([0.5, 0.1125, 0.4, 0.5, 0.0875, 0.4])[:, None]
+    error = markers - truth
+    assert np.abs(error.mean(axis=1)).max() < 0.0005
+    assert np.std(error[0]) == pytest.approx(0.002, rel=0.1)
+    assert np.all(logs["valid"].data()[0, 2:] == 1.0)
+
+
+def test_mocap_dropouts_rise_near_the_paddles_and_forced_windows_blank():
+    kwargs = dict(dropout_probability=0.01, occluded_dropout_probability=0.4, occlusion_distance=0.1)
+    far = _run_mocap(FAR, duration=4.0, **kwargs)["valid"].data()[0, 2:]
+    near = _run_mocap(TOUCHING, duration=4.0, **kwargs)["valid"].data()[0, 2:]
+    assert np.mean(far == 0) == pytest.approx(0.01, abs=0.01)
+    assert np.mean(near == 0) == pytest.approx(0.4, abs=0.05)
+    logs = _run_mocap(FAR, duration=1.0, forced_dropouts=[[0.5, 0.6]])
+    t = logs["valid"].sample_times()
+    blank = (t > 0.51) & (t < 0.6)
+    assert np.all(logs["valid"].data()[0, blank] == 0)
+    assert np.all(np.isnan(logs["marker_positions_measured"].data()[:, blank]))
+    assert np.all(logs["valid"].data()[0, (t > 0.62)] == 1)
+
+
+def test_mocap_outliers_are_far_and_rare():
+    logs = _run_mocap(FAR, duration=4.0, noise_std=0.001, outlier_probability=0.05, outlier_magnitude=0.05)
+    p = logs["box_pose_measured"].data()[:3, 2:]
+    error = np.linalg.norm(p - BOX_STATE[4:7, None], axis=0)
+    outliers = error > 0.03
+    assert np.mean(outliers) == pytest.approx(0.05, abs=0.015)
+    assert np.all(np.abs(error[outliers] - 0.05) < 0.01)
+
+
+def test_mocap_is_reproducible_per_seed():
+    a = _run_mocap(FAR, seed=3)["marker_positions_measured"].data()
+    b = _run_mocap(FAR, seed=3)["marker_positions_measured"].data()
+    c = _run_mocap(FAR, seed=4)["marker_positions_measured"].data()
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_minimum_jerk_profile():
+    assert minimum_jerk(0.0) == (0.0, 0.0, 0.0) and minimum_jerk(1.0) == (1.0, 0.0, 0.0)
+    s = np.linspace(0, 1, 2001)
+    values = np.array([minimum_jerk(x) for x in s])
+    np.testing.assert_allclose(np.gradient(values[:, 0], s), values[:, 1], atol=1e-3)
+    np.testing.assert_allclose(np.gradient(values[:, 1], s)[1:-1], values[1:-1, 2], atol=1e-2)
+
+
+def test_carrier_releases_only_after_steady_contact_mode():
+    from pydrake.multibody.tree import BodyIndex
+
+    carrier = HumanCarrier(BodyIndex(1), 2.5, [1.0, 0, 0.3], [0.5, 0, 0.45], release_delay=0.2, release_duration=0.5,
+                           sway_amplitude=0.0)
+    builder = DiagramBuilder()
+    builder.AddSystem(carrier)
+    box = builder.AddSystem(ConstantVectorSource(np.array([1.0, 0, 0, 0, 0.5, 0, 0.45] + [0.0] * 6)))
+    builder.Connect(box.get_output_port(), carrier.GetInputPort("box_state"))
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    # Contact mode flickers (0.1 s on) at 3.0 s, then holds from 3.5 s.
+    times = [0.0, 3.0, 3.1, 3.5, 10.0]
+    modes = np.array([[0.0, 1.0, 0.0, 1.0, 1.0]])
+    mode = builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, modes)))
+    builder.Connect(mode.get_output_port(), carrier.GetInputPort("mode"))
+    released = LogVectorOutput(carrier.GetOutputPort("released"), builder, 0.01)
+    force = LogVectorOutput(carrier.GetOutputPort("hand_force"), builder, 0.01)
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(5.0)
+    context = simulator.get_context()
+    t = released.FindLog(context).sample_times()
+    rel = released.FindLog(context).data()[0]
+    fz = force.FindLog(context).data()[2]
+    # Holding at the hand-over point: the person carries the weight.
+    assert fz[np.searchsorted(t, 3.05)] == pytest.approx(2.5 * 9.81, rel=1e-6)
+    # Release starts 0.2 s after 3.5 s and lasts 0.5 s: released from 4.2 s on.
+    assert np.all(rel[t < 4.19] == 0) and np.all(rel[t > 4.21] == 1)
+    assert fz[np.searchsorted(t, 3.95)] == pytest.approx(0.5 * 2.5 * 9.81, rel=0.03)
+    assert np.all(fz[t > 4.21] == 0)
