@@ -31,6 +31,7 @@ from pydrake.systems.primitives import AffineSystem, LogVectorOutput, Multiplexe
 from handover_drake import scenario as sc
 from handover_drake.paths import DIAGRAMS_DIR
 from handover_drake.slots import check_slot_names, connect_inputs_by_name, pick, require_ports
+from handover_drake.systems.contact_probability_estimator import ContactProbabilityEstimator
 from handover_drake.systems.first_order_system import FirstOrderSystem
 from handover_drake.systems.mode_switch import ModeSwitch
 from handover_drake.systems.noisy_sensor import NoisySensor
@@ -138,18 +139,19 @@ def build_example_1d(scenario: Example1dScenario, replace: dict | None = None) -
     builder.Connect(plant.GetOutputPort("x"), system_sensor.GetInputPort("value"))
     builder.Connect(agent.GetOutputPort("x"), agent_sensor.GetInputPort("value"))
 
-    estimator = pick(
-        "estimator",
-        replace,
-        lambda: s.estimator.build(dimension=1, period=s.period, default_noise_std=s.difference_noise_std),
-    )
+    criterion = s.estimator.parameters(dimension=1, default_noise_std=s.difference_noise_std)
+    estimator = pick("estimator", replace, lambda: ContactProbabilityEstimator(criterion, s.period))
     builder.AddNamedSystem("estimator", estimator)
     require_ports("estimator", estimator, inputs={"system_position": 1, "agent_position": 1})
     builder.Connect(system_sensor.GetOutputPort("measured"), estimator.GetInputPort("system_position"))
     builder.Connect(agent_sensor.GetOutputPort("measured"), estimator.GetInputPort("agent_position"))
 
     selector = pick(
-        "selector", replace, lambda: s.selector.build(contact_distance=s.estimator.contact_distance, period=s.period)
+        "selector",
+        replace,
+        lambda: s.selector.build(
+            contact_distance=s.estimator.contact_distance, period=s.period, noise_std=criterion.noise_std
+        ),
     )
     builder.AddNamedSystem("selector", selector)
     require_ports("selector", selector, outputs={"mode": 1})

@@ -4,7 +4,9 @@ Files are read with ``pydrake.common.yaml.yaml_load_typed`` (see :func:`load_sce
 whose type is a ``Union`` picks its component by a YAML tag named after the system it builds,
 e.g. ``selector: !ConfidenceSelector {confidence: 0.99}``; each entry here has a ``build``
 method that returns that ``LeafSystem`` (from :mod:`handover_drake.systems`), so the tag in the
-file and the class in Python are the same name.
+file and the class in Python are the same name.  Every selector entry builds with
+``build(*, contact_distance, period, noise_std)``: the estimator's delta and sigma~ and the tick,
+which the entry may use as defaults for its own fields.
 """
 
 
@@ -18,7 +20,6 @@ from pydrake.common.yaml import yaml_load_typed
 
 from handover_drake import stats
 from handover_drake.systems import confidence_selector, hysteresis_selector, threshold_selector
-from handover_drake.systems import contact_probability_estimator as estimator_module
 
 
 @dataclasses.dataclass
@@ -51,9 +52,6 @@ class ContactProbabilityEstimator:
             min_valid=self.min_valid,
         )
 
-    def build(self, *, dimension: int, period: float, default_noise_std: float):
-        return estimator_module.ContactProbabilityEstimator(self.parameters(dimension, default_noise_std), period)
-
 
 @dataclasses.dataclass
 class ConfidenceSelector:
@@ -66,7 +64,7 @@ class ConfidenceSelector:
     release_confidence: Optional[float] = None
     """Threshold for breaking contact; None: the same as ``confidence``."""
 
-    def build(self, *, contact_distance: float, period: float):
+    def build(self, *, contact_distance: float, period: float, noise_std: Optional[float] = None):
         return confidence_selector.ConfidenceSelector(
             self.confidence, period, release=self.release, release_confidence=self.release_confidence
         )
@@ -79,7 +77,7 @@ class ThresholdSelector:
     contact_distance: Optional[float] = None
     """delta [m]; None: the estimator's contact_distance."""
 
-    def build(self, *, contact_distance: float, period: float):
+    def build(self, *, contact_distance: float, period: float, noise_std: Optional[float] = None):
         delta = contact_distance if self.contact_distance is None else self.contact_distance
         return threshold_selector.ThresholdSelector(delta, period)
 
@@ -93,7 +91,7 @@ class HysteresisSelector:
     exit_distance: Optional[float] = None
     """Break contact above it [m]; None: 1.5 x the enter distance."""
 
-    def build(self, *, contact_distance: float, period: float):
+    def build(self, *, contact_distance: float, period: float, noise_std: Optional[float] = None):
         enter = contact_distance if self.enter_distance is None else self.enter_distance
         leave = 1.5 * enter if self.exit_distance is None else self.exit_distance
         return hysteresis_selector.HysteresisSelector(enter, leave, period)
@@ -108,7 +106,7 @@ class DebounceSelector:
     samples: int = 5
     """k: consecutive valid samples on one side of delta needed to switch."""
 
-    def build(self, *, contact_distance: float, period: float):
+    def build(self, *, contact_distance: float, period: float, noise_std: Optional[float] = None):
         from handover_drake.systems.debounce_selector import DebounceSelector as System
 
         delta = contact_distance if self.contact_distance is None else self.contact_distance
@@ -124,7 +122,7 @@ class DwellSelector:
     min_dwell: float = 0.05
     """Minimum time in a mode [s]."""
 
-    def build(self, *, contact_distance: float, period: float):
+    def build(self, *, contact_distance: float, period: float, noise_std: Optional[float] = None):
         from handover_drake.systems.dwell_selector import DwellSelector as System
 
         delta = contact_distance if self.contact_distance is None else self.contact_distance
@@ -135,16 +133,14 @@ class DwellSelector:
 class CusumSelector:
     """Builds a :class:`~handover_drake.systems.cusum_selector.CusumSelector` (baseline).
 
-    Drift and alarm level are given in multiples of the noise sigma of r.  ``build`` receives no
-    noise level from the scenario builders, so set ``noise_std`` here; when it is None the
-    fallback is delta / 4 (a criterion is only meaningful when the noise is well below delta),
-    which is stated rather than hidden: set it for real use.
+    Drift and alarm level are given in multiples of the noise sigma of r: ``noise_std`` here if
+    set, else the one the scenario builder passes (the estimator's sigma~), else delta / 4.
     """
 
     contact_distance: Optional[float] = None
     """delta [m]; None: the estimator's contact_distance."""
     noise_std: Optional[float] = None
-    """sigma [m] of the measured distance; None: contact_distance / 4 (see above)."""
+    """sigma [m] of the measured distance; None: the scenario's (see above)."""
     drift_sigmas: float = 0.5
     """Drift nu = drift_sigmas * sigma (half a one-sigma shift, the classic choice)."""
     threshold_sigmas: float = 5.0
