@@ -40,8 +40,12 @@ Reading of the paper (what it leaves open, and the choices made here):
    ``u1^c = (I - P)(M qdd_pred + h + J^T G^+ F_box) + J^T N xi``: the first term keeps the
    internal wrench where it is planned in spite of the arms' own gravity and inertia components
    in the constrained subspace (without it the squeeze would be whatever the arms' weight makes
-   it).  ``cost="squeeze_torque"`` (default) minimises ``|J^T N xi|^2``, the torque spent on
-   squeezing, so the squeeze sits on the (safety-scaled) friction cone: minimal internal force.
+   it).  The default ``cost="internal_wrench"`` minimises ``|xi_f|^2 + |xi_m / l|^2``, the
+   internal force and moment themselves, so the squeeze sits on the (safety-scaled) friction
+   cone and the centre of pressure stays central: minimal internal force, the brief of eq. 27.
+   ``cost="squeeze_torque"`` minimises the joint torque spent on it, ``|J^T N xi|^2``; seen
+   here, it buys torque with internal moments at the centre-of-pressure limit, where the pads
+   roll on their edge spheres and the box slides out (so it is not the default).
    ``cost="constrained_torque"`` is the paper's literal ``|u1^c|^2``, which also lets the arms'
    weight do squeezing for free and can squeeze far more than needed.
 4. No force sensor.  ``F_ext_est`` (``estimate_external_wrench``) reads the impedance's restoring
@@ -64,6 +68,7 @@ solve of a 6-variable program built once in ``__init__`` whose coefficients are 
 # run time and cannot resolve string annotations.
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -81,7 +86,12 @@ from handover_drake import grasp
 from handover_drake.controller_plant import ArmsPlant, make_arms_plant
 from handover_drake.plant import SceneConfig
 
-__all__ = ["ContactControllerConfig", "ProjectedInverseDynamicsController", "BOX_INERTIA_DIAG"]
+__all__ = [
+    "ContactControllerConfig",
+    "ControllerTerms",
+    "ProjectedInverseDynamicsController",
+    "BOX_INERTIA_DIAG",
+]
 
 BOX_INERTIA_DIAG = [0.0407760, 0.0276510, 0.0423854]
 """Principal inertia of models/box.sdf about its centre, box axes [kg m^2]."""
@@ -140,6 +150,40 @@ class ContactControllerConfig:
     """Mass of the box model [kg] (models/box.sdf)."""
     box_inertia: list[float] = field(default_factory=lambda: list(BOX_INERTIA_DIAG))
     """Principal moments of inertia of the box about its centre, box axes [kg m^2]."""
+
+
+class ControllerTerms(NamedTuple):
+    """One tick of :meth:`ProjectedInverseDynamicsController.evaluate` (world frame, Drake
+    ``[rotational; translational]`` ordering)."""
+
+    tau: np.ndarray
+    """Arm torques (14) = tau_unconstrained + tau_constrained (eq. 25)."""
+    tau_unconstrained: np.ndarray
+    """P u1^u (14)."""
+    tau_constrained: np.ndarray
+    """(I - P) u1^c (14)."""
+    P: np.ndarray
+    """Projector onto the null space of J_c (14 x 14)."""
+    J: np.ndarray
+    """Stacked paddle spatial Jacobians (12 x 14)."""
+    G: np.ndarray
+    """Grasp matrix about the measured box centre (6 x 12)."""
+    N: np.ndarray
+    """Internal-wrench basis, G N = 0 (12 x 6)."""
+    M_c: np.ndarray
+    """P M_a + I - P with M_a the arms+box inertia (14 x 14)."""
+    J_o: np.ndarray
+    """Box Jacobian (G^T)^+ J (6 x 14)."""
+    F_box: np.ndarray
+    """Predicted wrench the paddles must apply to the box, about its centre (6)."""
+    xi: np.ndarray
+    """Internal wrench at contact 1 chosen by the contact program (6)."""
+    wrenches_world: np.ndarray
+    """Predicted paddle wrenches on the box, at the contact points, world axes (12)."""
+    wrenches_contact: np.ndarray
+    """The same in each paddle's contact-frame axes (12): the ``contact_wrenches_planned``."""
+    solver_ok: bool
+    """False if the program failed and the last good xi was reused."""
 
 
 def _quaternion_to_rotation(qw, qx, qy, qz) -> np.ndarray:
@@ -349,9 +393,24 @@ class ProjectedInverseDynamicsController(LeafSystem):
 
     # ------------------------------------------------------------------------------------------
     def _calc_solution(self, context, abstract_value) -> None:
+        terms = self.evaluate(
+            self._arm_state.Eval(context),
+            self._box_pose.Eval(context),
+            self._pose_desired.Eval(context),
+            self._optional(self._velocity_desired, context),
+            self._optional(self._acceleration_desired, context),
+        )
+        values = np.empty(NUM_JOINTS + 13)
+        values[:14] = terms.tau
+        values[14:26] = terms.wrenches_contact
+        values[26] = 1.0 if terms.solver_ok else 0.0
+        abstract_value.get_mutable_value().SetFromVector(values)
+
+    def evaluate(self, x, box_pose, pose_desired, velocity_desired, acceleration_desired):
+        """One controller tick outside a Context (the output ports call this).  Arguments as the
+        input ports; returns :class:`ControllerTerms` with tau and the intermediate terms."""
         c = self._config
         plant, pc = self._arms.plant, self._plant_context
-        x = self._arm_state.Eval(context)
         v = x[NUM_JOINTS:]
         plant.SetPositionsAndVelocities(pc, x)
 
@@ -382,7 +441,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
         I_P = self._eye - P
 
         # --- Box task: G, J_o, Jdot_o v, box model -----------------------------------------------
-        box = self._box_pose.Eval(context)
+        box = box_pose
         R_box = _quaternion_to_rotation(*box[:4])
         p_O = box[4:]
         G = grasp.grasp_matrix((p_1, p_2), p_O)
@@ -421,10 +480,9 @@ class ProjectedInverseDynamicsController(LeafSystem):
         Lambda_c = np.linalg.inv(J_o @ X[:, :6])
         h_c = Lambda_c @ (J_o @ X[:, 6] - Jdot_o_v)
 
-        pose_d = self._pose_desired.Eval(context)
+        pose_d = pose_desired
         R_d = _quaternion_to_rotation(*pose_d[:4])
-        V_d = self._optional(self._velocity_desired, context)
-        A_d = self._optional(self._acceleration_desired, context)
+        V_d, A_d = velocity_desired, acceleration_desired
         e = np.concatenate((_rotation_error(R_box, R_d), p_O - pose_d[4:]))
         restoring = self._K * e + self._D * (V_o - V_d)
         F = h_c + Lambda_c @ A_d - restoring
@@ -450,17 +508,19 @@ class ProjectedInverseDynamicsController(LeafSystem):
 
         # --- Constrained part u1^c (eq. 27) ---------------------------------------------------
         ok = self._solve_contact_program(a, B, N, lam_0, (R_1, R_2))
-        tau = tau_u + I_P @ (a + B @ self._xi)
+        tau_c = I_P @ (a + B @ self._xi)
+        tau = tau_u + tau_c
 
         lam = lam_0 + N @ self._xi
-        out = abstract_value.get_mutable_value()
-        values = np.empty(NUM_JOINTS + 13)
-        values[:14] = tau
+        wrenches = np.empty(12)
         for k, R in enumerate((R_1, R_2)):
-            values[14 + 6 * k : 17 + 6 * k] = R.T @ lam[6 * k : 6 * k + 3]
-            values[17 + 6 * k : 20 + 6 * k] = R.T @ lam[6 * k + 3 : 6 * k + 6]
-        values[26] = 1.0 if ok else 0.0
-        out.SetFromVector(values)
+            wrenches[6 * k : 6 * k + 3] = R.T @ lam[6 * k : 6 * k + 3]
+            wrenches[6 * k + 3 : 6 * k + 6] = R.T @ lam[6 * k + 3 : 6 * k + 6]
+        return ControllerTerms(
+            tau=tau, tau_unconstrained=tau_u, tau_constrained=tau_c, P=P, J=J, G=G, N=N,
+            M_c=M_c, J_o=J_o, F_box=F_box, xi=self._xi.copy(), wrenches_world=lam,
+            wrenches_contact=wrenches, solver_ok=ok,
+        )
 
     @staticmethod
     def _optional(port, context) -> np.ndarray:
