@@ -118,9 +118,13 @@ class ContactControllerConfig:
     mu: float = 0.6
     """Paddle-box friction coefficient assumed by the controller; 0.6 is the pair's dynamic
     coefficient, the one Drake's SAP solver uses (the static 0.8 would promise too much)."""
-    friction_safety_factor: float = 1.5
+    friction_safety_factor: float = 1.25
     """The cone used is mu / friction_safety_factor (>= 1): the planned squeeze is this many
     times the friction minimum for the predicted load."""
+    disturbance_reserve: float = 10.0
+    """Tangential force [N] the two contacts together keep in reserve for an unmeasured push:
+    each cone becomes |f_xy| <= (mu / safety) f_z - reserve / 2.  A push reaches the contacts at
+    once but shows in the motion (hence in the estimate below) only tens of ms later."""
     min_normal_force: float = 5.0
     """Smallest planned normal force per paddle [N], whatever the load (keeps the contact)."""
     max_normal_force: float = 150.0
@@ -335,6 +339,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
         """The contact program in xi (6), built once; each tick only its coefficients change."""
         c = self._config
         self._mu_eff = c.mu / c.friction_safety_factor
+        self._reserve = 0.5 * c.disturbance_reserve
         d_x, d_y = c.cop_half_sizes
         gamma = c.torsional_coefficient
         # Rows S (in the contact-frame wrench w = [m; f]) with S w >= 0, or >= f_min / <= f_max.
@@ -357,7 +362,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
             for k in range(n):
                 th = 2 * math.pi * k / n
                 rows.append([0, 0, 0, -math.cos(th), -math.sin(th), mu_in])
-                offsets.append(0.0)
+                offsets.append(self._reserve * math.cos(math.pi / n))
         self._S = np.array(rows)
         self._S_offset = np.array(offsets * 2)
         n_rows = 2 * len(rows)
@@ -545,7 +550,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
         self._linear.UpdateCoefficients(A_lin, lb, np.full(lb.shape, np.inf))
         for cone, A_k, w0 in zip(self._cones, A_rows, w0_rows):
             A_c = np.vstack((self._mu_eff * A_k[5], A_k[3], A_k[4]))
-            b_c = np.array([self._mu_eff * w0[5], w0[3], w0[4]])
+            b_c = np.array([self._mu_eff * w0[5] - self._reserve, w0[3], w0[4]])
             cone.UpdateCoefficients(A_c, b_c)
         if c.cost == "internal_wrench":
             Q, b = self._Q_internal, self._zeros6
