@@ -7,6 +7,7 @@ import json
 # figures; a benchmark's figures are the union of its functions' dicts.
 BENCHES = {
     "estimator": ["handover_drake.benchmarks:bench_estimator"],
+    "controllers": ["handover_drake.contact_phase:bench_controllers_contact"],
 }
 
 
