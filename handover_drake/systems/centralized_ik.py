@@ -1,0 +1,284 @@
+"""CentralizedIK: one differential-IK problem for both arms (paper Appendix A, after eq. 16)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RotationMatrix
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Frame, JacobianWrtVariable
+from pydrake.systems.framework import LeafSystem
+
+__all__ = ["CentralizedIK", "rotation_error"]
+
+
+def rotation_error(R_desired: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """Rotation vector (axis * angle, world frame) of R_desired @ R.T: the angular displacement
+    that takes R to R_desired; exact for any angle below pi."""
+    R_err = R_desired @ R.T
+    c = 0.5 * (R_err[0, 0] + R_err[1, 1] + R_err[2, 2] - 1.0)
+    c = min(1.0, max(-1.0, c))
+    angle = math.acos(c)
+    w = np.array([R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0], R_err[1, 0] - R_err[0, 1]])
+    s = math.sin(angle)
+    if s < 1e-9:
+        # Small angle: w = 2 sin(angle) * axis ~ 2 * rotation vector.  (Near pi the axis is
+        # ill-defined; the paddles never need a half turn, so the half-sized vector suffices.)
+        return 0.5 * w
+    return (0.5 * angle / s) * w
+
+
+class CentralizedIK(LeafSystem):
+    """Desired end-effector motion of both arms -> q_d, qd_d, qdd_d of all n joints at once.
+
+    Every ``period`` seconds it solves ONE acceleration-level differential-IK problem over the
+    stacked task Jacobian J = [J_1; J_2] (12 x n, both paddle ``paddle_contact`` frames,
+    spatial velocity in the world frame, rows [w_1, v_1, w_2, v_2]):
+
+        minimize_x  || W (J x + Jdot v_d - a_task) ||^2 + lambda^2 || x - x_posture ||^2
+        subject to  lo <= x <= hi                                  (joint limits, see below)
+
+        a_task   = A_d + K_d (V_d - J v_d) + K_p e(X_d, X(q_d))       (per arm, 6-D)
+        x_posture = k_null (q_posture - q_d) - d_null v_d
+
+    then integrates (semi-implicit Euler) v_d += x dt, q_d += v_d dt and holds qdd_d = x.  So
+    q_d, v_d live in this system's discrete state and are exactly consistent (v_d is the
+    derivative of q_d, x of v_d), which is what the joint impedance controller (eq. 18) needs.
+
+    - e(X_d, X) = [rotation vector of R_d R^T; p_d - p].  In the u2 branch the planner's A_d
+      already contains the translational feedback of eq. (16) on this system's own commanded
+      end-effector state, so the translational gains default to 0 there and only the
+      orientation (which the virtual object does not handle) is servoed here.
+    - Damping: the lambda^2 term is damped least squares.  Near a singularity (a singular value
+      of W J comparable to lambda) the solution stops following the task along the singular
+      direction and follows x_posture instead, so joint accelerations stay bounded; away from
+      singularities the task error it leaves (relative size lambda^2 / sigma^2) is removed by the
+      feedback terms.  In the null space of J (the two redundant joints per arm) the solution is
+      x_posture: a critically dampable posture servo towards q_posture that keeps the
+      acceleration-level IK from drifting in self-motion.
+    - Limits, as bounds on x per tick: |x| <= accel_limit; v_d + x dt within
+      +-velocity_limit * velocity_scale; and within the braking velocity
+      sqrt(2 accel_limit * distance to the position limit minus ``position_margin``), so q_d can
+      always stop before its limit.  If those cannot all hold (only when a limit is already
+      violated) the velocity bound wins.  The bounded least squares is solved by clamping:
+      solve, clamp the violating joints at their bounds, re-solve for the others, repeat
+      (at most n passes; usually 1).  This never exceeds a bound; it is not the exact QP optimum
+      when a clamp should later be released, which does not matter at 1 kHz.
+
+    Input ports:
+        ``grasp_position_desired`` (6): p_d of the left, right paddle contact point, world [m].
+        ``grasp_orientation_desired`` (8): R_d of the left, right paddle frame as quaternions
+            (w, x, y, z), world.
+        ``grasp_velocity_desired`` (12): V_d = [w_L, v_L, w_R, v_R] world [rad/s, m/s].
+        ``grasp_acceleration_desired`` (12): A_d = [alpha_L, a_L, alpha_R, a_R] [rad/s^2, m/s^2].
+        ``arm_state`` (2n): the measured [q; v]; read ONLY by the initialization event, which
+            starts q_d, v_d there (if unconnected, the defaults below are kept).
+    Output ports (all discrete state, so no direct feedthrough):
+        ``desired_state`` (2n): [q_d; v_d] [rad, rad/s].
+        ``desired_acceleration`` (n): qdd_d [rad/s^2].
+        ``end_effector_position`` (6): commanded paddle contact points p(q_d), left then right.
+        ``end_effector_velocity`` (6): their translational velocities J v_d.
+        ``end_effector_acceleration`` (6): their realized translational accelerations
+            J x + Jdot v_d (what the task got after damping and clamping).
+        The end-effector outputs are predicted to the end of the tick (first order in dt), so
+        they describe the same instant as ``desired_state``.
+
+    Parameters:
+        plant: finalized arms-only plant (nq == nv == n); its joint limits are used.
+        frames: (left, right) end-effector frames of ``plant`` (the paddle contact frames).
+        period: tick [s].
+        q_default: initial q_d (and the default posture), n values [rad].
+        damping: lambda (>= 0) [unitless, rows are scaled by ``W``].
+        position_gains: (K_p, K_d) for the translational rows [1/s^2, 1/s].
+        orientation_gains: (K_p, K_d) for the rotational rows [1/s^2, 1/s].
+        rotation_weight: W for the rotational rows (translational rows have weight 1) [m/rad].
+        null_gains: (k_null, d_null) of the posture servo [1/s^2, 1/s].
+        q_posture: posture target (default ``q_default``).
+        accel_limit: per-joint |qdd_d| bound [rad/s^2].
+        velocity_scale: fraction of the plant's velocity limits used (0, 1].
+        position_margin: distance kept from the plant's position limits [rad].
+    """
+
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        frames: tuple[Frame, Frame],
+        period: float,
+        q_default,
+        damping: float = 0.05,
+        position_gains: tuple[float, float] = (0.0, 0.0),
+        orientation_gains: tuple[float, float] = (100.0, 20.0),
+        rotation_weight: float = 0.5,
+        null_gains: tuple[float, float] = (10.0, 2.0 * math.sqrt(10.0)),
+        q_posture=None,
+        accel_limit: float = 20.0,
+        velocity_scale: float = 0.9,
+        position_margin: float = 0.05,
+    ):
+        super().__init__()
+        n = plant.num_velocities()
+        if plant.num_positions() != n:
+            raise ValueError("CentralizedIK: plant must have nq == nv")
+        if not period > 0:
+            raise ValueError(f"CentralizedIK: period must be > 0, got {period!r}")
+        self._n = n
+        self._dt = float(period)
+        self._plant = plant
+        self._frames = tuple(frames)
+        self._world = plant.world_frame()
+        self._ctx = plant.CreateDefaultContext()
+        q_default = np.asarray(q_default, dtype=float).reshape(n)
+        self._q_posture = q_default.copy() if q_posture is None else np.asarray(q_posture, float).reshape(n)
+        self._lambda2 = float(damping) ** 2
+        self._kp_pos, self._kd_pos = map(float, position_gains)
+        self._kp_rot, self._kd_rot = map(float, orientation_gains)
+        w = np.ones(12)
+        w[0:3] = w[6:9] = rotation_weight
+        self._w2 = w**2
+        self._k_null, self._d_null = map(float, null_gains)
+        self._a_max = float(accel_limit)
+        self._v_max = np.abs(plant.GetVelocityUpperLimits()) * float(velocity_scale)
+        self._q_lo = plant.GetPositionLowerLimits() + position_margin
+        self._q_hi = plant.GetPositionUpperLimits() - position_margin
+        self._eye_l2 = self._lambda2 * np.eye(n)
+        self._J = np.zeros((12, n))
+        self._jdotv = np.zeros(12)
+        self._R = [np.eye(3), np.eye(3)]
+        self._p = [np.zeros(3), np.zeros(3)]
+
+        self._pos_d = self.DeclareVectorInputPort("grasp_position_desired", 6)
+        self._quat_d = self.DeclareVectorInputPort("grasp_orientation_desired", 8)
+        self._vel_d = self.DeclareVectorInputPort("grasp_velocity_desired", 12)
+        self._acc_d = self.DeclareVectorInputPort("grasp_acceleration_desired", 12)
+        self._arm_state = self.DeclareVectorInputPort("arm_state", 2 * n)
+
+        self._x_idx = self.DeclareDiscreteState(np.concatenate([q_default, np.zeros(n)]))
+        self._a_idx = self.DeclareDiscreteState(n)
+        ee = self._ee_state(q_default, np.zeros(n), np.zeros(n))
+        self._eep_idx = self.DeclareDiscreteState(ee[0])
+        self._eev_idx = self.DeclareDiscreteState(ee[1])
+        self._eea_idx = self.DeclareDiscreteState(ee[2])
+        self.DeclareStateOutputPort("desired_state", self._x_idx)
+        self.DeclareStateOutputPort("desired_acceleration", self._a_idx)
+        self.DeclareStateOutputPort("end_effector_position", self._eep_idx)
+        self.DeclareStateOutputPort("end_effector_velocity", self._eev_idx)
+        self.DeclareStateOutputPort("end_effector_acceleration", self._eea_idx)
+        self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._tick)
+
+    # -- kinematics -----------------------------------------------------------------------------
+
+    def _kinematics(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Fill self._J, self._jdotv, self._R, self._p at (q, v)."""
+        plant, ctx, world = self._plant, self._ctx, self._world
+        plant.SetPositions(ctx, q)
+        plant.SetVelocities(ctx, v)
+        for i, frame in enumerate(self._frames):
+            X = frame.CalcPoseInWorld(ctx)
+            self._R[i] = X.rotation().matrix()
+            self._p[i] = X.translation()
+            self._J[6 * i : 6 * i + 6] = plant.CalcJacobianSpatialVelocity(
+                ctx, JacobianWrtVariable.kV, frame, np.zeros(3), world, world
+            )
+            self._jdotv[6 * i : 6 * i + 6] = plant.CalcBiasSpatialAcceleration(
+                ctx, JacobianWrtVariable.kV, frame, np.zeros(3), world, world
+            ).get_coeffs()
+
+    def _ee_state(self, q, v, a):
+        self._kinematics(q, v)
+        V = self._J @ v
+        A = self._J @ a + self._jdotv
+        return (
+            np.concatenate(self._p),
+            np.concatenate([V[3:6], V[9:12]]),
+            np.concatenate([A[3:6], A[9:12]]),
+        )
+
+    # -- events ---------------------------------------------------------------------------------
+
+    def _initialize(self, context, discrete_state):
+        if not self._arm_state.HasValue(context):
+            return
+        x = self._arm_state.Eval(context)
+        n = self._n
+        discrete_state.get_mutable_vector(self._x_idx).SetFromVector(x)
+        discrete_state.get_mutable_vector(self._a_idx).SetZero()
+        p, v, a = self._ee_state(x[:n], x[n:], np.zeros(n))
+        discrete_state.get_mutable_vector(self._eep_idx).SetFromVector(p)
+        discrete_state.get_mutable_vector(self._eev_idx).SetFromVector(v)
+        discrete_state.get_mutable_vector(self._eea_idx).SetFromVector(a)
+
+    def solve(self, q, v, p_d, quat_d, V_d, A_d) -> np.ndarray:
+        """The joint acceleration x of one tick at (q_d, v_d) = (q, v); also leaves the
+        kinematics at (q, v) in self._J, self._jdotv, self._p."""
+        n, dt = self._n, self._dt
+        self._kinematics(q, v)
+        J = self._J
+        V = J @ v
+        a_task = np.array(A_d, dtype=float)  # a copy: A_d is the input port's buffer
+        for i in range(2):
+            r, t = 6 * i, 6 * i + 3
+            qw = quat_d[4 * i : 4 * i + 4]
+            R_d = RotationMatrix(Quaternion(qw / np.linalg.norm(qw))).matrix()
+            a_task[r:t] += self._kd_rot * (V_d[r:t] - V[r:t]) + self._kp_rot * rotation_error(R_d, self._R[i])
+            if self._kp_pos or self._kd_pos:
+                a_task[t : t + 3] += self._kd_pos * (V_d[t : t + 3] - V[t : t + 3]) + self._kp_pos * (
+                    p_d[3 * i : 3 * i + 3] - self._p[i]
+                )
+        b = a_task - self._jdotv
+        x_post = self._k_null * (self._q_posture - q) - self._d_null * v
+
+        # Bounds on x for this tick.
+        a_max, v_max = self._a_max, self._v_max
+        v_hi = np.minimum(v_max, np.sqrt(2.0 * a_max * np.maximum(self._q_hi - q, 0.0)))
+        v_lo = np.maximum(-v_max, -np.sqrt(2.0 * a_max * np.maximum(q - self._q_lo, 0.0)))
+        hi = np.minimum(a_max, (v_hi - v) / dt)
+        lo = np.maximum(-a_max, (v_lo - v) / dt)
+        bad = lo > hi
+        if np.any(bad):  # only when a limit is already violated: the velocity bound wins
+            lo[bad] = hi[bad] = np.clip(0.0, (v_lo[bad] - v[bad]) / dt, (v_hi[bad] - v[bad]) / dt)
+
+        JtW = J.T * self._w2
+        H = JtW @ J + self._eye_l2
+        g = JtW @ b + self._lambda2 * x_post
+        x = np.linalg.solve(H, g)
+        free = np.ones(n, dtype=bool)
+        for _ in range(n):
+            over = free & ((x > hi) | (x < lo))
+            if not over.any():
+                break
+            x[over] = np.clip(x[over], lo[over], hi[over])
+            free &= ~over
+            if not free.any():
+                break
+            fixed = ~free
+            x[free] = np.linalg.solve(H[np.ix_(free, free)], g[free] - H[np.ix_(free, fixed)] @ x[fixed])
+        return x
+
+    def _tick(self, context, discrete_state):
+        n, dt = self._n, self._dt
+        xs = context.get_discrete_state(self._x_idx).get_value()
+        q, v = xs[:n], xs[n:]
+        a = self.solve(
+            q,
+            v,
+            self._pos_d.Eval(context),
+            self._quat_d.Eval(context),
+            self._vel_d.Eval(context),
+            self._acc_d.Eval(context),
+        )
+        v_new = v + dt * a
+        q_new = q + dt * v_new
+        discrete_state.get_mutable_vector(self._x_idx).SetFromVector(np.concatenate([q_new, v_new]))
+        discrete_state.get_mutable_vector(self._a_idx).SetFromVector(a)
+        # Commanded end-effector state at the end of the tick, to first order in dt (saves a
+        # second kinematics pass): V+ = J v+ + dt Jdot v, p+ = p + dt v+.
+        J = self._J
+        V_new = J @ v_new + dt * self._jdotv
+        A = J @ a + self._jdotv
+        v_lin = np.concatenate([V_new[3:6], V_new[9:12]])
+        discrete_state.get_mutable_vector(self._eep_idx).SetFromVector(np.concatenate(self._p) + dt * v_lin)
+        discrete_state.get_mutable_vector(self._eev_idx).SetFromVector(v_lin)
+        discrete_state.get_mutable_vector(self._eea_idx).SetFromVector(np.concatenate([A[3:6], A[9:12]]))

@@ -1,0 +1,469 @@
+"""VirtualObjectPlanner: the virtual-object motion generator of the paper's Appendix A, eqs. (14)-(16).
+
+Pure-numpy pieces (the alpha-beta-gamma filter, the coordination parameter, quaternion helpers)
+sit next to the LeafSystem so they can be tested and reused without a Diagram.
+"""
+
+# No ``from __future__ import annotations``: PlannerParameters is a dataclass that
+# yaml_load_typed may read, which needs real (not string) annotations.
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import LeafSystem
+
+__all__ = [
+    "AlphaBetaGammaFilter",
+    "coordination",
+    "PlannerParameters",
+    "VirtualObjectPlanner",
+    "quat_multiply",
+    "quat_to_matrix",
+]
+
+
+# ---------------------------------------------------------------------------------------------
+# Quaternions (w, x, y, z), unit, Hamilton convention (the same as Drake's Quaternion).
+
+
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product a * b."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ]
+    )
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix of the unit quaternion q (w, x, y, z)."""
+    w, x, y, z = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def _cross(a, b) -> np.ndarray:
+    """3-D cross product (np.cross costs ~10 µs a call; this ~1 µs)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def _quat_conj(q):
+    return np.array([q[0], -q[1], -q[2], -q[3]])
+
+
+def _quat_log(q) -> np.ndarray:
+    """Rotation vector (axis * angle, angle in [0, pi]) of the unit quaternion q."""
+    if q[0] < 0.0:
+        q = -q
+    s = math.sqrt(q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    if s < 1e-12:
+        return 2.0 * np.asarray(q[1:4], dtype=float)
+    return (2.0 * math.atan2(s, q[0]) / s) * np.asarray(q[1:4], dtype=float)
+
+
+def _quat_exp(phi) -> np.ndarray:
+    """Unit quaternion of the rotation vector phi."""
+    angle = math.sqrt(phi @ phi)
+    if angle < 1e-12:
+        return np.array([1.0, 0.5 * phi[0], 0.5 * phi[1], 0.5 * phi[2]])
+    s = math.sin(0.5 * angle) / angle
+    return np.array([math.cos(0.5 * angle), s * phi[0], s * phi[1], s * phi[2]])
+
+
+# ---------------------------------------------------------------------------------------------
+# Motion-capture filter
+
+
+class AlphaBetaGammaFilter:
+    """Constant-acceleration alpha-beta-gamma filter for a sampled, noisy 3-D position.
+
+    Per sample (period T): predict p, v, a with the constant-acceleration model, then correct by
+    the innovation r = y - p_predicted with gains K = (alpha, beta / T, 2 gamma / T^2).  The gains
+    are chosen (at construction, by matching characteristic polynomials) so that the estimation
+    error e_{k+1} = (I - K H) F e_k has a triple pole at theta = exp(-bandwidth * T): the discrete
+    counterpart of a continuous observer with poles (s + bandwidth)^3.  This is the "fading
+    memory" polynomial filter; it follows a constant-acceleration motion with zero steady-state
+    error and its velocity / acceleration estimates are low-passed at about ``bandwidth``.
+
+    A NaN sample (a lost marker) is skipped: the filter only predicts.  The first valid sample
+    initializes p (v = a = 0).
+    """
+
+    def __init__(self, period: float, bandwidth: float):
+        if not (period > 0 and bandwidth > 0):
+            raise ValueError("AlphaBetaGammaFilter: period and bandwidth must be > 0")
+        T = float(period)
+        self.period = T
+        self.bandwidth = float(bandwidth)
+        self.F = np.array([[1.0, T, 0.5 * T * T], [0.0, 1.0, T], [0.0, 0.0, 1.0]])
+        theta = math.exp(-bandwidth * T)
+        self.theta = theta
+        target = np.poly([theta, theta, theta])
+        # The characteristic polynomial of (I - K H) F is affine in K: solve for K.
+        H = np.array([[1.0, 0.0, 0.0]])
+
+        def charpoly(K):
+            return np.poly((np.eye(3) - np.outer(K, H)) @ self.F)
+
+        c0 = charpoly(np.zeros(3))
+        A = np.column_stack([charpoly(e) - c0 for e in np.eye(3)])
+        self.K = np.linalg.solve(A[1:], (target - c0)[1:])
+        self.closed_loop = (np.eye(3) - np.outer(self.K, H)) @ self.F
+
+    def step(self, state: np.ndarray, y: np.ndarray) -> None:
+        """Advance ``state`` (3 x 3 array, rows p, v, a; columns x, y, z) in place by one sample
+        ``y`` (3,); NaN entries of ``y`` mean no measurement."""
+        state[:] = self.F @ state
+        if not np.any(np.isnan(y)):
+            state += np.outer(self.K, y - state[0])
+
+
+# ---------------------------------------------------------------------------------------------
+# Coordination parameter
+
+
+def coordination(x_rel: np.ndarray, v: np.ndarray, a: np.ndarray, radius: float, sharpness: float):
+    """gamma and its time derivatives for the object at x_rel (relative to the intercept point)
+    moving with velocity v and acceleration a:
+
+        gamma = exp(-c s^2),   s = max(0, ||x_rel|| - r)
+
+    gamma = 1 within ``radius`` r of the intercept point and falls off like a Gaussian of
+    ``sharpness`` c [1/m^2] outside.  It is C^1 in x_rel (its gradient is 0 at the sphere
+    ||x_rel|| = r from both sides); gamma_ddot jumps there by -2 c (u . v)^2, which the paper's
+    "class C^1" allows.  Returns (gamma, gamma_dot, gamma_ddot).
+    """
+    d = math.sqrt(x_rel @ x_rel)
+    s = d - radius
+    if s <= 0.0 or d == 0.0:
+        return 1.0, 0.0, 0.0
+    gamma = math.exp(-sharpness * s * s)
+    u = x_rel / d
+    sdot = u @ v
+    f = -2.0 * sharpness * s * gamma  # d gamma / d s
+    gamma_dot = f * sdot
+    fdot = -2.0 * sharpness * (sdot * gamma + s * gamma_dot)
+    udot = (v - u * sdot) / d
+    sddot = udot @ v + u @ a
+    gamma_ddot = fdot * sdot + f * sddot
+    return gamma, gamma_dot, gamma_ddot
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass
+class PlannerParameters:
+    """Numbers of the virtual-object planner (see :class:`VirtualObjectPlanner`)."""
+
+    period: float = 0.001
+    """Planner tick [s] (the authors' code: 2 ms; here the IK's 1 ms by default, so that the
+    one-tick publication delay it compensates is exactly one IK tick)."""
+    measurement_period: float = 1.0 / 240.0
+    """Motion-capture sample period [s]: the filter's tick (paper: 240 Hz)."""
+    filter_bandwidth: float = 12.0
+    """Alpha-beta-gamma filter bandwidth [rad/s] (triple error pole at exp(-bandwidth T))."""
+    object_gain: float = 5.0
+    """g of the virtual object's critically damped gains: A1 = -g^2 I, A2 = -2 g I [1/s]."""
+    end_effector_gain: float = 10.0
+    """g_R of the end-effector tracking gains (eqs. 15-16): A1R = -g_R^2 I, A2R = -2 g_R I [1/s]."""
+    intercept_point: list[float] = field(default_factory=lambda: [0.55, 0.0, 0.45])
+    """x_I, the origin of eq. (14): where the arms wait and meet the object, world [m]."""
+    intercept_orientation: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.0, 0.0])
+    """Box orientation (w, x, y, z) the virtual object has while gamma = 0."""
+    coordination_radius: float = 0.25
+    """gamma = 1 within this distance of x_I [m]."""
+    coordination_sharpness: float = 20.0
+    """c in gamma = exp(-c (d - r)^2) outside the radius [1/m^2]."""
+    standoff: float = 0.0
+    """Distance kept between each paddle and its face when gamma = 1, along the face normal [m];
+    0 grasps; a few mm stops just short of contact (free-space demonstrations)."""
+    pregrasp_opening: float = -1.0
+    """Extra opening of each paddle along the face normal at gamma = 0, closing linearly in gamma
+    [m].  Negative: taken at the first tick from the end-effectors' actual gap, so the paddles
+    start where they are."""
+
+
+class VirtualObjectPlanner(LeafSystem):
+    """Virtual object of eqs. (14)-(16): both paddles reach the moving box's grasp points together.
+
+    State of the virtual object: x_v, xdot_v (its reference point = the box centre), integrated
+    with semi-implicit Euler every ``period``.  Relative to the intercept point x_I (the origin of
+    eq. 14), with A1 = -g^2 I, A2 = -2 g I (critically damped, as in the authors' code):
+
+        3 xddot_v = gamma xddot_e + 2 gammadot xdot_e + gammaddot x_e
+                    + A2 (xdot_v - gammadot x_e - gamma xdot_e) + A1 (x_v - gamma x_e) + U_1 + U_2  (14)
+        U_i = a_i + A2R (xdot_v^i - xdot_i) + A1R (x_v^i - x_i)                                   (15)
+        xddot_i^d = xddot_v^i - A2R (xdot_v^i - xdot_i) - A1R (x_v^i - x_i)                        (16)
+
+    - x_e, xdot_e, xddot_e: the box centre as estimated by an :class:`AlphaBetaGammaFilter` from
+      the measured pose, run every ``measurement_period``, extrapolated to the planner's tick.
+    - x_v^i: the i-th grasp point on the virtual object (the box's grasp_left / grasp_right face
+      centres, moved out along the face normal by ``standoff + pregrasp_opening (1 - gamma)``, so
+      the paddles approach open and close as the object arrives).
+    - x_i, xdot_i, a_i: the arms' end-effector (paddle contact point) states, from the input
+      ports.  In the u2 branch these are the CentralizedIK's *commanded* end-effector states
+      (forward kinematics of q_d), and a_i is the acceleration the IK actually realized (one
+      tick old, which breaks the algebraic loop).  Eq. (15) as printed uses the desired
+      acceleration, which would make U_i = xddot_v^i identically; with the realized
+      acceleration U_i is what couples the object to arms that cannot follow (limits, damping),
+      and reduces to xddot_v^i when they can.  U_i is taken at the object's reference point
+      (the grasp point's rigid-offset acceleration is removed), so with perfectly following
+      arms eq. (14) is exactly the critically damped tracking of gamma x_e.
+    - gamma: :func:`coordination` (C^1, 1 within ``coordination_radius`` of x_I).
+    - Orientation (the paper's virtual object is positions only): the virtual box orientation is
+      the geodesic blend R_v = exp(gamma phi) R_I between the intercept orientation R_I and the
+      measured box orientation R_e = exp(phi) R_I, so w_v = gammadot phi and
+      alpha_v = gammaddot phi (exact while the box does not rotate; the box's own angular
+      velocity is not estimated, the IK's orientation servo follows it with a lag).  Each
+      paddle's desired orientation is its grasp frame's, R_v R_BG_i: paddle z along the face
+      normal into the box, and the rotation about z fixed to the grasp frame's (free by the
+      grasp convention; the default posture matches it).
+    - Before the first valid measurement the object is taken to be at x_I with gamma = 0 (the
+      arms wait at the intercept point).  A NaN measurement is a lost sample (prediction only).
+    - The virtual object starts (first tick) at the midpoint of the end-effectors, at their mean
+      velocity.
+
+    Input ports:
+        ``box_pose_measured`` (7): box centre position (x, y, z) [m] then orientation quaternion
+            (w, x, y, z), world; NaN = lost sample.
+        ``end_effector_position`` (6), ``end_effector_velocity`` (6),
+        ``end_effector_acceleration`` (6): x_i, xdot_i, a_i of the left then right paddle
+            contact point, world [m, m/s, m/s^2].
+    Output ports (discrete state, updated every ``period``; no direct feedthrough):
+        ``grasp_position_desired`` (6): x_v^i, left then right [m].
+        ``grasp_orientation_desired`` (8): the paddles' desired orientations (w, x, y, z) x 2.
+        ``grasp_velocity_desired`` (12): [w_L, xdot_v^L, w_R, xdot_v^R] [rad/s, m/s].
+        ``grasp_acceleration_desired`` (12): [alpha_L, xddot_L^d, alpha_R, xddot_R^d] with the
+            translational parts from eq. (16) [rad/s^2, m/s^2].
+        ``virtual_object_state`` (6): [x_v, xdot_v] world [m, m/s].
+        ``coordination`` (3): [gamma, gammadot, gammaddot].
+        ``box_state_estimated`` (9): filtered [x_e, xdot_e, xddot_e] world (NaN before the first
+            valid sample) [m, m/s, m/s^2].
+
+    Parameters:
+        parameters: :class:`PlannerParameters`.
+        grasp_offsets: (X_BG_left, X_BG_right), the grasp frames' poses in the box frame.
+    """
+
+    def __init__(self, parameters: PlannerParameters, grasp_offsets: tuple[RigidTransform, RigidTransform]):
+        super().__init__()
+        p = parameters
+        self._params = p
+        self._h = float(p.period)
+        self._filter = AlphaBetaGammaFilter(p.measurement_period, p.filter_bandwidth)
+        self._a1, self._a2 = -p.object_gain**2, -2.0 * p.object_gain
+        self._a1r, self._a2r = -p.end_effector_gain**2, -2.0 * p.end_effector_gain
+        self._x_i = np.asarray(p.intercept_point, dtype=float)
+        q_i = np.asarray(p.intercept_orientation, dtype=float)
+        self._q_i = q_i / np.linalg.norm(q_i)
+        # Grasp points and normals in the box frame; grasp frame rotations as quaternions.
+        self._p_bg = [np.asarray(X.translation(), dtype=float) for X in grasp_offsets]
+        self._z_bg = [X.rotation().matrix()[:, 2].copy() for X in grasp_offsets]
+        self._q_bg = [X.rotation().ToQuaternion().wxyz() for X in grasp_offsets]
+
+        self._pose_in = self.DeclareVectorInputPort("box_pose_measured", 7)
+        self._ee_p = self.DeclareVectorInputPort("end_effector_position", 6)
+        self._ee_v = self.DeclareVectorInputPort("end_effector_velocity", 6)
+        self._ee_a = self.DeclareVectorInputPort("end_effector_acceleration", 6)
+
+        # Filter state: [p, v, a] (9), time of its last update, initialized flag, last quaternion.
+        self._filt_idx = self.DeclareDiscreteState(np.full(9, np.nan))
+        self._filt_meta_idx = self.DeclareDiscreteState(np.array([0.0, 0.0]))  # [t_update, init]
+        self._quat_idx = self.DeclareDiscreteState(self._q_i.copy())
+        # Virtual object: [x_v, xdot_v, initialized, opening].
+        self._vo_idx = self.DeclareDiscreteState(np.concatenate([self._x_i, np.zeros(3)]))
+        self._vo_meta_idx = self.DeclareDiscreteState(np.array([0.0, max(p.pregrasp_opening, 0.0)]))
+        # Outputs.
+        self._out_p = self.DeclareDiscreteState(6)
+        # Before the first tick: the paddle orientations of the virtual box at R_I.
+        self._out_q = self.DeclareDiscreteState(
+            np.concatenate([quat_multiply(self._q_i, q_bg) for q_bg in self._q_bg])
+        )
+        self._out_v = self.DeclareDiscreteState(12)
+        self._out_a = self.DeclareDiscreteState(12)
+        self._out_gamma = self.DeclareDiscreteState(3)
+        self.DeclareStateOutputPort("grasp_position_desired", self._out_p)
+        self.DeclareStateOutputPort("grasp_orientation_desired", self._out_q)
+        self.DeclareStateOutputPort("grasp_velocity_desired", self._out_v)
+        self.DeclareStateOutputPort("grasp_acceleration_desired", self._out_a)
+        self.DeclareStateOutputPort("virtual_object_state", self._vo_idx)
+        self.DeclareStateOutputPort("coordination", self._out_gamma)
+        self.DeclareStateOutputPort("box_state_estimated", self._filt_idx)
+        self.DeclareInitializationDiscreteUpdateEvent(self._initialize_outputs)
+        self.DeclarePeriodicDiscreteUpdateEvent(p.measurement_period, 0.0, self._measure)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._tick)
+
+    @property
+    def parameters(self) -> PlannerParameters:
+        return self._params
+
+    @property
+    def filter(self) -> AlphaBetaGammaFilter:
+        return self._filter
+
+    # -- motion capture --------------------------------------------------------------------------
+
+    def _measure(self, context, discrete_state):
+        y = self._pose_in.Eval(context)
+        meta = discrete_state.get_mutable_value(self._filt_meta_idx)
+        filt = discrete_state.get_mutable_value(self._filt_idx)
+        valid = not np.any(np.isnan(y))
+        if meta[1] == 0.0:
+            if not valid:
+                return
+            filt[:] = np.concatenate([y[:3], np.zeros(6)])
+            meta[1] = 1.0
+        else:
+            state = filt.reshape(3, 3)
+            self._filter.step(state, y[:3] if valid else np.full(3, np.nan))
+        meta[0] = context.get_time()
+        if valid:
+            q = y[3:7]
+            norm = np.linalg.norm(q)
+            if norm > 0.0:
+                discrete_state.get_mutable_value(self._quat_idx)[:] = q / norm
+
+    # -- planner ----------------------------------------------------------------------------------
+
+    def _object_estimate(self, context):
+        """(x_e relative to x_I, xdot_e, xddot_e, q_e) at the current time."""
+        meta = context.get_discrete_state(self._filt_meta_idx).get_value()
+        if meta[1] == 0.0:
+            z = np.zeros(3)
+            return z, z, z, self._q_i, False
+        f = context.get_discrete_state(self._filt_idx).get_value()
+        p, v, a = f[0:3], f[3:6], f[6:9]
+        dt = context.get_time() - meta[0]  # extrapolate from the last filter update
+        x_e = p + dt * v + 0.5 * dt * dt * a - self._x_i
+        v_e = v + dt * a
+        q_e = context.get_discrete_state(self._quat_idx).get_value()
+        return x_e, v_e, a.copy(), q_e, True
+
+    def _grasp_kinematics(self, q_v, w_v, alpha_v, gamma, gamma_dot, gamma_ddot, opening):
+        """Per grasp point: offset r_i (world), its velocity and acceleration relative to the
+        reference point, and the desired paddle quaternion."""
+        R = quat_to_matrix(q_v)
+        c = self._params.standoff + opening * (1.0 - gamma)
+        c_dot = -opening * gamma_dot
+        c_ddot = -opening * gamma_ddot
+        out = []
+        for p_bg, z_bg, q_bg in zip(self._p_bg, self._z_bg, self._q_bg):
+            r = R @ (p_bg - c * z_bg)
+            n = R @ z_bg
+            rdot_body = -c_dot * n
+            v_rel = _cross(w_v, r) + rdot_body
+            a_rel = (
+                _cross(alpha_v, r)
+                + _cross(w_v, _cross(w_v, r))
+                + 2.0 * _cross(w_v, rdot_body)
+                - c_ddot * n
+            )
+            out.append((r, v_rel, a_rel, quat_multiply(q_v, q_bg)))
+        return out
+
+    def _initialize_outputs(self, context, discrete_state):
+        # Outputs must be meaningful before the first tick: hold the current end-effector
+        # poses (if connected) so the IK starts at rest.
+        if self._ee_p.HasValue(context):
+            discrete_state.get_mutable_value(self._out_p)[:] = self._ee_p.Eval(context)
+
+    def _tick(self, context, discrete_state):
+        h = self._h
+        a1, a2, a1r, a2r = self._a1, self._a2, self._a1r, self._a2r
+        ee_p = self._ee_p.Eval(context)
+        ee_v = self._ee_v.Eval(context)
+        ee_a = self._ee_a.Eval(context)
+        vo = discrete_state.get_mutable_value(self._vo_idx)
+        vo_meta = discrete_state.get_mutable_value(self._vo_meta_idx)
+        if vo_meta[0] == 0.0:
+            # Start at the midpoint of the end-effectors (authors' code), at their mean velocity.
+            vo[0:3] = 0.5 * (ee_p[0:3] + ee_p[3:6])
+            vo[3:6] = 0.5 * (ee_v[0:3] + ee_v[3:6])
+            if self._params.pregrasp_opening < 0.0:
+                half_gap = 0.5 * np.linalg.norm(ee_p[0:3] - ee_p[3:6])
+                rest = 0.5 * np.linalg.norm(self._p_bg[0] - self._p_bg[1]) + self._params.standoff
+                vo_meta[1] = max(0.0, half_gap - rest)
+            vo_meta[0] = 1.0
+        opening = vo_meta[1]
+
+        x_e, v_e, a_e, q_e, seen = self._object_estimate(context)
+        p = self._params
+        if seen:
+            gamma, gd, gdd = coordination(x_e, v_e, a_e, p.coordination_radius, p.coordination_sharpness)
+        else:  # no measurement yet: wait at the intercept point
+            gamma, gd, gdd = 0.0, 0.0, 0.0
+        # Orientation: geodesic blend from the intercept orientation towards the measured one.
+        phi = _quat_log(quat_multiply(q_e, _quat_conj(self._q_i)))
+
+        def orientation(g, g_dot, g_ddot):
+            return quat_multiply(_quat_exp(g * phi), self._q_i), g_dot * phi, g_ddot * phi
+
+        x_v = vo[0:3] - self._x_i
+        v_v = vo[3:6].copy()
+        q_v, w_v, al_v = orientation(gamma, gd, gdd)
+        grasps = self._grasp_kinematics(q_v, w_v, al_v, gamma, gd, gdd, opening)
+
+        # Eq. (15) at the reference point, eq. (14).
+        u_sum = np.zeros(3)
+        for i, (r, v_rel, a_rel, _) in enumerate(grasps):
+            s = slice(3 * i, 3 * i + 3)
+            x_vi = x_v + self._x_i + r
+            v_vi = v_v + v_rel
+            u_sum += (ee_a[s] - a_rel) + a2r * (v_vi - ee_v[s]) + a1r * (x_vi - ee_p[s])
+        acc_v = (
+            gamma * a_e
+            + 2.0 * gd * v_e
+            + gdd * x_e
+            + a2 * (v_v - gd * x_e - gamma * v_e)
+            + a1 * (x_v - gamma * x_e)
+            + u_sum
+        ) / 3.0
+
+        # Integrate the virtual object to the next tick (semi-implicit Euler).
+        v_v = v_v + h * acc_v
+        x_v = x_v + h * v_v
+        vo[0:3] = x_v + self._x_i
+        vo[3:6] = v_v
+
+        # Publish the references for the NEXT tick: a system reading these outputs at a tick
+        # sees them one tick late (simultaneous discrete updates read the previous state), so
+        # the grasp points, orientations and eq. (16) are evaluated at t + h, with the object
+        # estimate and the end-effector states predicted to t + h (constant acceleration).
+        x_e1 = x_e + h * v_e + 0.5 * h * h * a_e
+        v_e1 = v_e + h * a_e
+        if seen:
+            g1, gd1, gdd1 = coordination(x_e1, v_e1, a_e, p.coordination_radius, p.coordination_sharpness)
+        else:
+            g1, gd1, gdd1 = 0.0, 0.0, 0.0
+        q_v1, w_v1, al_v1 = orientation(g1, gd1, gdd1)
+        grasps1 = self._grasp_kinematics(q_v1, w_v1, al_v1, g1, gd1, gdd1, opening)
+        ee_p1 = ee_p + h * ee_v + 0.5 * h * h * ee_a
+        ee_v1 = ee_v + h * ee_a
+        out_p = discrete_state.get_mutable_value(self._out_p)
+        out_q = discrete_state.get_mutable_value(self._out_q)
+        out_v = discrete_state.get_mutable_value(self._out_v)
+        out_a = discrete_state.get_mutable_value(self._out_a)
+        for i, (r, v_rel, a_rel, q_paddle) in enumerate(grasps1):
+            s = slice(3 * i, 3 * i + 3)
+            x_vi = x_v + self._x_i + r
+            v_vi = v_v + v_rel
+            acc_d = acc_v + a_rel - a2r * (v_vi - ee_v1[s]) - a1r * (x_vi - ee_p1[s])
+            out_p[s] = x_vi
+            out_q[4 * i : 4 * i + 4] = q_paddle
+            out_v[6 * i : 6 * i + 3] = w_v1
+            out_v[6 * i + 3 : 6 * i + 6] = v_vi
+            out_a[6 * i : 6 * i + 3] = al_v1
+            out_a[6 * i + 3 : 6 * i + 6] = acc_d
+        discrete_state.get_mutable_value(self._out_gamma)[:] = (gamma, gd, gdd)
