@@ -7,7 +7,10 @@ import json
 # figures; a benchmark's figures are the union of its functions' dicts.
 BENCHES = {
     "estimator": ["handover_drake.benchmarks:bench_estimator"],
-    "controllers": ["handover_drake.contact_phase:bench_controllers_contact"],
+    "controllers": [
+        "handover_drake.free_space:bench_controllers_free_space",
+        "handover_drake.contact_phase:bench_controllers_contact",
+    ],
 }
 
 
