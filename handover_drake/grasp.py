@@ -27,6 +27,7 @@ import numpy as np
 
 __all__ = [
     "skew",
+    "cross",
     "grasp_matrix",
     "internal_wrench_basis",
     "constraint_jacobian",
@@ -43,6 +44,13 @@ def skew(v) -> np.ndarray:
     """[v]x, the 3 x 3 matrix with ``skew(v) @ w == np.cross(v, w)``."""
     x, y, z = v
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def cross(a, b) -> np.ndarray:
+    """a x b for 3-vectors (np.cross costs ~40 µs a call on small arrays; this ~2 µs)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def grasp_matrix(p_contacts, p_O) -> np.ndarray:
@@ -104,7 +112,7 @@ def relative_bias(bias_1, bias_2, V_1, V_2, p_1, p_2) -> np.ndarray:
     """
     d = np.asarray(p_2) - np.asarray(p_1)
     b = np.asarray(bias_2) - np.asarray(bias_1)
-    b[3:] -= np.cross(bias_1[:3], d) + np.cross(V_1[:3], V_2[3:] - V_1[3:])
+    b[3:] -= cross(bias_1[:3], d) + cross(V_1[:3], V_2[3:] - V_1[3:])
     return b
 
 

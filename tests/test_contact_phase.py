@@ -99,15 +99,18 @@ def test_projection_identities_at_random_configurations():
     assert worst["Mc_cond"] < 1e8
 
 
-def test_controller_torque_decomposes_per_eq_25():
+@pytest.mark.parametrize("solver", ["clarabel", "osqp"])
+def test_controller_torque_decomposes_per_eq_25(solver):
     """At 100 seeded states near the grasp: tau = P u^u + (I - P) u^c with P u^u in the
     unconstrained space and (I - P) u^c in range(J_c^T) (eq. 24's J_c, by least squares), the
     planned wrenches produce the box wrench the model needs, and they satisfy every limit of
     eq. (27) with the safety factor, the friction cone being active (minimal squeeze)."""
     scene_config = _zone_scene_config()
     q_grasp = grasp_configuration(scene_config, 0.0015)
-    config = ContactControllerConfig()
+    config = ContactControllerConfig(solver=solver)
     controller = ProjectedInverseDynamicsController(config, scene_config)
+    # OSQP sees the inscribed pyramid: its facets touch the cone at cos(pi/n) of the radius.
+    pyramid = np.cos(np.pi / config.pyramid_facets) if solver == "osqp" else 1.0
     box = pose_to_vector(scene_config.box_pose.to_rigid_transform())
     rng = np.random.default_rng(11)
     mu_eff = config.mu / config.friction_safety_factor
@@ -145,19 +148,62 @@ def test_controller_torque_decomposes_per_eq_25():
             assert abs(m[0]) <= d_y * f[2] + tol and abs(m[1]) <= d_x * f[2] + tol
             usage += [
                 config.min_normal_force / f[2],
-                (np.hypot(f[0], f[1]) + reserve) / (mu_eff * f[2]),
+                _pyramid_use(f, mu_eff, reserve, config.pyramid_facets) if solver == "osqp"
+                else (np.hypot(f[0], f[1]) + reserve) / (mu_eff * f[2]),
                 abs(m[2]) / (config.torsional_coefficient * f[2]),
                 abs(m[0]) / (d_y * f[2]),
                 abs(m[1]) / (d_x * f[2]),
             ]
         ratios.append(max(usage))
-    print(f"range(J_c^T) residual {worst_range:.2e}, G lambda - F_box {worst_sum:.2e} N, "
+    print(f"{solver}: range(J_c^T) residual {worst_range:.2e}, G lambda - F_box {worst_sum:.2e} N, "
           f"most used limit: min {min(ratios):.5f}")
     assert worst_range < 1e-9
     assert worst_sum < 1e-8
     # Minimal internal wrench: on every tick some limit is active, so less squeeze would break
     # a constraint of eq. (27).
-    assert min(ratios) > 0.999
+    assert min(ratios) > 0.999 - 1e-3 * (solver == "osqp")  # OSQP stops at eps 1e-6
+
+
+def _pyramid_use(f, mu_eff, reserve, n):
+    """Largest use of the inscribed-pyramid facets (1 = on a facet)."""
+    c = np.cos(np.pi / n)
+    uses = [
+        (np.cos(th) * f[0] + np.sin(th) * f[1] + reserve * c) / (mu_eff * c * f[2])
+        for th in 2 * np.pi * np.arange(n) / n
+    ]
+    return max(uses)
+
+
+def test_contact_branch_ports():
+    """The u1 branch diagram: documented ports, and it gives the same tau as the bare
+    controller fed the arm part of the full plant state."""
+    scene_config = _zone_scene_config()
+    from pydrake.systems.framework import DiagramBuilder
+
+    from handover_drake.contact_phase import make_contact_branch
+    from handover_drake.plant import arm_state_selector, build_scene
+
+    scene = build_scene(DiagramBuilder(), scene_config)
+    branch = make_contact_branch(scene)
+    inputs = [branch.get_input_port(i).get_name() for i in range(branch.num_input_ports())]
+    outputs = [branch.get_output_port(i).get_name() for i in range(branch.num_output_ports())]
+    assert inputs == ["plant_state", "box_pose_measured", "box_pose_desired",
+                      "box_velocity_desired", "box_acceleration_desired"]
+    assert outputs == ["tau", "contact_wrenches_planned", "solver_ok"]
+    assert branch.GetOutputPort("tau").size() == 14
+    context = branch.CreateDefaultContext()
+    plant_context = scene.plant.CreateDefaultContext()
+    x = scene.plant.GetPositionsAndVelocities(plant_context)
+    box = pose_to_vector(scene_config.box_pose.to_rigid_transform())
+    branch.GetInputPort("plant_state").FixValue(context, x)
+    branch.GetInputPort("box_pose_measured").FixValue(context, box)
+    branch.GetInputPort("box_pose_desired").FixValue(context, box)
+    tau = branch.GetOutputPort("tau").Eval(context)
+    bare = ProjectedInverseDynamicsController(ContactControllerConfig(), scene_config)
+    x_arms = arm_state_selector(scene.plant, scene.arm_instances) @ x
+    expected = bare.evaluate(x_arms, box, box, np.zeros(6), np.zeros(6)).tau
+    np.testing.assert_allclose(tau, expected, rtol=1e-9, atol=1e-9)
+    assert np.abs(tau).max() > 1.0  # it does hold the arms up
 
 
 def test_config_loads_from_yaml():
@@ -264,7 +310,11 @@ def test_static_hold_by_friction(run):
     hold = run["t"] <= HOLD_END + 1e-9
     slip = _slip(run, hold)
     drift = _angle_deg(run, hold)
-    print(f"hold 5 s: slip left/right {slip.round(3)} mm, orientation drift {drift:.4f} deg, "
+    # In the face plane (box x, z): the part that is sliding, not the pads settling into the box.
+    tangential = 1e3 * np.linalg.norm(
+        (run["p_paddle_box"][hold] - run["p0_paddle_box"])[:, :, [0, 2]], axis=2).max(axis=0)
+    print(f"hold 5 s: slip left/right {slip.round(3)} mm (in the face plane "
+          f"{tangential.round(3)} mm), orientation drift {drift:.4f} deg, "
           f"box height change {1e3 * (run['box_xyz'][hold][-1, 2] - run['box_xyz'][0, 2]):.3f} mm")
     assert np.all(slip < 5.0)
     assert drift < 2.0

@@ -51,11 +51,14 @@ Reading of the paper (what it leaves open, and the choices made here):
 4. No force sensor.  ``F_ext_est`` (``estimate_external_wrench``) reads the impedance's restoring
    wrench ``K e + D edot`` as the quasi-static balance of an unmodelled push on the box, so a
    push that displaces the box raises the planned squeeze before it can make the box slip.  With
-   it off, only the modelled weight and acceleration enter the cone constraints.
+   it off, only the modelled weight and acceleration enter the cone constraints.  A push reaches
+   the contacts at once but the motion only tens of ms later, so each cone also keeps
+   ``disturbance_reserve / 2`` of tangential force in reserve (without it a 20 N downward push
+   on the 2.5 kg box made the contacts chatter for ~30 ms before the estimate caught up).
 
 Contact-frame limits (per paddle, wrench on the box at the paddle_contact origin, axes of the
 paddle_contact frame, z = normal into the box): ``f_min <= f_z <= f_max``;
-``|f_xy| <= (mu / safety) f_z`` (a second-order cone for Clarabel, an inscribed pyramid for
+``|f_xy| <= (mu / safety) f_z - reserve / 2`` (a second-order cone for Clarabel, an inscribed pyramid for
 OSQP); ``|m_z| <= gamma f_z``; ``|m_x| <= d_y f_z``, ``|m_y| <= d_x f_z`` (centre of pressure
 inside the ``d_x x d_y`` half-size rectangle).
 
@@ -237,7 +240,9 @@ class ProjectedInverseDynamicsController(LeafSystem):
         arms: an arms-only plant to use (default: ``make_arms_plant(scene_config)``).
 
     Direct feedthrough from every input to the outputs (no state): put it in a loop with a
-    discrete plant, whose state output has no feedthrough.
+    discrete plant, whose state output has no feedthrough.  The last solved internal wrench is
+    kept in the system object (not the Context) as the solver's warm start and as the fallback
+    when a solve fails; outputs depend on it only in that failure case.
     """
 
     def __init__(
@@ -458,11 +463,11 @@ class ProjectedInverseDynamicsController(LeafSystem):
         bias = np.concatenate((b_1, b_2))
         # d/dt (G^T)^+ applied to a rigid twist field: + [0; (w x r_i) x w] per contact.
         for k, p in enumerate((p_1, p_2)):
-            bias[6 * k + 3 : 6 * k + 6] += np.cross(np.cross(w, p - p_O), w)
+            bias[6 * k + 3 : 6 * k + 6] += grasp.cross(grasp.cross(w, p - p_O), w)
         Jdot_o_v = Gt_pinv @ bias
         I_W = R_box @ self._I_box @ R_box.T
         m = c.box_mass
-        b_o = np.concatenate((np.cross(w, I_W @ w), -m * self._gravity))
+        b_o = np.concatenate((grasp.cross(w, I_W @ w), -m * self._gravity))
 
         def box_inertia_times(a):  # M_o a, M_o = blkdiag(I_W, m I)
             return np.concatenate((I_W @ a[:3], m * a[3:]))
