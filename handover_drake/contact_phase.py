@@ -172,8 +172,11 @@ def build_contact_simulation(
     between the paddles (arms from :func:`grasp_configuration` with ``penetration``), the u1
     branch fed the TRUE box pose, the command holding the start pose and then moving it by
     ``carry_offset`` [m] (minimum jerk, from ``carry_start`` for ``carry_duration`` s), and
-    ``pushes`` on the box.  Set the plant's initial positions from ``q_grasp`` (done by
-    :func:`initialize`-style callers; the default context already holds them)."""
+    ``pushes`` on the box.  ``q_grasp`` (14) overrides the IK start; either way the scene's
+    default arm positions are set to it, so a fresh Context starts in the grasp.
+
+    The u1 branch is fed the true pose here; a motion-capture model plugs into the same
+    ``box_pose_measured`` port (it must deliver finite poses: see the controller)."""
     scene_config = SceneConfig()
     xyz = list(scene_config.handover_zone_centre) if box_xyz is None else list(box_xyz)
     scene_config.box_pose = PoseConfig(xyz=xyz, rpy=[0.0, 0.0, 0.0])
