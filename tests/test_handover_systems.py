@@ -58,7 +58,7 @@ def test_mocap_dropouts_rise_near_the_paddles_and_forced_windows_blank():
 
 def test_mocap_outliers_are_far_and_rare():
     logs = _run_mocap(FAR, duration=4.0, noise_std=0.001, outlier_probability=0.05, outlier_magnitude=0.05)
-    p = logs["box_pose_measured"].data()[:3, 2:]
+    p = logs["box_pose_measured"].data()[4:, 2:]
     error = np.linalg.norm(p - BOX_STATE[4:7, None], axis=0)
     outliers = error > 0.03
     assert np.mean(outliers) == pytest.approx(0.05, abs=0.015)

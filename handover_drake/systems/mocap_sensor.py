@@ -34,7 +34,8 @@ class MocapSensor(SeededSystem):
         ``paddle_positions`` (6): the two paddle contact points in world (left, then right);
             read only when the occlusion model is on.
     Output ports (held between samples):
-        ``box_pose_measured`` (7): [x y z qw qx qy qz]; NaN when lost.
+        ``box_pose_measured`` (7): [qw qx qy qz x y z] (the layout of a floating body's
+            positions in Drake, so the true pose plugs into the same ports); NaN when lost.
         ``marker_positions_measured`` (6): the two markers in world (left, then right); NaN
             when lost.
         ``valid`` (1): 1 for a delivered sample, 0 for a lost one (and before the first).
@@ -129,8 +130,8 @@ class MocapSensor(SeededSystem):
             p_meas += self._outlier_magnitude * direction / np.linalg.norm(direction)
         q_meas = _small_rotation(self._rotation_noise * rng.standard_normal(3)).multiply(q_true)
         R_meas = RotationMatrix(q_meas).matrix()
-        pose[:3] = p_meas
-        pose[3:] = q_meas.wxyz()
+        pose[:4] = q_meas.wxyz()
+        pose[4:] = p_meas
         markers[:] = (p_meas + self._markers @ R_meas.T).ravel()
         valid[0] = 1.0
 
