@@ -10,20 +10,21 @@ class ModeSwitch(LeafSystem):
     ``PortSwitch`` needs an abstract port index; a numeric ``mode`` keeps every selector a plain
     vector system that can be logged and plotted.)
 
-    Input ports:
-        ``u_contact`` (size n): u1, the contact controller's command.
-        ``u_free`` (size n): u2, the free-space controller's command.
+    Input ports (default names; ``input_names`` renames the two commands):
+        ``u_contact`` (size n): u1, the contact controller's command (mode 1).
+        ``u_free`` (size n): u2, the free-space controller's command (mode 0).
         ``mode`` (1): 0 free, 1 contact.
     Output ports:
         ``u`` (size n): the active command.
     """
 
-    def __init__(self, size: int):
+    def __init__(self, size: int, input_names: tuple[str, str] = ("u_contact", "u_free")):
         super().__init__()
         if size < 1:
             raise ValueError(f"ModeSwitch: size must be >= 1, got {size!r}")
-        self._contact = self.DeclareVectorInputPort("u_contact", size)
-        self._free = self.DeclareVectorInputPort("u_free", size)
+        when_one, when_zero = input_names
+        self._contact = self.DeclareVectorInputPort(when_one, size)
+        self._free = self.DeclareVectorInputPort(when_zero, size)
         self._mode = self.DeclareVectorInputPort("mode", 1)
         self.DeclareVectorOutputPort("u", size, self._calc)
 
