@@ -61,7 +61,7 @@ class FreeSpaceConfig:
     """CentralizedIK tick [s] (the paper's robots: 1 kHz)."""
     measurement_period: float = MOCAP_PERIOD
     """Motion-capture sample period the planner's filter runs at [s]."""
-    filter_bandwidth: float = 12.0
+    filter_bandwidth: float = 8.0
     """Bandwidth of the planner's alpha-beta-gamma filter on the measured box position [rad/s]:
     a triple error pole at exp(-bandwidth * measurement_period).  Lower rejects more noise,
     higher lags less (its steady-state lag is zero for constant accelerations anyway)."""
@@ -71,7 +71,7 @@ class FreeSpaceConfig:
     """g_R of the end-effector coupling/tracking: A1R = -g_R^2 I, A2R = -2 g_R I (eqs. 15-16)."""
     intercept_point: Optional[list[float]] = None
     """x_I, origin of eq. (14), world [m]; None: the scene's hand-over zone centre."""
-    coordination_radius: float = 0.25
+    coordination_radius: float = 0.35
     """gamma = 1 while the box is within this distance of x_I [m]."""
     coordination_sharpness: float = 20.0
     """c of gamma = exp(-c (||x_e - x_I|| - radius)^2) outside the radius [1/m^2]."""

@@ -60,8 +60,8 @@ class CentralizedIK(LeafSystem):
       acceleration-level IK from drifting in self-motion.
     - Limits, as bounds on x per tick: |x| <= accel_limit; v_d + x dt within
       +-velocity_limit * velocity_scale; and within the braking velocity
-      sqrt(2 accel_limit * distance to the position limit minus ``position_margin``), so q_d can
-      always stop before its limit.  If those cannot all hold (only when a limit is already
+      sqrt(2 accel_limit * distance to the position limit minus ``position_margin``) (and that
+      distance / dt), so q_d can always stop before its limit and never steps past it.  If those cannot all hold (only when a limit is already
       violated) the velocity bound wins.  The bounded least squares is solved by clamping:
       solve, clamp the violating joints at their bounds, re-solve for the others, repeat
       (at most n passes; usually 1).  This never exceeds a bound; it is not the exact QP optimum
@@ -232,8 +232,11 @@ class CentralizedIK(LeafSystem):
 
         # Bounds on x for this tick.
         a_max, v_max = self._a_max, self._v_max
-        v_hi = np.minimum(v_max, np.sqrt(2.0 * a_max * np.maximum(self._q_hi - q, 0.0)))
-        v_lo = np.maximum(-v_max, -np.sqrt(2.0 * a_max * np.maximum(q - self._q_lo, 0.0)))
+        # Braking bound sqrt(2 a d), and d / dt so that one tick never steps past the limit.
+        d_hi = np.maximum(self._q_hi - q, 0.0)
+        d_lo = np.maximum(q - self._q_lo, 0.0)
+        v_hi = np.minimum(np.minimum(v_max, np.sqrt(2.0 * a_max * d_hi)), d_hi / dt)
+        v_lo = np.maximum(np.maximum(-v_max, -np.sqrt(2.0 * a_max * d_lo)), -d_lo / dt)
         hi = np.minimum(a_max, (v_hi - v) / dt)
         lo = np.maximum(-a_max, (v_lo - v) / dt)
         bad = lo > hi

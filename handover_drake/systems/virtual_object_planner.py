@@ -182,7 +182,7 @@ class PlannerParameters:
     """x_I, the origin of eq. (14): where the arms wait and meet the object, world [m]."""
     intercept_orientation: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.0, 0.0])
     """Box orientation (w, x, y, z) the virtual object has while gamma = 0."""
-    coordination_radius: float = 0.25
+    coordination_radius: float = 0.35
     """gamma = 1 within this distance of x_I [m]."""
     coordination_sharpness: float = 20.0
     """c in gamma = exp(-c (d - r)^2) outside the radius [1/m^2]."""

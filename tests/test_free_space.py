@@ -1,0 +1,361 @@
+"""Tests of the free-space branch u2 (paper Appendix A): eq. (18) against Drake's C++
+InverseDynamicsController, the planner's filter and coordination parameter, the virtual object
+converging to the real one, the IK's limits, and both paddles reaching the moving box on the
+plant, without and with motion-capture noise."""
+
+from __future__ import annotations
+
+import math
+import textwrap
+
+import numpy as np
+import pytest
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.controllers import InverseDynamicsController
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import (
+    ConstantVectorSource,
+    Demultiplexer,
+    LinearSystem,
+    LogVectorOutput,
+    TrajectorySource,
+)
+from pydrake.trajectories import PiecewisePolynomial
+
+from handover_drake import iiwa_facts
+from handover_drake.controller_plant import make_arms_plant
+from handover_drake.free_space import FreeSpaceConfig, simulate_free_space_reach
+from handover_drake.plant import SceneConfig
+from handover_drake.systems.box_path_follower import ScriptedBoxPath
+from handover_drake.systems.centralized_ik import CentralizedIK
+from handover_drake.systems.joint_impedance_controller import JointImpedanceController
+from handover_drake.systems.virtual_object_planner import (
+    AlphaBetaGammaFilter,
+    PlannerParameters,
+    VirtualObjectPlanner,
+    coordination,
+)
+
+GRASP_OFFSETS = (
+    RigidTransform(RollPitchYaw(math.pi / 2, 0, 0), [0.0, 0.1825, 0.0]),  # models/box.sdf
+    RigidTransform(RollPitchYaw(-math.pi / 2, 0, 0), [0.0, -0.1825, 0.0]),
+)
+
+
+@pytest.fixture(scope="module")
+def arms():
+    return make_arms_plant()
+
+
+# ---------------------------------------------------------------------------------------------
+# Eq. (18)
+
+
+def test_joint_impedance_equals_inverse_dynamics_controller(arms):
+    plant = arms.plant
+    n = plant.num_velocities()
+    rng = np.random.default_rng(18)
+    kp = rng.uniform(50.0, 900.0, n)
+    kd = rng.uniform(5.0, 60.0, n)
+    ours = JointImpedanceController(plant, kp, kd)
+    ref = InverseDynamicsController(plant, kp, np.zeros(n), kd, True)
+    c_ours, c_ref = ours.CreateDefaultContext(), ref.CreateDefaultContext()
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    vmax = plant.GetVelocityUpperLimits()
+    worst = 0.0
+    for _ in range(100):
+        x = np.concatenate([rng.uniform(lower, upper), rng.uniform(-vmax, vmax)])
+        x_d = np.concatenate([rng.uniform(lower, upper), rng.uniform(-vmax, vmax)])
+        a_d = rng.uniform(-10.0, 10.0, n)
+        for port, value in zip(("arm_state", "desired_state", "desired_acceleration"), (x, x_d, a_d)):
+            ours.GetInputPort(port).FixValue(c_ours, value)
+        ref.get_input_port_estimated_state().FixValue(c_ref, x)
+        ref.get_input_port_desired_state().FixValue(c_ref, x_d)
+        ref.get_input_port_desired_acceleration().FixValue(c_ref, a_d)
+        tau = ours.get_output_port().Eval(c_ours)
+        tau_ref = ref.get_output_port_generalized_force().Eval(c_ref)
+        # Independent check of the formula: M (qdd_d - D e_v - K e_q) + C v - tau_g.
+        context = plant.CreateDefaultContext()
+        plant.SetPositionsAndVelocities(context, x)
+        M = plant.CalcMassMatrix(context)
+        H = plant.CalcBiasTerm(context) - plant.CalcGravityGeneralizedForces(context)
+        tau_formula = M @ (a_d - kd * (x[n:] - x_d[n:]) - kp * (x[:n] - x_d[:n])) + H
+        scale = np.abs(tau_ref).max()
+        worst = max(worst, np.abs(tau - tau_ref).max() / scale)
+        np.testing.assert_allclose(tau, tau_ref, rtol=0, atol=1e-8 * scale)
+        np.testing.assert_allclose(tau, tau_formula, rtol=0, atol=1e-8 * scale)
+    print(f"eq. (18) vs InverseDynamicsController: worst relative difference {worst:.2e}")
+
+
+def test_joint_impedance_rejects_non_positive_gains(arms):
+    with pytest.raises(ValueError):
+        JointImpedanceController(arms.plant, 0.0, 10.0)
+
+
+# ---------------------------------------------------------------------------------------------
+# Planner pieces
+
+
+def test_alpha_beta_gamma_filter_poles_and_zero_lag():
+    f = AlphaBetaGammaFilter(1.0 / 240.0, 12.0)
+    # Triple pole at exp(-bandwidth T): the characteristic polynomial is (z - theta)^3.
+    np.testing.assert_allclose(np.poly(f.closed_loop), np.poly([f.theta] * 3), atol=1e-12)
+    # A constant-acceleration motion is followed with no steady-state error.
+    T = f.period
+    p0, v0, a0 = np.array([1.0, -0.5, 0.2]), np.array([-0.2, 0.1, 0.0]), np.array([0.3, 0.0, -0.1])
+    state = np.zeros((3, 3))
+    state[0] = p0 + 0.05  # start wrong
+    for k in range(1, 2000):
+        t = k * T
+        f.step(state, p0 + v0 * t + 0.5 * a0 * t * t)
+    np.testing.assert_allclose(state[0], p0 + v0 * t + 0.5 * a0 * t * t, atol=1e-9)
+    np.testing.assert_allclose(state[1], v0 + a0 * t, atol=1e-8)
+    np.testing.assert_allclose(state[2], a0, atol=1e-7)
+    # A lost sample only predicts.
+    before = f.F @ state
+    f.step(state, np.full(3, np.nan))
+    np.testing.assert_array_equal(state, before)
+
+
+def test_coordination_is_c1_and_its_derivatives_match_finite_differences():
+    r, c = 0.25, 20.0
+    assert coordination(np.array([0.1, 0.1, 0.0]), np.ones(3), np.ones(3), r, c) == (1.0, 0.0, 0.0)
+    g_far = coordination(np.array([1.0, 0.0, 0.0]), np.zeros(3), np.zeros(3), r, c)[0]
+    assert g_far == pytest.approx(math.exp(-c * 0.75**2))
+    # Along a curved path, gammadot / gammaddot agree with central differences of gamma.
+    def path(t):
+        return (np.array([0.8 - 0.2 * t, 0.1 * math.sin(t), 0.05 * t * t]),
+                np.array([-0.2, 0.1 * math.cos(t), 0.1 * t]),
+                np.array([0.0, -0.1 * math.sin(t), 0.1]))
+    h = 1e-4
+    for t in (0.3, 1.0, 1.7):
+        g, gd, gdd = coordination(*path(t), r, c)
+        gp, gm = coordination(*path(t + h), r, c)[0], coordination(*path(t - h), r, c)[0]
+        assert gd == pytest.approx((gp - gm) / (2 * h), rel=1e-5)
+        assert gdd == pytest.approx((gp - 2 * g + gm) / h**2, rel=1e-4)
+    # C^1 across the sphere ||x|| = r: gamma and its gradient are continuous (both -> 1, 0).
+    u = np.array([0.6, 0.8, 0.0])
+    g_out, gd_out, _ = coordination((r + 1e-7) * u, u, np.zeros(3), r, c)
+    assert g_out == pytest.approx(1.0, abs=1e-12) and abs(gd_out) < 1e-5
+
+
+def _open_loop_planner(path_positions, duration, parameters=None):
+    """Planner driven by a box trajectory, with ideal arms: double integrators whose acceleration
+    is exactly the planner's eq. (16) output."""
+    parameters = parameters or PlannerParameters()
+    builder = DiagramBuilder()
+    planner = builder.AddSystem(VirtualObjectPlanner(parameters, GRASP_OFFSETS))
+    source = builder.AddSystem(TrajectorySource(path_positions))
+    builder.Connect(source.get_output_port(), planner.GetInputPort("box_pose_measured"))
+    S = np.zeros((6, 12))
+    S[0:3, 3:6] = np.eye(3)
+    S[3:6, 9:12] = np.eye(3)
+    Z, I = np.zeros((6, 6)), np.eye(6)
+    arms = builder.AddSystem(
+        LinearSystem(
+            np.block([[Z, I], [Z, Z]]),
+            np.vstack([Z, I]) @ S,
+            np.vstack([np.hstack([I, Z]), np.hstack([Z, I]), np.zeros((6, 12))]),
+            np.vstack([Z, Z, I]) @ S,
+        )
+    )
+    builder.Connect(planner.GetOutputPort("grasp_acceleration_desired"), arms.get_input_port())
+    demux = builder.AddSystem(Demultiplexer([6, 6, 6]))
+    builder.Connect(arms.get_output_port(), demux.get_input_port())
+    for k, name in enumerate(("position", "velocity", "acceleration")):
+        builder.Connect(demux.get_output_port(k), planner.GetInputPort(f"end_effector_{name}"))
+    logs = {
+        name: LogVectorOutput(planner.GetOutputPort(name), builder, 0.01)
+        for name in ("virtual_object_state", "coordination", "grasp_position_desired")
+    }
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    ee0 = np.array([0.55, 0.30, 0.45, 0.55, -0.30, 0.45])  # the paddles at q0
+    arms.GetMyMutableContextFromRoot(context).SetContinuousState(np.concatenate([ee0, np.zeros(6)]))
+    simulator.AdvanceTo(duration)
+    return {name: (log.FindLog(context).sample_times(), log.FindLog(context).data()) for name, log in logs.items()}
+
+
+def test_virtual_object_converges_to_the_moving_object():
+    parameters = PlannerParameters()
+    x_i = np.array(parameters.intercept_point)
+    start = x_i + np.array([0.6, 0.1, 0.1])
+    direction = (x_i - start) / np.linalg.norm(x_i - start)
+    T = 4.0
+    ends = np.column_stack([start, start + 0.2 * T * direction])  # 0.2 m/s towards the arms
+    pose = np.vstack([ends, np.tile([[1.0], [0.0], [0.0], [0.0]], (1, 2))])
+    logs = _open_loop_planner(PiecewisePolynomial.FirstOrderHold([0.0, T], pose), T, parameters)
+    t, vo = logs["virtual_object_state"]
+    gamma = logs["coordination"][1][0]
+    x_e = start[:, None] + 0.2 * t[None, :] * direction[:, None]
+    err = np.linalg.norm(vo[:3] - x_e, axis=0)
+    reached = np.nonzero(gamma >= 1.0)[0]
+    assert len(reached) and t[reached[0]] < 2.5, "gamma never reached 1"
+    assert np.all(gamma[reached[0] :] == 1.0)
+    assert err[0] > 0.5  # it started at the end-effectors' midpoint, far from the box
+    print(f"gamma = 1 at {t[reached[0]]:.2f} s; max ||x_v - x_e|| after: {err[reached[0]:].max() * 1e3:.2f} mm")
+    assert err[reached[0] :].max() < 0.01
+    # The grasp points sit on the object's faces (closed: opening 0 at gamma = 1).
+    gp = logs["grasp_position_desired"][1][:, reached[0] :]
+    np.testing.assert_allclose(np.linalg.norm(gp[0:3] - gp[3:6], axis=0), 0.365, atol=1e-9)
+
+
+def test_planner_waits_at_intercept_point_before_any_measurement():
+    nan_pose = PiecewisePolynomial(np.full((7, 1), np.nan))
+    logs = _open_loop_planner(nan_pose, 0.5)
+    _, vo = logs["virtual_object_state"]
+    _, gamma = logs["coordination"]
+    assert np.all(gamma[0] == 0.0) and np.all(np.isfinite(vo))
+    np.testing.assert_allclose(vo[:3, -1], PlannerParameters().intercept_point, atol=1e-3)
+
+
+# ---------------------------------------------------------------------------------------------
+# IK
+
+
+def test_centralized_ik_respects_joint_limits_for_an_unreachable_target(arms):
+    plant = arms.plant
+    q0 = np.asarray(SceneConfig().left_arm_q0 + SceneConfig().right_arm_q0)
+    builder = DiagramBuilder()
+    ik = builder.AddSystem(CentralizedIK(plant, arms.paddle_frames, 0.001, q0, accel_limit=40.0))
+    far = np.array([1.6, 1.0, 1.2, 1.6, -1.0, -0.4])  # out of reach for both arms
+    for name, value in (
+        ("grasp_position_desired", far),
+        ("grasp_orientation_desired", np.tile([0.5, 0.5, -0.5, 0.5], 2)),
+        ("grasp_velocity_desired", np.zeros(12)),
+        ("grasp_acceleration_desired", np.zeros(12)),
+    ):
+        source = builder.AddSystem(ConstantVectorSource(value))
+        builder.Connect(source.get_output_port(), ik.GetInputPort(name))
+    log = LogVectorOutput(ik.GetOutputPort("desired_state"), builder, 0.001)
+    diagram = builder.Build()
+    # The IK's own translational gains default to 0 (eq. 16 closes that loop in u2); give it some.
+    ik._kp_pos, ik._kd_pos = 100.0, 20.0
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(2.0)
+    x = log.FindLog(simulator.get_context()).data()
+    n = plant.num_positions()
+    q, v = x[:n], x[n:]
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    vmax = plant.GetVelocityUpperLimits()
+    assert np.all(np.isfinite(x))
+    assert np.all(q >= lower[:, None] + 0.05 - 1e-9) and np.all(q <= upper[:, None] - 0.05 + 1e-9)
+    assert np.all(np.abs(v) <= 0.9 * vmax[:, None] + 1e-9)
+    # The acceleration bound holds wherever no joint is in its braking zone (within
+    # v^2 / (2 a_max) of its margin, where the braking bound sqrt(2 a d) is discretized and the
+    # position bound wins, by design).
+    accel = np.abs(np.diff(v, axis=1) / 0.001)
+    zone = (0.05 + (0.9 * vmax) ** 2 / (2 * 40.0) + 0.01)[:, None]
+    clear = np.all((q[:, 1:] - lower[:, None] > zone) & (upper[:, None] - q[:, 1:] > zone), axis=0)
+    assert clear.sum() > 100 and accel[:, clear].max() <= 40.0 + 1e-6
+    # It did try: some joint came to its position margin or the arm stretched out.
+    p_end = ik.GetOutputPort("end_effector_position").Eval(ik.GetMyContextFromRoot(simulator.get_context()))
+    p_start = np.array([0.55, 0.30, 0.45, 0.55, -0.30, 0.45])
+    assert np.linalg.norm(p_end - far) < np.linalg.norm(p_start - far) - 0.3
+
+
+# ---------------------------------------------------------------------------------------------
+# Closed loop on the plant
+
+
+def _arrival(result, position_tol, velocity_tol):
+    """Per paddle: the first logged time from which, until the box stops, the paddle stays within
+    ``position_tol`` of its grasp point and ``velocity_tol`` of its velocity."""
+    e = np.linalg.norm(result.paddle_position - result.grasp_position, axis=2)
+    ev = np.linalg.norm(result.paddle_velocity - result.grasp_velocity, axis=2)
+    moving = result.t <= result.box_stop_time
+    times = []
+    for i in range(2):
+        bad = np.nonzero(moving & ((e[:, i] >= position_tol) | (ev[:, i] >= velocity_tol)))[0]
+        times.append(float(result.t[bad[-1] + 1]) if len(bad) else 0.0)
+    return times, e, ev
+
+
+def _check_safety(result):
+    lower, upper = iiwa_facts.position_limits()
+    lower, upper = np.tile(lower, 2), np.tile(upper, 2)
+    assert np.all(result.arm_q > lower) and np.all(result.arm_q < upper)
+    # Arms never touch each other (pairs with the box are ignored by construction).
+    assert np.all(result.arm_arm_distance > 0.0)
+
+
+@pytest.fixture(scope="module")
+def clean_reach():
+    return simulate_free_space_reach(FreeSpaceConfig(standoff=0.004), noise_std=0.0)
+
+
+@pytest.fixture(scope="module")
+def noisy_reach():
+    return simulate_free_space_reach(FreeSpaceConfig(standoff=0.004), noise_std=0.005, seed=3)
+
+
+def test_paddles_reach_the_moving_box_together(clean_reach):
+    r = clean_reach
+    (t_left, t_right), e, ev = _arrival(r, 0.01, 0.02)
+    print(
+        f"clean: arrival {t_left:.2f} / {t_right:.2f} s (box stops {r.box_stop_time:.2f} s); "
+        f"after arrival max |e| {e[r.t >= max(t_left, t_right)].max() * 1e3:.1f} mm, "
+        f"max |e_v| {ev[(r.t >= max(t_left, t_right)) & (r.t <= r.box_stop_time)].max() * 1e3:.1f} mm/s; "
+        f"min arm-arm distance {r.arm_arm_distance.min():.3f} m; sim {r.wall_time:.1f} s"
+    )
+    assert 0.0 < t_left < r.box_stop_time - 0.3 and 0.0 < t_right < r.box_stop_time - 0.3
+    # The box is still moving at arrival (so the paddles matched a moving box).
+    assert np.linalg.norm(r.grasp_velocity[r.t == t_left][0, 0]) > 0.05
+    assert abs(t_left - t_right) < 0.1
+    after = r.t >= max(t_left, t_right)
+    assert np.all(r.paddle_z_error[after] < 0.02)  # paddles face the faces
+    assert np.all(e[after] < 0.01)  # and stay there after the box stops
+    _check_safety(r)
+
+
+def test_paddles_reach_the_box_through_noisy_motion_capture(noisy_reach):
+    r = noisy_reach
+    # Position within 2 cm; the velocity tolerance doubles with it (4 cm/s): with 5 mm noise at
+    # 240 Hz the filtered velocity still carries ~1 cm/s of noise, so single 10 ms samples pass
+    # 2 cm/s.  Without filtering (finite differences of 5 mm noise at 240 Hz) it would be ~2 m/s.
+    (t_left, t_right), e, ev = _arrival(r, 0.02, 0.04)
+    after = (r.t >= max(t_left, t_right)) & (r.t <= r.box_stop_time)
+    rms_v = np.sqrt(np.mean(ev[after] ** 2))
+    print(
+        f"noisy: arrival {t_left:.2f} / {t_right:.2f} s; max |e| {e[after].max() * 1e3:.1f} mm, "
+        f"max |e_v| {ev[after].max() * 1e3:.1f} mm/s, rms |e_v| {rms_v * 1e3:.1f} mm/s"
+    )
+    assert 0.0 < t_left < r.box_stop_time - 0.3 and 0.0 < t_right < r.box_stop_time - 0.3
+    assert abs(t_left - t_right) < 0.1
+    # The planner's filter: its box velocity error (rms, while the box moves, after the start-up
+    # transient) is below 2 cm/s, against ~1.7 m/s for finite differences of the raw samples.
+    path = ScriptedBoxPath()
+    moving = (r.t > 1.0) & (r.t <= r.box_stop_time)
+    v_true = np.array([path.velocity(t) for t in r.t[moving]])
+    v_err = np.linalg.norm(r.box_state_estimated[moving, 3:6] - v_true, axis=1)
+    v_rms = np.sqrt(np.mean(v_err**2))
+    print(f"noisy: filtered box velocity error rms {v_rms * 1e3:.1f} mm/s, max {v_err.max() * 1e3:.1f} mm/s")
+    assert v_rms < 0.02
+    _check_safety(r)
+
+
+def test_free_space_config_loads_from_yaml():
+    config = yaml_load_typed(
+        schema=FreeSpaceConfig,
+        data=textwrap.dedent(
+            """
+            filter_bandwidth: 9.0
+            intercept_point: [0.6, 0.0, 0.5]
+            joint_stiffness: [100, 100, 100, 100, 50, 50, 50]
+            """
+        ),
+    )
+    assert config.filter_bandwidth == 9.0 and config.intercept_point == [0.6, 0.0, 0.5]
+    assert config.joint_stiffness[4] == 50 and config.object_gain == FreeSpaceConfig().object_gain
+
+
+def test_scripted_path_is_continuous():
+    path = ScriptedBoxPath()
+    h = 1e-6
+    for t in (0.5, path.brake_time, path.brake_time + 0.7, path.end_time - 1e-3):
+        np.testing.assert_allclose((path.position(t + h) - path.position(t - h)) / (2 * h), path.velocity(t), atol=1e-6)
+        np.testing.assert_allclose((path.velocity(t + h) - path.velocity(t - h)) / (2 * h), path.acceleration(t), atol=1e-5)
+    np.testing.assert_allclose(path.position(path.end_time + 1.0), path.stop, atol=1e-12)
