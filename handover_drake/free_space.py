@@ -118,13 +118,21 @@ class FreeSpaceConfig:
 
 
 def make_free_space_controller(
-    scene: Scene, config: Optional[FreeSpaceConfig] = None, arms: Optional[ArmsPlant] = None
+    scene: Scene,
+    config: Optional[FreeSpaceConfig] = None,
+    arms: Optional[ArmsPlant] = None,
+    target_filter=None,
 ) -> Diagram:
     """The u2 branch as a Diagram named ``free_space_controller``.
 
+    ``target_filter``, if given, is a system inserted between the planner and the IK: it has
+    input and output ports named ``grasp_{position,orientation,velocity,acceleration}_desired``
+    (the planner's layouts); its other input ports are exported under their own names (e.g. the
+    hand-over's ``GraspReleasePlanner`` adds ``release_command`` and ``retreat_command``).
+
     Input ports:
         ``plant_state`` (scene plant's nx): the full plant state [q; v] (box included).
-        ``box_pose_measured`` (7): box centre xyz [m] + quaternion wxyz, world (NaN = lost).
+        ``box_pose_measured`` (7): quaternion wxyz + box centre xyz [m], world (NaN = lost).
     Output ports:
         ``tau`` (14): arm joint torques, left joints 1..7 then right 1..7 [N m]
             (map to the plant's actuation with ``arm_actuation_matrix``; for the scene plant it is
@@ -170,8 +178,19 @@ def make_free_space_controller(
             arms.plant, np.tile(config.joint_stiffness, 2), np.tile(config.joint_damping, 2)
         ),
     )
-    for name in ("position", "orientation", "velocity", "acceleration"):
-        builder.Connect(planner.GetOutputPort(f"grasp_{name}_desired"), ik.GetInputPort(f"grasp_{name}_desired"))
+    targets = [f"grasp_{name}_desired" for name in ("position", "orientation", "velocity", "acceleration")]
+    if target_filter is None:
+        for name in targets:
+            builder.Connect(planner.GetOutputPort(name), ik.GetInputPort(name))
+    else:
+        builder.AddNamedSystem("target_filter", target_filter)
+        for name in targets:
+            builder.Connect(planner.GetOutputPort(name), target_filter.GetInputPort(name))
+            builder.Connect(target_filter.GetOutputPort(name), ik.GetInputPort(name))
+        for i in range(target_filter.num_input_ports()):
+            port = target_filter.get_input_port(i)
+            if port.get_name() not in targets:
+                builder.ExportInput(port, port.get_name())
     for name in ("position", "velocity", "acceleration"):
         builder.Connect(ik.GetOutputPort(f"end_effector_{name}"), planner.GetInputPort(f"end_effector_{name}"))
     builder.Connect(selector.get_output_port(), ik.GetInputPort("arm_state"))
@@ -195,17 +214,16 @@ def make_free_space_controller(
 def add_box_mocap(
     builder: DiagramBuilder, scene: Scene, noise_std: float = 0.0, period: float = MOCAP_PERIOD, seed: int = 0
 ) -> tuple[OutputPort, NoisySensor]:
-    """Motion capture of the box: the 7-vector [x, y, z, qw, qx, qy, qz] of the box pose,
+    """Motion capture of the box: the 7-vector [qw, qx, qy, qz, x, y, z] of the box pose,
     sampled every ``period`` with Gaussian noise ``noise_std`` [m] on the position (orientation
     exact).  Returns (the ``measured`` port, the NoisySensor, for its seed)."""
     plant = scene.plant
     S = np.zeros((7, 13))
-    S[0:3, 4:7] = np.eye(3)  # plant box state: [qw qx qy qz x y z w v]
-    S[3:7, 0:4] = np.eye(4)
+    S[:, :7] = np.eye(7)  # plant box state: [qw qx qy qz x y z w v]
     reorder = builder.AddNamedSystem("box_pose_from_state", MatrixGain(S))
     builder.Connect(plant.get_state_output_port(scene.box), reorder.get_input_port())
     sensor = builder.AddNamedSystem(
-        "box_mocap", NoisySensor(7, period, noise_std=[noise_std] * 3 + [0.0] * 4, seed=seed)
+        "box_mocap", NoisySensor(7, period, noise_std=[0.0] * 4 + [noise_std] * 3, seed=seed)
     )
     builder.Connect(reorder.get_output_port(), sensor.get_input_port())
     return sensor.GetOutputPort("measured"), sensor

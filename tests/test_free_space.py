@@ -186,7 +186,7 @@ def test_virtual_object_converges_to_the_moving_object():
     direction = (x_i - start) / np.linalg.norm(x_i - start)
     T = 4.0
     ends = np.column_stack([start, start + 0.2 * T * direction])  # 0.2 m/s towards the arms
-    pose = np.vstack([ends, np.tile([[1.0], [0.0], [0.0], [0.0]], (1, 2))])
+    pose = np.vstack([np.tile([[1.0], [0.0], [0.0], [0.0]], (1, 2)), ends])  # [qw qx qy qz x y z]
     logs = _open_loop_planner(PiecewisePolynomial.FirstOrderHold([0.0, T], pose), T, parameters)
     t, vo = logs["virtual_object_state"]
     gamma = logs["coordination"][1][0]

@@ -236,8 +236,8 @@ class VirtualObjectPlanner(LeafSystem):
       velocity.
 
     Input ports:
-        ``box_pose_measured`` (7): box centre position (x, y, z) [m] then orientation quaternion
-            (w, x, y, z), world; NaN = lost sample.
+        ``box_pose_measured`` (7): orientation quaternion (w, x, y, z) then box centre position
+            (x, y, z) [m], world (Drake's floating-body layout); NaN = lost sample.
         ``end_effector_position`` (6), ``end_effector_velocity`` (6),
         ``end_effector_acceleration`` (6): x_i, xdot_i, a_i of the left then right paddle
             contact point, world [m, m/s, m/s^2].
@@ -323,14 +323,14 @@ class VirtualObjectPlanner(LeafSystem):
         if meta[1] == 0.0:
             if not valid:
                 return
-            filt[:] = np.concatenate([y[:3], np.zeros(6)])
+            filt[:] = np.concatenate([y[4:7], np.zeros(6)])
             meta[1] = 1.0
         else:
             state = filt.reshape(3, 3)
-            self._filter.step(state, y[:3] if valid else np.full(3, np.nan))
+            self._filter.step(state, y[4:7] if valid else np.full(3, np.nan))
         meta[0] = context.get_time()
         if valid:
-            q = y[3:7]
+            q = y[0:4]
             norm = np.linalg.norm(q)
             if norm > 0.0:
                 discrete_state.get_mutable_value(self._quat_idx)[:] = q / norm
