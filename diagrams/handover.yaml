@@ -1,0 +1,35 @@
+# The dual-arm hand-over (paper Section IV): handover-drake run diagrams/handover.yaml
+# A person brings the box, two paddle arms take it over when the contact probability from
+# 240 Hz motion capture exceeds delta_p, carry it, put it on the table, open, and go home once
+# the criterion confirms that contact is broken.  Every field not given here keeps the default
+# documented in handover_drake/handover.py.
+duration: 14.0
+seed: 0
+mocap:
+  rate: 240.0               # Hz (the paper's OptiTrack)
+  noise_std: 0.001          # m per axis
+  dropout_probability: 0.005
+  occluded_dropout_probability: 0.05   # the paddles hide markers when they are on the box
+  outlier_probability: 0.0
+estimator:
+  window_size: 15           # T_k (paper Section IV)
+  mode: normal              # d * T_k = 90 >= 50: the paper's normal reading
+  # delta over the stacked two-paddle distance: sqrt(2) x (0.17 m marker offset + 2 mm tolerance)
+  contact_distance: 0.2432   # sqrt(2) x (0.17 + 0.002)
+selector: !ConfidenceSelector
+  confidence: 0.99          # delta_p (paper Section IV)
+  release: true             # break contact on the lower-bound separation probability
+carrier:
+  start_position: [1.1, 0.05, 0.35]
+  approach_duration: 3.0
+  push_force: [0.0, 0.0, 0.0]
+task:
+  place_position: [0.5, 0.0, 0.127]
+free_space:
+  # gamma rises from ~0 to 1 over the last 0.4 m of the person's approach, so the paddles close
+  # in only as the box arrives, instead of chasing it at the edge of the workspace.
+  coordination_radius: 0.08
+  coordination_sharpness: 30.0
+  # Aim 1 cm inside the faces: the paddles arrive moving and pressing, so the contact is real and the
+  # measured distance drops below delta.
+  standoff: -0.01

@@ -1,0 +1,25 @@
+# The default hand-over with a CUSUM selector, and the perturbation of the paper's Fig. 4d-f.
+# A person brings the box, two paddle arms take it over when the contact probability from
+# 240 Hz motion capture exceeds delta_p, carry it, put it on the table, open, and go home once
+# the criterion confirms that contact is broken.  Every field not given here keeps the default
+# documented in handover_drake/handover.py.
+duration: 14.0
+seed: 0
+mocap:
+  rate: 240.0               # Hz (the paper's OptiTrack)
+  noise_std: 0.001          # m per axis
+  dropout_probability: 0.005
+  occluded_dropout_probability: 0.05   # the paddles hide markers when they are on the box
+  outlier_probability: 0.0
+estimator:
+  window_size: 15           # T_k (paper Section IV)
+  mode: normal              # d * T_k = 90 >= 50: the paper's normal reading
+  # delta over the stacked two-paddle distance: sqrt(2) x (0.17 m marker offset + tolerance)
+  contact_distance: 0.2404
+selector: !CusumSelector {}   # Page's CUSUM on the measured distance (a baseline)
+carrier:
+  start_position: [1.1, 0.05, 0.35]
+  approach_duration: 3.0
+  push_force: [20.0, 0.0, 0.0]   # N, a second person pushes during the carry
+task:
+  place_position: [0.5, 0.0, 0.127]
