@@ -1,8 +1,8 @@
 # The dual-arm hand-over (paper Section IV): handover-drake run diagrams/handover.yaml
 # A person brings the box, two paddle arms take it over when the contact probability from
 # 240 Hz motion capture exceeds delta_p, carry it, put it on the table, open, and go home once
-# the criterion confirms that contact is broken.  Every field not given here keeps the default
-# documented in handover_drake/handover.py.
+# the criterion confirms that contact is broken.  Fields not given keep the defaults documented
+# in handover_drake/handover.py (this file restates the ones worth seeing).
 duration: 14.0
 seed: 0
 mocap:
@@ -14,8 +14,8 @@ mocap:
 estimator:
   window_size: 15           # T_k (paper Section IV)
   mode: normal              # d * T_k = 90 >= 50: the paper's normal reading
-  # delta over the stacked two-paddle distance: sqrt(2) x (0.17 m marker offset + 2 mm tolerance)
-  contact_distance: 0.2432   # sqrt(2) x (0.17 + 0.002)
+  # delta over the stacked two-paddle distance: sqrt(2) x (0.17 m marker offset + 2 mm)
+  contact_distance: 0.24324
 selector: !ConfidenceSelector
   confidence: 0.99          # delta_p (paper Section IV)
   release: true             # break contact on the lower-bound separation probability
@@ -26,10 +26,6 @@ carrier:
 task:
   place_position: [0.5, 0.0, 0.127]
 free_space:
-  # gamma rises from ~0 to 1 over the last 0.4 m of the person's approach, so the paddles close
-  # in only as the box arrives, instead of chasing it at the edge of the workspace.
-  coordination_radius: 0.08
+  coordination_radius: 0.08     # gamma = 1 within 8 cm of the hand-over point
   coordination_sharpness: 30.0
-  # Aim 1 cm inside the faces: the paddles arrive moving and pressing, so the contact is real and the
-  # measured distance drops below delta.
-  standoff: -0.01
+  standoff: -0.01               # aim 1 cm inside the faces: arrive moving and pressing

@@ -1,8 +1,8 @@
 # The default hand-over with the paper's eq. (2) threshold rule instead of the confidence rule.
 # A person brings the box, two paddle arms take it over when the contact probability from
 # 240 Hz motion capture exceeds delta_p, carry it, put it on the table, open, and go home once
-# the criterion confirms that contact is broken.  Every field not given here keeps the default
-# documented in handover_drake/handover.py.
+# the criterion confirms that contact is broken.  Fields not given keep the defaults documented
+# in handover_drake/handover.py (this file restates the ones worth seeing).
 duration: 14.0
 seed: 0
 mocap:
@@ -14,8 +14,8 @@ mocap:
 estimator:
   window_size: 15           # T_k (paper Section IV)
   mode: normal              # d * T_k = 90 >= 50: the paper's normal reading
-  # delta over the stacked two-paddle distance: sqrt(2) x (0.17 m marker offset + tolerance)
-  contact_distance: 0.2404
+  # delta over the stacked two-paddle distance: sqrt(2) x (0.17 m marker offset + 2 mm)
+  contact_distance: 0.24324
 selector: !ThresholdSelector {}   # the paper's eq. (2) on the raw measured distance
 carrier:
   start_position: [1.1, 0.05, 0.35]
@@ -23,3 +23,7 @@ carrier:
   push_force: [0.0, 0.0, 0.0]
 task:
   place_position: [0.5, 0.0, 0.127]
+free_space:
+  coordination_radius: 0.08     # gamma = 1 within 8 cm of the hand-over point
+  coordination_sharpness: 30.0
+  standoff: -0.01               # aim 1 cm inside the faces: arrive moving and pressing

@@ -14,8 +14,10 @@ import sys
 COMMAND_MODULES = [
     "handover_drake.commands.bench",
     "handover_drake.commands.demo",
+    "handover_drake.commands.draw",
     "handover_drake.commands.evaluate_recording",
     "handover_drake.commands.example_1d",
+    "handover_drake.commands.run",
     "handover_drake.commands.show_scene",
     "handover_drake.commands.sweep",
 ]

@@ -61,6 +61,20 @@ SLOTS = ("mocap", "estimator", "selector", "carrier", "free_space", "contact", "
 MARKER_OFFSET = 0.17
 """Distance of each marker inside the box from its grasp surface [m] (paper Fig. 5)."""
 
+GRASP_TOLERANCE = 0.002
+"""Per-paddle tolerance on top of the marker offset [m].  It must exceed what the criterion
+needs to be confident at the true contact distance (about 2.3 standard errors of the window
+mean: 0.6 mm at 1 mm noise, T_k = 15) plus small paddle misalignments, and stay small enough
+that a paddle a millimetre short of the face is not taken for contact."""
+
+
+def _default_free_space() -> FreeSpaceConfig:
+    # gamma rises over the last ~0.4 m of the person's approach, so the paddles close in only as
+    # the box arrives (not chasing it at the edge of the workspace), and they aim 1 cm inside the
+    # faces, so they arrive moving and pressing: the contact is real and quick, and the window
+    # mean still lags the approach when the paddles touch (no early switch).
+    return FreeSpaceConfig(coordination_radius=0.08, coordination_sharpness=30.0, standoff=-0.01)
+
 
 @dataclass
 class MocapConfig:
@@ -158,14 +172,14 @@ class HandoverScenario:
     carrier: CarrierConfig = field(default_factory=CarrierConfig)
     estimator: sc.ContactProbabilityEstimator = field(
         default_factory=lambda: sc.ContactProbabilityEstimator(
-            window_size=15, contact_distance=math.sqrt(2.0) * MARKER_OFFSET, mode="normal"
+            window_size=15, contact_distance=math.sqrt(2.0) * (MARKER_OFFSET + GRASP_TOLERANCE), mode="normal"
         )
     )
     """The criterion over d = 6; delta is the stacked two-paddle distance, sqrt(2) x (offset +
     tolerance).  Its tick is the motion-capture period."""
     selector: sc.Selector = field(default_factory=lambda: sc.ConfidenceSelector(confidence=0.99, release=True))
     """The transition rule (YAML tag)."""
-    free_space: FreeSpaceConfig = field(default_factory=FreeSpaceConfig)
+    free_space: FreeSpaceConfig = field(default_factory=_default_free_space)
     """u2: planner, IK and joint impedance gains."""
     contact: ContactControllerConfig = field(default_factory=ContactControllerConfig)
     """u1: projected inverse dynamics gains and friction model."""

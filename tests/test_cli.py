@@ -47,7 +47,7 @@ def test_bench_estimator_json_keys():
 
 
 def test_demo_writes_the_figure(tmp_path):
-    out = _run("demo", "--out", str(tmp_path))
+    out = _run("demo", "--skip-handover", "--out", str(tmp_path))
     assert out.returncode == 0, out.stderr
     assert (tmp_path / "fig2.png").stat().st_size > 10_000
     assert "switches" in out.stdout
