@@ -7,7 +7,7 @@ duration: 14.0
 seed: 0
 mocap:
   rate: 240.0               # Hz (the paper's OptiTrack)
-  noise_std: 0.001          # m per axis
+  noise_std: 0.002          # m per axis and marker (markers independent)
   dropout_probability: 0.005
   occluded_dropout_probability: 0.05   # the paddles hide markers when they are on the box
   outlier_probability: 0.0

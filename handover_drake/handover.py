@@ -82,8 +82,8 @@ class MocapConfig:
 
     rate: float = 240.0
     """Sample rate [Hz] (the paper's OptiTrack: 240 Hz)."""
-    noise_std: float = 0.001
-    """Position noise per axis [m]."""
+    noise_std: float = 0.002
+    """Noise of each marker, per axis [m] (independent between markers)."""
     rotation_noise_std: float = 0.005
     """Orientation noise [rad] (a random rotation vector per sample)."""
     dropout_probability: float = 0.005
@@ -461,8 +461,9 @@ def handover_metrics(t, logs, scenario: HandoverScenario) -> dict:
 
     - ``placed_error_m``: distance of the final box centre from the place target.
     - ``tilt_deg``: final angle between the box's z axis and the vertical.
+    - ``handed_over``: the person let go (after a steady contact mode).
     - ``dropped``: the box left both paddles for more than 50 ms while only the robots held it
-      (carry to settle), or ended more than 5 cm from the target.
+      (carry to settle), or ended on a support more than 5 cm from the target.
     - ``switches`` (and ``switches_to_contact``, ``switches_to_free``): mode changes.
     - ``false_contact_s``: seconds in contact mode while Drake reports no paddle touching the box,
       before the release was commanded (after it, the time to confirm the break is
@@ -491,7 +492,10 @@ def handover_metrics(t, logs, scenario: HandoverScenario) -> dict:
     to_free = [k for k in changes if not mode[k]]
     robots_only = (phase >= Phase.CARRY) & (phase <= Phase.SETTLE)
     lost = robots_only & none
-    dropped = bool(_longest_run(lost) * dt > 0.05 or placed_error > 0.05)
+    on_support = logs["box_on_support"][0] > 0.5
+    handed_over = bool(np.any(logs["carrier_released"][0] > 0.5))
+    # Dropped: the robots alone lost the box, or it ended on a support away from the target.
+    dropped = bool(_longest_run(lost) * dt > 0.05 or (handed_over and on_support[-1] and placed_error > 0.05))
     first_both = np.flatnonzero(both)
     detection = None
     if to_contact and first_both.size:
@@ -505,6 +509,7 @@ def handover_metrics(t, logs, scenario: HandoverScenario) -> dict:
     return {
         "placed_error_m": placed_error,
         "tilt_deg": tilt,
+        "handed_over": handed_over,
         "dropped": dropped,
         "switches": int(len(changes)),
         "switches_to_contact": len(to_contact),

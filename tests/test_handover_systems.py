@@ -32,13 +32,18 @@ FAR = [0.5, 0.9, 0.4, 0.5, -0.7, 0.4]
 TOUCHING = [0.5, 0.1 + 0.1825, 0.4, 0.5, 0.1 - 0.1825, 0.4]
 
 
-def test_mocap_markers_are_inside_the_box_with_the_configured_noise():
+def test_mocap_markers_are_inside_the_box_with_independent_noise():
     logs = _run_mocap(FAR, noise_std=0.002)
     markers = logs["marker_positions_measured"].data()[:, 2:]
     truth = np.array([0.5, 0.1125, 0.4, 0.5, 0.0875, 0.4])[:, None]
     error = markers - truth
     assert np.abs(error.mean(axis=1)).max() < 0.0005
-    assert np.std(error[0]) == pytest.approx(0.002, rel=0.1)
+    assert np.std(error, axis=1) == pytest.approx(np.full(6, 0.002), rel=0.12)
+    # Each marker is triangulated on its own: the two markers' errors are uncorrelated ...
+    assert abs(np.corrcoef(error[1], error[4])[0, 1]) < 0.1
+    # ... and the pose fit's position error is their mean.
+    pose = logs["box_pose_measured"].data()[4:, 2:]
+    np.testing.assert_allclose(pose - BOX_STATE[4:7, None], 0.5 * (error[:3] + error[3:]), atol=1e-12)
     assert np.all(logs["valid"].data()[0, 2:] == 1.0)
 
 
@@ -58,11 +63,13 @@ def test_mocap_dropouts_rise_near_the_paddles_and_forced_windows_blank():
 
 def test_mocap_outliers_are_far_and_rare():
     logs = _run_mocap(FAR, duration=4.0, noise_std=0.001, outlier_probability=0.05, outlier_magnitude=0.05)
-    p = logs["box_pose_measured"].data()[4:, 2:]
-    error = np.linalg.norm(p - BOX_STATE[4:7, None], axis=0)
-    outliers = error > 0.03
-    assert np.mean(outliers) == pytest.approx(0.05, abs=0.015)
-    assert np.all(np.abs(error[outliers] - 0.05) < 0.01)
+    markers = logs["marker_positions_measured"].data()[:, 2:].reshape(2, 3, -1)
+    truth = np.array([[0.5, 0.1125, 0.4], [0.5, 0.0875, 0.4]])[:, :, None]
+    error = np.linalg.norm(markers - truth, axis=1)  # per marker
+    wrong = error > 0.03
+    assert np.mean(wrong.any(axis=0)) == pytest.approx(0.05, abs=0.015)
+    assert not np.any(wrong.all(axis=0)), "an outlier hits one marker"
+    assert np.all(np.abs(error[wrong] - 0.05) < 0.006)
 
 
 def test_mocap_is_reproducible_per_seed():

@@ -12,10 +12,12 @@ from handover_drake.systems.seeded import SeededSystem
 class MocapSensor(SeededSystem):
     """Samples the box's rigid-body pose at ``rate`` Hz (zero-order hold) as a mocap system would.
 
-    Each sample is the true pose with Gaussian position noise (``noise_std`` per axis) and a small
-    random rotation (``rotation_noise_std``), from which the marker positions follow, so markers
-    and pose always agree.  The paper's markers sit inside the box, 0.17 m from each grasp
-    surface (Fig. 5); their box-frame positions are parameters.
+    Each marker is triangulated on its own, so each gets independent Gaussian noise
+    (``noise_std`` per axis); the rigid-body pose is the markers' fit: its position error is the
+    mean of the two markers' errors, plus a small random rotation (``rotation_noise_std``).  The
+    independence matters: a common error of both markers would cancel in the distance between
+    two opposed paddles and two opposed markers.  The paper's markers sit inside the box,
+    0.17 m from each grasp surface (Fig. 5); their box-frame positions are parameters.
 
     Imperfections, as the paper reports them ("obscured partly by the robots when it is close to
     them ... the measurements are not only noisy but also they might be wrong"):
@@ -25,8 +27,9 @@ class MocapSensor(SeededSystem):
       their grasp points to ``occluded_dropout_probability`` when they touch;
     - forced dropouts: every sample inside one of the ``forced_dropouts`` time windows is lost
       (to reproduce a blackout at a chosen moment);
-    - outliers: with ``outlier_probability`` a sample is wrong by ``outlier_magnitude`` in a
-      random direction (a mislabelled marker), but reported valid.
+    - outliers: with ``outlier_probability`` one marker (either, at random) is wrong by
+      ``outlier_magnitude`` in a random direction (a mislabelled marker), and so is the pose fit
+      by half of that, but the sample is reported valid.
 
     Input ports:
         ``box_state`` (13): the box's floating-body state [qw qx qy qz x y z, w, v] as the
@@ -46,7 +49,7 @@ class MocapSensor(SeededSystem):
         marker_positions_in_box,
         grasp_positions_in_box,
         rate: float = 240.0,
-        noise_std: float = 0.001,
+        noise_std: float = 0.002,
         rotation_noise_std: float = 0.005,
         dropout_probability: float = 0.0,
         occluded_dropout_probability: float = 0.0,
@@ -124,15 +127,14 @@ class MocapSensor(SeededSystem):
             markers[:] = np.nan
             valid[0] = 0.0
             return
-        p_meas = p_WB + self._noise * rng.standard_normal(3)
+        errors = self._noise * rng.standard_normal((2, 3))
         if self._outlier > 0.0 and rng.random() < self._outlier:
             direction = rng.standard_normal(3)
-            p_meas += self._outlier_magnitude * direction / np.linalg.norm(direction)
+            errors[rng.integers(2)] += self._outlier_magnitude * direction / np.linalg.norm(direction)
         q_meas = _small_rotation(self._rotation_noise * rng.standard_normal(3)).multiply(q_true)
-        R_meas = RotationMatrix(q_meas).matrix()
         pose[:4] = q_meas.wxyz()
-        pose[4:] = p_meas
-        markers[:] = (p_meas + self._markers @ R_meas.T).ravel()
+        pose[4:] = p_WB + errors.mean(axis=0)
+        markers[:] = (p_WB + self._markers @ R_true.T + errors).ravel()
         valid[0] = 1.0
 
 

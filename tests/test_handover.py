@@ -1,0 +1,132 @@
+"""The hand-over end to end (paper Section IV), seeded.
+
+The long runs are shared by module-scoped fixtures and spread over two processes.
+"""
+
+import base64
+import dataclasses
+import re
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pytest
+
+from handover_drake import handover
+from handover_drake.paths import DIAGRAMS_DIR
+from handover_drake.stats import CriterionParameters
+from handover_drake.systems.contact_probability_estimator import ContactProbabilityEstimator
+from handover_drake.systems.handover_supervisor import Phase
+
+SEEDS = [0, 1, 2, 3, 4]
+
+
+def _run(job):
+    """(scenario file, seed, overrides) -> (metrics, a few logs); runs in a worker process."""
+    path, seed, overrides = job
+    scenario = handover.load_handover(path)
+    scenario = dataclasses.replace(scenario, seed=seed)
+    for dotted, value in overrides.items():
+        section, name = dotted.split(".")
+        setattr(getattr(scenario, section), name, value)
+    result = handover.simulate_handover(scenario, show_progress=False)
+    keep = {name: result.logs[name] for name in ("mode", "phase", "paddle_in_contact", "box_state")}
+    return result.metrics, result.t, keep
+
+
+def _run_all(jobs):
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        return list(pool.map(_run, jobs))
+
+
+DEFAULT = str(DIAGRAMS_DIR / "handover.yaml")
+THRESHOLD = str(DIAGRAMS_DIR / "handover_threshold.yaml")
+
+
+@pytest.fixture(scope="module")
+def default_runs():
+    return _run_all([(DEFAULT, seed, {}) for seed in SEEDS])
+
+
+@pytest.fixture(scope="module")
+def other_runs(default_runs):
+    """Threshold rule on the same seeds, a push during the carry, and the fault case."""
+    _, t, logs = default_runs[0]
+    touching = logs["paddle_in_contact"]
+    t_touch = float(t[np.flatnonzero((touching[0] > 0.5) | (touching[1] > 0.5))[0]])
+    faults = {"mocap.forced_dropouts": [[t_touch - 0.02, t_touch + 0.08]], "mocap.outlier_probability": 0.01}
+    jobs = [(THRESHOLD, seed, {}) for seed in SEEDS]
+    jobs += [(DEFAULT, 0, {"carrier.push_force": [0.0, 20.0, 0.0]})]
+    jobs += [(DEFAULT, 0, faults), (DEFAULT, 3, faults)]
+    runs = _run_all(jobs)
+    return {"threshold": runs[: len(SEEDS)], "push": runs[len(SEEDS)], "faults": runs[len(SEEDS) + 1 :], "t_touch": t_touch}
+
+
+def _assert_good_handover(metrics, t, logs, label):
+    assert metrics["placed_error_m"] < 0.03, label
+    assert metrics["tilt_deg"] < 5.0, label
+    assert metrics["handed_over"] and not metrics["dropped"], label
+    assert metrics["switches_to_contact"] == 1 and metrics["switches_to_free"] == 1, label
+    assert metrics["false_contact_s"] == 0.0, label
+    assert 0.0 <= metrics["detection_delay_s"] < 0.3, label
+    # The switch back to free comes after the box was put down and the release commanded.
+    mode, phase = logs["mode"][0], logs["phase"][0]
+    back_to_free = np.flatnonzero((mode[1:] < 0.5) & (mode[:-1] >= 0.5)) + 1
+    assert phase[back_to_free[0] - 1] >= Phase.RELEASE, label
+
+
+def test_default_scenario_five_seeds(default_runs):
+    for seed, (metrics, t, logs) in zip(SEEDS, default_runs):
+        _assert_good_handover(metrics, t, logs, f"seed {seed}: {metrics}")
+
+
+def test_threshold_rule_chatters_on_the_same_seeds(other_runs, default_runs):
+    for seed, (metrics, _, _), (default, _, _) in zip(SEEDS, other_runs["threshold"], default_runs):
+        assert metrics["switches"] > 3, f"seed {seed}: {metrics}"
+        assert metrics["switches"] > default["switches"]
+
+
+def test_a_push_during_the_carry_does_not_drop_the_box(other_runs):
+    metrics, t, logs = other_runs["push"]
+    _assert_good_handover(metrics, t, logs, f"push: {metrics}")
+    # The box was held by the paddles through the whole carry, push included.
+    phase, touching = logs["phase"][0], logs["paddle_in_contact"]
+    carrying = (phase >= Phase.CARRY) & (phase <= Phase.SETTLE)
+    assert np.all(touching[:, carrying] > 0.5)
+
+
+def test_dropout_at_touch_and_outliers(other_runs):
+    for metrics, t, logs in other_runs["faults"]:
+        _assert_good_handover(metrics, t, logs, f"faults: {metrics}")
+
+
+@pytest.mark.parametrize("path", sorted(DIAGRAMS_DIR.glob("handover*.yaml")), ids=lambda p: p.name)
+def test_every_handover_file_builds_and_runs_one_second(path):
+    scenario = dataclasses.replace(handover.load_handover(path), duration=1.0)
+    result = handover.simulate_handover(scenario, show_progress=False)
+    assert result.t[-1] == pytest.approx(1.0, abs=0.01)
+    assert result.logs["box_state"][4, -1] > 0.9  # the person has barely started walking
+
+
+def test_unknown_component_and_wrong_port_size_fail_clearly(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("selector: !TeleportSelector {}\n")
+    with pytest.raises(ValueError, match=r"unknown component '!TeleportSelector'.*ConfidenceSelector"):
+        handover.load_handover(bad)
+    scenario = handover.load_handover()
+    three_d = ContactProbabilityEstimator(CriterionParameters(3, 15, 0.2, 0.002), 1 / 240)
+    with pytest.raises(ValueError, match=r"slot 'estimator'.*'system_position' is size 3, expected size 6"):
+        handover.build_handover(scenario, replace={"estimator": three_d})
+    with pytest.raises(ValueError, match="unknown slot"):
+        handover.build_handover(scenario, replace={"gripper": three_d})
+
+
+def test_recorded_replay_is_self_contained_with_arms_and_box(tmp_path):
+    out = tmp_path / "replay.html"
+    scenario = dataclasses.replace(handover.load_handover(), duration=0.3)
+    handover.simulate_handover(scenario, record=str(out), show_progress=False)
+    html = out.read_text()
+    assert not re.search(r"<script[^>]+src=[\"']https?://", html), "replay must not load remote scripts"
+    blobs = b"".join(base64.b64decode(b) for b in re.findall(r"base64,([A-Za-z0-9+/=]+)", html))
+    for name in (b"left_arm", b"right_arm", b"box", b"table"):
+        assert name in blobs
+    assert b"animation" in blobs
