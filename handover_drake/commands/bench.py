@@ -11,6 +11,8 @@ BENCHES = {
         "handover_drake.free_space:bench_controllers_free_space",
         "handover_drake.contact_phase:bench_controllers_contact",
     ],
+    "evaluation": ["handover_drake.montecarlo:bench_evaluation"],
+    "handover": ["handover_drake.handover:bench_handover"],
 }
 
 
