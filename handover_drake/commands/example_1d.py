@@ -1,9 +1,9 @@
 """``handover-drake example-1d``: simulate the paper's 1-D example and print its metrics."""
 
 import dataclasses
-import json
 
 from handover_drake import example_1d, scenario
+from handover_drake.commands.output import print_metrics
 
 
 def register(subparsers):
@@ -49,11 +49,5 @@ def run(args) -> int:
 
         plot_example_1d({type(s.selector).__name__: result}, args.plot)
         metrics["plot"] = args.plot
-    if args.json:
-        print(json.dumps(metrics))
-    else:
-        width = max(len(k) for k in metrics)
-        for key, value in metrics.items():
-            shown = f"{value:.4f}" if isinstance(value, float) else str(value)
-            print(f"{key:<{width}}  {shown}")
+    print_metrics(metrics, args.json)
     return 0

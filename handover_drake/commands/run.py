@@ -1,9 +1,9 @@
 """``handover-drake run``: simulate a hand-over scenario (default ``diagrams/handover.yaml``)."""
 
 import dataclasses
-import json
 
 from handover_drake import handover
+from handover_drake.commands.output import print_metrics
 
 
 def register(subparsers):
@@ -50,11 +50,5 @@ def run(args) -> int:
         metrics["plot"] = args.plot
     if args.record:
         metrics["record"] = args.record
-    if args.json:
-        print(json.dumps(metrics))
-    else:
-        width = max(len(k) for k in metrics)
-        for key, value in metrics.items():
-            shown = f"{value:.4f}" if isinstance(value, float) else str(value)
-            print(f"{key:<{width}}  {shown}")
+    print_metrics(metrics, args.json)
     return 0
