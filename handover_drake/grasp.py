@@ -24,6 +24,7 @@ centre of mass) is at ``p_O``.  ``lambda_i`` is the wrench paddle i applies ON T
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import lapack
 
 __all__ = [
     "skew",
@@ -37,7 +38,26 @@ __all__ = [
     "projection_from_relative",
     "constrained_inertia",
     "box_jacobian",
+    "solve",
+    "solve_spd",
 ]
+
+
+# Small dense solves.  np.linalg.solve costs ~5-8 µs of Python-side checks for a 6 x 6 system;
+# the LAPACK drivers themselves take ~1-2 µs, and the controller does several per tick.
+def solve(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A^{-1} B by LU (LAPACK dgesv); raises ``np.linalg.LinAlgError`` if A is singular."""
+    _, _, X, info = lapack.dgesv(A, B)
+    if info != 0:
+        raise np.linalg.LinAlgError("Singular matrix")
+    return X
+
+
+def solve_spd(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A^{-1} B for a symmetric positive definite A by Cholesky (LAPACK dposv); falls back to LU
+    if A is not numerically positive definite."""
+    _, X, info = lapack.dposv(A, B)
+    return X if info == 0 else solve(A, B)
 
 
 def skew(v) -> np.ndarray:
@@ -120,7 +140,7 @@ def projection_from_relative(J_rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     """``(P, J_rel^+)``: the projector onto the null space of the full-row-rank relative
     Jacobian, ``P = I - J_rel^T (J_rel J_rel^T)^{-1} J_rel``, and the pseudo-inverse used for it
     (``Pdot qdot = -J_rel^+ (Jdot_rel qdot)`` on the constraint manifold)."""
-    pinv = np.linalg.solve(J_rel @ J_rel.T, J_rel).T
+    pinv = solve_spd(J_rel @ J_rel.T, J_rel).T
     return np.eye(J_rel.shape[1]) - pinv @ J_rel, pinv
 
 
@@ -132,4 +152,4 @@ def constrained_inertia(P: np.ndarray, M: np.ndarray) -> np.ndarray:
 def box_jacobian(G: np.ndarray, J: np.ndarray) -> np.ndarray:
     """J_o (6 x n) = (G^T)^+ J: the box twist at O from the two paddle twists (least squares
     over the two contacts; exact while the grasp is rigid, where both agree)."""
-    return np.linalg.solve(G @ G.T, G @ J)
+    return solve_spd(G @ G.T, G @ J)

@@ -63,8 +63,10 @@ OSQP); ``|m_z| <= gamma f_z``; ``|m_x| <= d_y f_z``, ``|m_y| <= d_x f_z`` (centr
 inside the ``d_x x d_y`` half-size rectangle).
 
 Cost per tick: one arms-plant evaluation in a reused Context (M, bias, gravity, two Jacobians,
-two bias accelerations), one 14 x 14 LU solve with 8 right-hand sides, two 6 x 6 solves, and one
-solve of a 6-variable program built once in ``__init__`` whose coefficients are updated in place.
+two bias accelerations), one 14 x 14 LU solve with 8 right-hand sides, two 6 x 6 Cholesky solves
+and one 6 x 6 LU solve (straight to LAPACK), and one solve of a 6-variable program built once in
+``__init__`` whose coefficients are updated in place.  The Python side is kept to about a hundred
+numpy calls (preallocated templates, float arithmetic on 3-vectors); the conic solve dominates.
 """
 
 # No ``from __future__ import annotations``: yaml_load_typed reads the dataclass field types at
@@ -276,8 +278,21 @@ class ProjectedInverseDynamicsController(LeafSystem):
         self._K = np.array([c.rotational_stiffness] * 3 + [c.translational_stiffness] * 3)
         self._D = np.array([c.rotational_damping] * 3 + [c.translational_damping] * 3)
         self._I_box = np.diag(np.asarray(c.box_inertia, dtype=float))
+        self._I_box_diag = np.asarray(c.box_inertia, dtype=float)  # R I R^T = (R * diag) R^T
         self._zeros3 = np.zeros(3)
         self._eye = np.eye(NUM_JOINTS)
+        # Per-tick work buffers and templates (constant entries set here; evaluate() writes only
+        # the entries that change).
+        self._skew_d = np.zeros((3, 3))
+        self._G = grasp.grasp_matrix((np.zeros(3), np.zeros(3)), np.zeros(3))
+        self._N = grasp.internal_wrench_basis(np.zeros(3), np.zeros(3))
+        self._M_o = np.zeros((6, 6))
+        self._M_o[3:, 3:] = c.box_mass * np.eye(3)
+        self._b_o = np.zeros(6)
+        self._b_o[3:] = -c.box_mass * self._gravity
+        self._rhs = np.empty((NUM_JOINTS, 8))
+        self._e = np.empty(6)
+        self._Rt = np.zeros((12, 12))
 
         self._build_program()
         # Warm start and fallback (last solved internal wrench).  Not Context state: it only
@@ -371,6 +386,12 @@ class ProjectedInverseDynamicsController(LeafSystem):
         self._S = np.array(rows)
         self._S_offset = np.array(offsets * 2)
         n_rows = 2 * len(rows)
+        self._S_blk = np.zeros((n_rows, 12))  # blkdiag(S, S): both contacts' rows in one product
+        self._S_blk[: len(rows), :6] = self._S_blk[len(rows) :, 6:] = self._S
+        self._inf_rows = np.full(n_rows, np.inf)
+        # Cone k reads [f_z, f_x, f_y] of contact k, scaled by [mu_eff, 1, 1].
+        self._cone_rows = [np.array([6 * k + 5, 6 * k + 3, 6 * k + 4]) for k in range(2)]
+        self._cone_scale = np.array([self._mu_eff, 1.0, 1.0])
 
         # |xi_f|^2 + |xi_m / l|^2 (constant; the per-tick update is then a copy).
         length = max(max(c.cop_half_sizes), 1e-3)
@@ -379,6 +400,8 @@ class ProjectedInverseDynamicsController(LeafSystem):
         prog = MathematicalProgram()
         xi = prog.NewContinuousVariables(6, "xi")
         self._cost = prog.AddQuadraticCost(np.eye(6), np.zeros(6), xi, is_convex=True).evaluator()
+        if c.cost == "internal_wrench":  # constant: set once, not per tick
+            self._cost.UpdateCoefficients(self._Q_internal, self._zeros6, 0.0, True)
         self._linear = prog.AddLinearConstraint(
             np.zeros((n_rows, 6)), np.zeros(n_rows), np.full(n_rows, np.inf), xi
         ).evaluator()
@@ -419,6 +442,10 @@ class ProjectedInverseDynamicsController(LeafSystem):
     def evaluate(self, x, box_pose, pose_desired, velocity_desired, acceleration_desired):
         """One controller tick outside a Context (the output ports call this).  Arguments as the
         input ports; returns :class:`ControllerTerms` with tau and the intermediate terms."""
+        # Written for a ~1 kHz loop in Python: the cost is the number of numpy calls, not the
+        # flops, so the small blocks are filled in preallocated templates (only their non-constant
+        # entries change), 3-vector algebra is done on Python floats, the small solves go straight
+        # to LAPACK (grasp.solve / solve_spd), and products that share a factor are batched.
         c = self._config
         plant, pc = self._arms.plant, self._plant_context
         v = x[NUM_JOINTS:]
@@ -426,146 +453,160 @@ class ProjectedInverseDynamicsController(LeafSystem):
 
         # --- Arms-plant dynamics and paddle kinematics -----------------------------------------
         M = plant.CalcMassMatrix(pc)
-        h = plant.CalcBiasTerm(pc) - plant.CalcGravityGeneralizedForces(pc)
-        kV = JacobianWrtVariable.kV
-        J_1, J_2 = (
-            plant.CalcJacobianSpatialVelocity(pc, kV, f, self._zeros3, self._world, self._world)
-            for f in self._frames
-        )
-        b_1, b_2 = (
-            plant.CalcBiasSpatialAcceleration(
-                pc, kV, f, self._zeros3, self._world, self._world
-            ).get_coeffs()
-            for f in self._frames
-        )
-        X_1, X_2 = (f.CalcPoseInWorld(pc) for f in self._frames)
-        p_1, p_2 = X_1.translation(), X_2.translation()
+        h = plant.CalcBiasTerm(pc)
+        h -= plant.CalcGravityGeneralizedForces(pc)
+        kV, f_1, f_2, world, z3 = JacobianWrtVariable.kV, *self._frames, self._world, self._zeros3
+        J = np.empty((12, NUM_JOINTS))  # [J_1; J_2]; fresh, it is returned in the terms
+        J[:6] = plant.CalcJacobianSpatialVelocity(pc, kV, f_1, z3, world, world)
+        J[6:] = plant.CalcJacobianSpatialVelocity(pc, kV, f_2, z3, world, world)
+        bias = np.empty(12)  # [Jdot_1 v; Jdot_2 v]
+        bias[:6] = plant.CalcBiasSpatialAcceleration(pc, kV, f_1, z3, world, world).get_coeffs()
+        bias[6:] = plant.CalcBiasSpatialAcceleration(pc, kV, f_2, z3, world, world).get_coeffs()
+        X_1, X_2 = f_1.CalcPoseInWorld(pc), f_2.CalcPoseInWorld(pc)
         R_1, R_2 = X_1.rotation().matrix(), X_2.rotation().matrix()
-        J = np.vstack((J_1, J_2))
-        V_1, V_2 = J_1 @ v, J_2 @ v
+        p1x, p1y, p1z = X_1.translation().tolist()
+        p2x, p2y, p2z = X_2.translation().tolist()
+        J_1 = J[:6]
+        V = J @ v
+        w1x, w1y, w1z, v1x, v1y, v1z, _, _, _, v2x, v2y, v2z = V.tolist()
 
         # --- Constraint projection (eqs. 19, 24): P from the full-row-rank relative Jacobian ---
-        J_rel = grasp.relative_jacobian(J_1, J_2, p_1, p_2)
-        P, J_rel_pinv = grasp.projection_from_relative(J_rel)
-        Pdot_v = -J_rel_pinv @ grasp.relative_bias(b_1, b_2, V_1, V_2, p_1, p_2)
+        # J_rel = J_2 - J_1 with [d]x J_1^w added to its linear rows (grasp.relative_jacobian).
+        dx, dy, dz = p2x - p1x, p2y - p1y, p2z - p1z
+        J_rel = J[6:] - J_1
+        S_d = self._skew_d
+        S_d[0, 1], S_d[0, 2], S_d[1, 0], S_d[1, 2], S_d[2, 0], S_d[2, 1] = -dz, dy, dz, -dx, -dy, dx
+        J_rel[3:] += S_d @ J_1[:3]
+        # P = I - J_rel^+ J_rel with J_rel^+ = J_rel^T (J_rel J_rel^T)^{-1} (grasp.projection_...).
+        J_rel_pinv = grasp.solve_spd(J_rel @ J_rel.T, J_rel).T
+        P = self._eye - J_rel_pinv @ J_rel
         I_P = self._eye - P
+        # Jdot_rel v (grasp.relative_bias), on floats: b_2 - b_1 - alpha_1 x d - w_1 x (v_2 - v_1).
+        a1x, a1y, a1z = bias[:3].tolist()
+        ux, uy, uz = v2x - v1x, v2y - v1y, v2z - v1z
+        rel_bias = bias[6:] - bias[:6]
+        rel_bias[3:] -= (
+            (a1y * dz - a1z * dy) + (w1y * uz - w1z * uy),
+            (a1z * dx - a1x * dz) + (w1z * ux - w1x * uz),
+            (a1x * dy - a1y * dx) + (w1x * uy - w1y * ux),
+        )
+        Pdot_v = -(J_rel_pinv @ rel_bias)
 
         # --- Box task: G, J_o, Jdot_o v, box model -----------------------------------------------
-        box = box_pose
-        R_box = _quaternion_to_rotation(*box[:4])
-        p_O = box[4:]
-        G = grasp.grasp_matrix((p_1, p_2), p_O)
-        GGt = G @ G.T
-        Gt_pinv = np.linalg.solve(GGt, G)  # (G^T)^+, 6 x 12
+        qw, qx, qy, qz, pOx, pOy, pOz = box_pose.tolist()
+        R_box = _quaternion_to_rotation(qw, qx, qy, qz)
+        r1x, r1y, r1z = p1x - pOx, p1y - pOy, p1z - pOz
+        r2x, r2y, r2z = p2x - pOx, p2y - pOy, p2z - pOz
+        G = self._G  # grasp.grasp_matrix: only the two [r_i]x blocks change
+        G[0, 4], G[0, 5], G[1, 3], G[1, 5], G[2, 3], G[2, 4] = -r1z, r1y, r1z, -r1x, -r1y, r1x
+        G[0, 10], G[0, 11], G[1, 9], G[1, 11], G[2, 9], G[2, 10] = -r2z, r2y, r2z, -r2x, -r2y, r2x
+        G = G.copy()  # returned in the terms
+        Gt_pinv = grasp.solve_spd(G @ G.T, G)  # (G^T)^+ = (G G^T)^{-1} G, 6 x 12
         J_o = Gt_pinv @ J
         V_o = J_o @ v
-        w = V_o[:3]
-        bias = np.concatenate((b_1, b_2))
+        wx, wy, wz = V_o[:3].tolist()
         # d/dt (G^T)^+ applied to a rigid twist field: + [0; (w x r_i) x w] per contact.
-        for k, p in enumerate((p_1, p_2)):
-            bias[6 * k + 3 : 6 * k + 6] += grasp.cross(grasp.cross(w, p - p_O), w)
+        for k, (rx, ry, rz) in ((3, (r1x, r1y, r1z)), (9, (r2x, r2y, r2z))):
+            cx, cy, cz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx
+            bias[k : k + 3] += (cy * wz - cz * wy, cz * wx - cx * wz, cx * wy - cy * wx)
         Jdot_o_v = Gt_pinv @ bias
-        I_W = R_box @ self._I_box @ R_box.T
-        m = c.box_mass
-        b_o = np.concatenate((grasp.cross(w, I_W @ w), -m * self._gravity))
-
-        def box_inertia_times(a):  # M_o a, M_o = blkdiag(I_W, m I)
-            return np.concatenate((I_W @ a[:3], m * a[3:]))
-
-        M_o = np.zeros((6, 6))
+        M_o = self._M_o  # blkdiag(I_W, m I); the m I block is set once
+        I_W = (R_box * self._I_box_diag) @ R_box.T
         M_o[:3, :3] = I_W
-        M_o[3:, 3:] = m * np.eye(3)
-        M_a = M + J_o.T @ M_o @ J_o
-        h_a = h + J_o.T @ (box_inertia_times(Jdot_o_v) + b_o)
+        Iwx, Iwy, Iwz = (I_W @ V_o[:3]).tolist()
+        b_o = self._b_o  # [w x I_W w; -m g]; the force part is constant
+        b_o[:3] = (wy * Iwz - wz * Iwy, wz * Iwx - wx * Iwz, wx * Iwy - wy * Iwx)
+        M_a = M + J_o.T @ (M_o @ J_o)
+        h_a = h + J_o.T @ (M_o @ Jdot_o_v + b_o)
 
         # --- Unconstrained part u1^u (eqs. 22, 23, 26) ------------------------------------------
-        M_c = grasp.constrained_inertia(P, M_a)
+        M_c = P @ M_a + I_P  # grasp.constrained_inertia
         # Null-space torque: hold the elbows' self-motion against gravity and damp it.
         tau_0 = h_a - c.null_space_damping * v
-        rhs = np.empty((NUM_JOINTS, 8))
-        rhs[:, :6] = P @ J_o.T
-        rhs[:, 6] = P @ h_a - Pdot_v
-        rhs[:, 7] = P @ tau_0
-        X = np.linalg.solve(M_c, rhs)  # M_c^{-1} [P J_o^T, P h_a - Pdot v, P tau_0]
-        Lambda_c = np.linalg.inv(J_o @ X[:, :6])
-        h_c = Lambda_c @ (J_o @ X[:, 6] - Jdot_o_v)
+        rhs = self._rhs  # P [J_o^T, h_a, tau_0], then - Pdot v on column 6
+        rhs[:, :6] = J_o.T
+        rhs[:, 6] = h_a
+        rhs[:, 7] = tau_0
+        rhs = P @ rhs
+        rhs[:, 6] -= Pdot_v
+        X = grasp.solve(M_c, rhs)  # M_c^{-1} [P J_o^T, P h_a - Pdot v, P tau_0]
+        X_J = X[:, :6]
+        JX = J_o @ X  # [Lambda_c^{-1}, J_o M_c^{-1} (P h_a - Pdot v), J_o M_c^{-1} P tau_0]
 
-        pose_d = pose_desired
-        R_d = _quaternion_to_rotation(*pose_d[:4])
-        V_d, A_d = velocity_desired, acceleration_desired
-        e = np.concatenate((_rotation_error(R_box, R_d), p_O - pose_d[4:]))
-        restoring = self._K * e + self._D * (V_o - V_d)
-        F = h_c + Lambda_c @ A_d - restoring
-        # Null-space damping through N^T = I - J_o^T Lambda_c J_o M_c^{-1} P (no box effect).
-        F_null = -Lambda_c @ (J_o @ X[:, 7])
-        u_u = J_o.T @ (F + F_null) + tau_0
+        R_d = _quaternion_to_rotation(*pose_desired[:4].tolist())
+        e = self._e
+        e[:3] = _rotation_error(R_box, R_d)
+        e[3:] = (pOx, pOy, pOz)
+        e[3:] -= pose_desired[4:]
+        restoring = self._K * e + self._D * (V_o - velocity_desired)
+        # Eq. (26) plus the null-space damping, both through Lambda_c, with one solve:
+        # F + F_null = Lambda_c (J_o X_6 - Jdot_o v + A_d - J_o X_7) - restoring
+        # (h_c = Lambda_c (J_o X_6 - Jdot_o v), F_null = -Lambda_c J_o X_7, N^T as before).
+        task = grasp.solve(JX[:, :6], JX[:, 6] - Jdot_o_v + acceleration_desired - JX[:, 7])
+        F_total = task - restoring
+        u_u = J_o.T @ F_total + tau_0
         tau_u = P @ u_u
 
         # --- Predicted motion and contact load (no force sensor) -------------------------------
-        # qdd = M_c^{-1} (P tau - P h_a + Pdot v), with P tau = P J_o^T (F + F_null) + P tau_0.
-        qdd = X[:, :6] @ (F + F_null) + X[:, 7] - X[:, 6]
-        F_ext = restoring if c.estimate_external_wrench else None
-        if F_ext is not None:
-            qdd = qdd + X[:, :6] @ F_ext  # the push's own effect on the motion
+        # qdd = M_c^{-1} (P tau - P h_a + Pdot v), with P tau = P J_o^T (F + F_null) + P tau_0,
+        # plus M_c^{-1} P J_o^T F_ext for the push's own effect on the motion.
+        if c.estimate_external_wrench:
+            F_ext = restoring
+            qdd = X_J @ task + X[:, 7] - X[:, 6]  # F_total + F_ext = task
+        else:
+            F_ext = None
+            qdd = X_J @ F_total + X[:, 7] - X[:, 6]
         Vdot_o = J_o @ qdd + Jdot_o_v
-        F_box = box_inertia_times(Vdot_o) + b_o
+        F_box = M_o @ Vdot_o + b_o
         if F_ext is not None:
-            F_box = F_box - F_ext
-        lam_0 = G.T @ np.linalg.solve(GGt, F_box)  # G^+ F_box
-        N = grasp.internal_wrench_basis(p_1, p_2)
+            F_box -= F_ext
+        lam_0 = Gt_pinv.T @ F_box  # G^+ F_box = G^T (G G^T)^{-1} F_box
+        N = self._N  # grasp.internal_wrench_basis: only -[p_1 - p_2]x changes
+        N[6, 4], N[6, 5], N[7, 3], N[7, 5], N[8, 3], N[8, 4] = -dz, dy, dz, -dx, -dy, dx
+        N = N.copy()  # returned in the terms
         a = I_P @ (M @ qdd + h + J.T @ lam_0)
         B = J.T @ N
 
         # --- Constrained part u1^c (eq. 27) ---------------------------------------------------
-        ok = self._solve_contact_program(a, B, N, lam_0, (R_1, R_2))
-        tau_c = I_P @ (a + B @ self._xi)
+        Rt = self._Rt  # blkdiag(R_1^T, R_1^T, R_2^T, R_2^T): world -> contact-frame axes
+        Rt[0:3, 0:3] = Rt[3:6, 3:6] = R_1.T
+        Rt[6:9, 6:9] = Rt[9:12, 9:12] = R_2.T
+        ok = self._solve_contact_program(a, B, Rt @ N, Rt @ lam_0)
+        xi = self._xi
+        tau_c = I_P @ (a + B @ xi)
         tau = tau_u + tau_c
 
-        lam = lam_0 + N @ self._xi
-        wrenches = np.empty(12)
-        for k, R in enumerate((R_1, R_2)):
-            wrenches[6 * k : 6 * k + 3] = R.T @ lam[6 * k : 6 * k + 3]
-            wrenches[6 * k + 3 : 6 * k + 6] = R.T @ lam[6 * k + 3 : 6 * k + 6]
+        lam = lam_0 + N @ xi
         return ControllerTerms(
             tau=tau, tau_unconstrained=tau_u, tau_constrained=tau_c, P=P, J=J, G=G, N=N,
-            M_c=M_c, J_o=J_o, F_box=F_box, xi=self._xi.copy(), wrenches_world=lam,
-            wrenches_contact=wrenches, solver_ok=ok,
+            M_c=M_c, J_o=J_o, F_box=F_box, xi=xi.copy(), wrenches_world=lam,
+            wrenches_contact=Rt @ lam, solver_ok=ok,
         )
 
     @staticmethod
     def _optional(port, context) -> np.ndarray:
         return port.Eval(context) if port.HasValue(context) else np.zeros(6)
 
-    def _solve_contact_program(self, a, B, N, lam_0, rotations) -> bool:
+    def _solve_contact_program(self, a, B, A, w0) -> bool:
         """Update the program's coefficients for this tick and solve for xi; keeps the last
-        good xi (and returns False) if the solver fails."""
+        good xi (and returns False) if the solver fails.  The contact-frame wrenches (12, both
+        contacts) are ``A xi + w0``."""
         c = self._config
-        # Contact-frame wrench of contact k: w_k = A_k xi + w0_k.
-        A_rows, w0_rows = [], []
-        for k, R in enumerate(rotations):
-            Rt = R.T
-            Nk = N[6 * k : 6 * k + 6]
-            A_k = np.vstack((Rt @ Nk[:3], Rt @ Nk[3:]))
-            w0_k = np.concatenate((Rt @ lam_0[6 * k : 6 * k + 3], Rt @ lam_0[6 * k + 3 : 6 * k + 6]))
-            A_rows.append(A_k)
-            w0_rows.append(w0_k)
-        S = self._S
-        A_lin = np.vstack([S @ A_k for A_k in A_rows])
-        lb = self._S_offset - np.concatenate([S @ w0 for w0 in w0_rows])
-        self._linear.UpdateCoefficients(A_lin, lb, np.full(lb.shape, np.inf))
-        for cone, A_k, w0 in zip(self._cones, A_rows, w0_rows):
-            A_c = np.vstack((self._mu_eff * A_k[5], A_k[3], A_k[4]))
-            b_c = np.array([self._mu_eff * w0[5] - self._reserve, w0[3], w0[4]])
-            cone.UpdateCoefficients(A_c, b_c)
-        if c.cost == "internal_wrench":
-            Q, b = self._Q_internal, self._zeros6
-        else:
+        # Linear rows S w_k >= offset of both contacts at once (S_blk = blkdiag(S, S)).
+        S_blk = self._S_blk
+        self._linear.UpdateCoefficients(S_blk @ A, self._S_offset - S_blk @ w0, self._inf_rows)
+        # Cones on [mu_eff f_z - reserve; f_x; f_y] of each contact.
+        for cone, rows in zip(self._cones, self._cone_rows):
+            b_c = self._cone_scale * w0[rows]
+            b_c[0] -= self._reserve
+            cone.UpdateCoefficients(self._cone_scale[:, None] * A[rows], b_c)
+        if c.cost != "internal_wrench":  # the internal-wrench cost is constant (set once)
             BtB = B.T @ B
             Q = 2.0 * (BtB + 1e-9 * np.trace(BtB) * np.eye(6))
             b = 2.0 * (B.T @ a) if c.cost == "constrained_torque" else self._zeros6
-        self._cost.UpdateCoefficients(Q, b, 0.0, True)
+            self._cost.UpdateCoefficients(Q, b, 0.0, True)
         self._solver.Solve(self._prog, self._xi, self._options, self._result)
         if not self._result.is_success():
             return False
-        self._xi = self._result.GetSolution(self._xi_vars)
+        self._xi = self._result.GetSolution()  # xi is the program's only variable
         return True
