@@ -4,10 +4,10 @@ import math
 from enum import IntEnum
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from handover_drake.systems.human_carrier import minimum_jerk
-from handover_drake.systems.virtual_object_planner import quat_multiply
 
 
 class Phase(IntEnum):
@@ -75,10 +75,21 @@ class HandoverSupervisor(LeafSystem):
         # [phase, phase start time, time the person let go (NaN), segment start pose (7), segment end pose (7)]
         self._state = self.DeclareDiscreteState(np.concatenate([[0.0, 0.0, np.nan], np.zeros(14)]))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        deps = {self.time_ticket(), self.discrete_state_ticket(self._state)}
-        self.DeclareVectorOutputPort("box_pose_desired", 7, lambda c, o: o.SetFromVector(self._reference(c)[0]), deps)
-        self.DeclareVectorOutputPort("box_velocity_desired", 6, lambda c, o: o.SetFromVector(self._reference(c)[1]), deps)
-        self.DeclareVectorOutputPort("box_acceleration_desired", 6, lambda c, o: o.SetFromVector(self._reference(c)[2]), deps)
+        # The desired pose, velocity and acceleration are computed together, once per change of
+        # time, state or (in APPROACH, where the measured pose is passed through) the pose input,
+        # into one cache entry [pose (7) | velocity (6) | acceleration (6)]; the three outputs
+        # read slices of it (before, each output recomputed the whole reference).
+        self._reference_cache = self.DeclareCacheEntry(
+            "reference",
+            ValueProducer(allocate=lambda: AbstractValue.Make(BasicVector(19)), calc=self._calc_reference),
+            {self.time_ticket(), self.discrete_state_ticket(self._state), self._pose.ticket()},
+        )
+        ref = {self._reference_cache.ticket()}
+        self.DeclareVectorOutputPort("box_pose_desired", 7, lambda c, o: o.SetFromVector(self._reference_vector(c)[:7]), ref)
+        self.DeclareVectorOutputPort("box_velocity_desired", 6, lambda c, o: o.SetFromVector(self._reference_vector(c)[7:13]), ref)
+        self.DeclareVectorOutputPort("box_acceleration_desired", 6, lambda c, o: o.SetFromVector(self._reference_vector(c)[13:]), ref)
+        # The phase flags change only with the state.
+        deps = {self.discrete_state_ticket(self._state)}
         self.DeclareVectorOutputPort("release_command", 1, lambda c, o: o.SetAtIndex(0, float(self.phase(c) >= Phase.RELEASE)), deps)
         self.DeclareVectorOutputPort("retreat_command", 1, lambda c, o: o.SetAtIndex(0, float(self.phase(c) == Phase.RETREAT)), deps)
         self.DeclareVectorOutputPort("phase", 1, lambda c, o: o.SetAtIndex(0, float(self.phase(c))), deps)
@@ -113,27 +124,45 @@ class HandoverSupervisor(LeafSystem):
 
     def _segment(self, context, s):
         """Pose, velocity, acceleration on the current segment at the context time."""
+        return _split(self._segment_vector(context.get_time(), s))
+
+    def _segment_vector(self, t, s) -> list:
+        """[pose (7), velocity (6), acceleration (6)] on the current segment at time t, as one
+        list of floats (scalar arithmetic: numpy calls on 3- and 4-vectors cost more than the
+        arithmetic)."""
         phase = Phase(int(s[0]))
-        start_pose, end_pose = s[3:10], s[10:17]
         duration = self._durations.get(phase)
         if duration is None or phase == Phase.SETTLE:
-            return end_pose.copy(), np.zeros(6), np.zeros(6)
-        tau = (context.get_time() - s[1]) / duration
-        x, dx, ddx = minimum_jerk(tau)
-        step = end_pose[4:] - start_pose[4:]
-        p = start_pose[4:] + x * step
-        v = dx / duration * step
-        a = ddx / duration**2 * step
-        q, axis_angle = _slerp(start_pose[:4], end_pose[:4], x)
-        w = axis_angle * dx / duration
-        alpha = axis_angle * ddx / duration**2
-        return np.concatenate([q, p]), np.concatenate([w, v]), np.concatenate([alpha, a])
+            return s[10:17].tolist() + [0.0] * 12
+        x, dx, ddx = minimum_jerk((t - s[1]) / duration)
+        start, end = s[3:10].tolist(), s[10:17].tolist()
+        v_scale, a_scale = dx / duration, ddx / duration**2
+        step = [end[k] - start[k] for k in range(4, 7)]
+        p = [start[k + 4] + x * step[k] for k in range(3)]
+        q, axis_angle = _slerp_floats(start[:4], end[:4], x)
+        return (q + p + [c * v_scale for c in axis_angle] + [c * v_scale for c in step]
+                + [c * a_scale for c in axis_angle] + [c * a_scale for c in step])
+
+    def _calc_reference(self, context, value) -> None:
+        s = context.get_discrete_state(self._state).get_value()
+        if int(s[0]) == Phase.APPROACH:
+            ref = np.zeros(19)
+            ref[:7] = self._pose.Eval(context)
+        else:
+            ref = self._segment_vector(context.get_time(), s)
+        value.get_mutable_value().SetFromVector(ref)
+
+    def _reference_vector(self, context) -> np.ndarray:
+        return self._reference_cache.Eval(context).get_value()
 
     def _reference(self, context):
-        s = context.get_discrete_state(self._state).get_value()
-        if Phase(int(s[0])) == Phase.APPROACH:
-            return self._pose.Eval(context).copy(), np.zeros(6), np.zeros(6)
-        return self._segment(context, s)
+        """(pose (7), velocity (6), acceleration (6)) desired at the context time (copies)."""
+        return _split(self._reference_vector(context))
+
+
+def _split(ref):
+    ref = np.array(ref, dtype=float)
+    return ref[:7], ref[7:13], ref[13:]
 
 
 def _upright(q):
@@ -145,13 +174,35 @@ def _upright(q):
 
 def _slerp(q0, q1, s):
     """Spherical interpolation q0 -> q1 at fraction s; also the world rotation vector q0 -> q1."""
-    q0 = np.asarray(q0) / np.linalg.norm(q0)
-    q1 = np.asarray(q1) / np.linalg.norm(q1)
-    if np.dot(q0, q1) < 0:
-        q1 = -q1
-    # Relative rotation in world axes: q1 = dq * q0.
-    dq = quat_multiply(q1, np.array([q0[0], -q0[1], -q0[2], -q0[3]]))
-    angle = 2.0 * math.atan2(np.linalg.norm(dq[1:]), dq[0])
-    axis = dq[1:] / np.linalg.norm(dq[1:]) if angle > 1e-12 else np.zeros(3)
-    step = np.concatenate([[math.cos(s * angle / 2)], math.sin(s * angle / 2) * axis])
-    return quat_multiply(step, q0), axis * angle
+    q, axis_angle = _slerp_floats(list(map(float, q0)), list(map(float, q1)), s)
+    return np.array(q), np.array(axis_angle)
+
+
+def _slerp_floats(q0, q1, s):
+    """:func:`_slerp` on lists of floats (returns two lists)."""
+    n0 = math.sqrt(sum(c * c for c in q0))
+    n1 = math.sqrt(sum(c * c for c in q1))
+    aw, ax, ay, az = (c / n0 for c in q0)
+    bw, bx, by, bz = (c / n1 for c in q1)
+    if aw * bw + ax * bx + ay * by + az * bz < 0:
+        bw, bx, by, bz = -bw, -bx, -by, -bz
+    # Relative rotation in world axes: q1 = dq * q0, dq = q1 * conj(q0).
+    dw = bw * aw + bx * ax + by * ay + bz * az
+    dx = -bw * ax + bx * aw - by * az + bz * ay
+    dy = -bw * ay + bx * az + by * aw - bz * ax
+    dz = -bw * az - bx * ay + by * ax + bz * aw
+    sin_half = math.sqrt(dx * dx + dy * dy + dz * dz)
+    angle = 2.0 * math.atan2(sin_half, dw)
+    if angle > 1e-12:
+        ux, uy, uz = dx / sin_half, dy / sin_half, dz / sin_half
+    else:
+        ux = uy = uz = 0.0
+    cw, sw = math.cos(s * angle / 2), math.sin(s * angle / 2)
+    cx, cy, cz = sw * ux, sw * uy, sw * uz
+    q = [
+        cw * aw - cx * ax - cy * ay - cz * az,
+        cw * ax + cx * aw + cy * az - cz * ay,
+        cw * ay - cx * az + cy * aw + cz * ax,
+        cw * az + cx * ay - cy * ax + cz * aw,
+    ]
+    return q, [ux * angle, uy * angle, uz * angle]
