@@ -3,12 +3,10 @@
 import math
 
 import numpy as np
-from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
-from pydrake.math import RotationMatrix
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 
 def minimum_jerk(s: float) -> tuple[float, float, float]:
@@ -86,6 +84,7 @@ class HumanCarrier(LeafSystem):
         self._mass = float(box_mass)
         self._p0 = np.asarray(start_position, dtype=float)
         self._p1 = np.asarray(handover_position, dtype=float)
+        self._p0_list, self._delta_list = self._p0.tolist(), (self._p1 - self._p0).tolist()
         self._t0 = float(start_time)
         self._T = float(approach_duration)
         self._sway = float(sway_amplitude)
@@ -106,27 +105,50 @@ class HumanCarrier(LeafSystem):
         # [time contact mode began (NaN if not in contact), time the release began (NaN: not yet)]
         self._timers = self.DeclareDiscreteState(np.array([np.nan, np.nan]))
         self.DeclarePeriodicDiscreteUpdateEvent(update_period, 0.0, self._watch_mode)
+        # The hand's wrench depends on time, the box state and the release timers only (not on
+        # ``mode``, which only the periodic update reads); computed once per change into a cache
+        # entry [torque (3), force (3)] that both force outputs read.
+        wrench_deps = {self.time_ticket(), self.discrete_state_ticket(self._timers), self._box_state.ticket()}
+        self._wrench_cache = self.DeclareCacheEntry(
+            "hand wrench",
+            ValueProducer(allocate=lambda: AbstractValue.Make(BasicVector(6)), calc=self._calc_wrench),
+            wrench_deps,
+        )
+        self._has_push = bool(np.any(self._push))
+        self._applied = ExternallyAppliedSpatialForce()  # reused: set_value copies it
+        self._applied.body_index = self._body
+        self._applied.p_BoBq_B = np.zeros(3)
         self.DeclareAbstractOutputPort(
             "spatial_forces",
             lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
             self._calc_forces,
+            prerequisites_of_calc={self._wrench_cache.ticket()},
         )
         self.DeclareVectorOutputPort("released", 1, self._calc_released,
                                      prerequisites_of_calc={self.time_ticket(), self.discrete_state_ticket(self._timers)})
-        self.DeclareVectorOutputPort("hand_force", 3, self._calc_hand_force)
+        self.DeclareVectorOutputPort("hand_force", 3, self._calc_hand_force,
+                                     prerequisites_of_calc={self._wrench_cache.ticket()})
 
     def hand_path(self, t: float):
         """Position, velocity and acceleration of the hand's target at time t."""
+        return tuple(np.array(c) for c in self._hand_path_floats(t))
+
+    def _hand_path_floats(self, t: float):
+        """:meth:`hand_path` as three lists of floats (the same operations, element by element;
+        numpy on 3-vectors costs more than the arithmetic)."""
         s, ds, dds = minimum_jerk((t - self._t0) / self._T)
-        delta = self._p1 - self._p0
-        p = self._p0 + s * delta
-        v = ds / self._T * delta
-        a = dds / self._T**2 * delta
-        w = self._omega
-        sway = self._sway * np.array([0.0, math.sin(w * t), 0.5 * math.sin(0.7 * w * t)])
-        sway_v = self._sway * w * np.array([0.0, math.cos(w * t), 0.35 * math.cos(0.7 * w * t)])
-        sway_a = -self._sway * w * w * np.array([0.0, math.sin(w * t), 0.245 * math.sin(0.7 * w * t)])
-        return p + sway, v + sway_v, a + sway_a
+        T = self._T
+        v_scale, a_scale = ds / T, dds / T**2
+        w, sway = self._omega, self._sway
+        sin_1, sin_2 = math.sin(w * t), math.sin(0.7 * w * t)
+        cos_1, cos_2 = math.cos(w * t), math.cos(0.7 * w * t)
+        sway_p = (sway * 0.0, sway * sin_1, sway * (0.5 * sin_2))
+        sway_v = ((sway * w) * 0.0, (sway * w) * cos_1, (sway * w) * (0.35 * cos_2))
+        sway_a = ((-sway * w * w) * 0.0, (-sway * w * w) * sin_1, (-sway * w * w) * (0.245 * sin_2))
+        p = [p0 + s * d + e for p0, d, e in zip(self._p0_list, self._delta_list, sway_p)]
+        v = [v_scale * d + e for d, e in zip(self._delta_list, sway_v)]
+        a = [a_scale * d + e for d, e in zip(self._delta_list, sway_a)]
+        return p, v, a
 
     def grip_scale(self, context) -> float:
         """1 while holding, ramping to 0 during the release, 0 afterwards."""
@@ -152,35 +174,53 @@ class HumanCarrier(LeafSystem):
         else:
             timers[0] = np.nan
 
+    def _calc_wrench(self, context, value) -> None:
+        x = self._box_state.Eval(context).tolist()
+        p_d, v_d, a_d = self._hand_path_floats(context.get_time())
+        k, d, m = self._k, self._d, self._mass
+        gravity = (0.0, 0.0, self._g)
+        force = [k * (p_d[i] - x[4 + i]) + d * (v_d[i] - x[10 + i]) + m * (a_d[i] + gravity[i]) for i in range(3)]
+        # Keep the box upright: torque along the rotation vector back to the identity (the
+        # rotation vector, angle in [0, pi], from the normalised quaternion as Eigen's AngleAxis
+        # computes it).
+        qw, qx, qy, qz = x[:4]
+        n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        qw, qx, qy, qz = qw / n, qx / n, qy / n, qz / n
+        sin_half = math.sqrt(qx * qx + qy * qy + qz * qz)
+        if sin_half > 0.0:
+            angle = 2.0 * math.atan2(sin_half, abs(qw))
+            scale = angle / (sin_half if qw >= 0.0 else -sin_half)
+        else:
+            scale = 0.0
+        kr, dr = self._kr, self._dr
+        torque = [-kr * (scale * q) - dr * x[7 + i] for i, q in enumerate((qx, qy, qz))]
+        grip = self.grip_scale(context)
+        value.get_mutable_value().SetFromVector([grip * c for c in torque + force])
+
+    def _wrench(self, context) -> np.ndarray:
+        """[torque (3), force (3)] of the hand on the box (push excluded), world [N m, N]."""
+        return self._wrench_cache.Eval(context).get_value()
+
     def _hand_wrench(self, context):
-        x = self._box_state.Eval(context)
-        t = context.get_time()
-        p_d, v_d, a_d = self.hand_path(t)
-        p, w, v = x[4:7], x[7:10], x[10:13]
-        force = self._k * (p_d - p) + self._d * (v_d - v) + self._mass * (a_d + np.array([0.0, 0.0, self._g]))
-        # Keep the box upright: torque along the rotation vector back to the identity.
-        R = RotationMatrix(Quaternion(x[:4] / np.linalg.norm(x[:4])))
-        angle_axis = R.ToAngleAxis()
-        rotation_vector = angle_axis.axis() * angle_axis.angle()
-        torque = -self._kr * rotation_vector - self._dr * w
-        return self.grip_scale(context) * force, self.grip_scale(context) * torque
+        """(force, torque) of the hand on the box (push excluded)."""
+        wrench = self._wrench(context)
+        return wrench[3:].copy(), wrench[:3].copy()
 
     def _calc_hand_force(self, context, output):
-        output.SetFromVector(self._hand_wrench(context)[0])
+        output.SetFromVector(self._wrench(context)[3:])
 
     def _calc_released(self, context, output):
         end = self.release_end_time(context)
         output.SetAtIndex(0, 1.0 if end == end and context.get_time() >= end else 0.0)
 
     def _calc_forces(self, context, output):
-        force, torque = self._hand_wrench(context)
-        end = self.release_end_time(context)
-        if end == end and np.any(self._push):
-            start = end + self._push_delay
-            if start <= context.get_time() < start + self._push_duration:
-                force = force + self._push
-        applied = ExternallyAppliedSpatialForce()
-        applied.body_index = self._body
-        applied.p_BoBq_B = np.zeros(3)
-        applied.F_Bq_W = SpatialForce(torque, force)
-        output.set_value([applied])
+        wrench = self._wrench(context)
+        torque, force = wrench[:3], wrench[3:]
+        if self._has_push:
+            end = self.release_end_time(context)
+            if end == end:
+                start = end + self._push_delay
+                if start <= context.get_time() < start + self._push_duration:
+                    force = force + self._push
+        self._applied.F_Bq_W = SpatialForce(torque, force)
+        output.set_value([self._applied])
