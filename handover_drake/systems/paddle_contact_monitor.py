@@ -3,7 +3,7 @@
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 
 class PaddleContactMonitor(LeafSystem):
@@ -31,26 +31,50 @@ class PaddleContactMonitor(LeafSystem):
         self._box = box_body_index
         self._paddles = tuple(paddle_body_indices)
         self._results = self.DeclareAbstractInputPort("contact_results", AbstractValue.Make(ContactResults()))
-        self.DeclareVectorOutputPort("paddle_in_contact", 2, lambda c, o: o.SetFromVector(self._evaluate(c)[0]))
-        self.DeclareVectorOutputPort("paddle_normal_force", 2, lambda c, o: o.SetFromVector(self._evaluate(c)[1]))
-        self.DeclareVectorOutputPort("box_on_support", 1, lambda c, o: o.SetAtIndex(0, self._evaluate(c)[2]))
+        # Plain ints: comparing BodyIndex objects goes through pybind (~10x slower).
+        self._box_int = int(box_body_index)
+        self._paddle_ints = tuple(int(i) for i in self._paddles)
+        # The three outputs come from one pass over the contacts, done once per change of the
+        # contact results into a cache entry [touching (2), force (2), support (1)].
+        self._cache = self.DeclareCacheEntry(
+            "paddle contact summary",
+            ValueProducer(allocate=lambda: AbstractValue.Make(BasicVector(5)), calc=self._calc_summary),
+            {self._results.ticket()},
+        )
+        deps = {self._cache.ticket()}
+        self.DeclareVectorOutputPort("paddle_in_contact", 2, lambda c, o: o.SetFromVector(self._summary(c)[0:2]), deps)
+        self.DeclareVectorOutputPort("paddle_normal_force", 2, lambda c, o: o.SetFromVector(self._summary(c)[2:4]), deps)
+        self.DeclareVectorOutputPort("box_on_support", 1, lambda c, o: o.SetAtIndex(0, self._summary(c)[4]), deps)
+
+    def _summary(self, context) -> np.ndarray:
+        return self._cache.Eval(context).get_value()
+
+    def _calc_summary(self, context, value) -> None:
+        touching, force, support = self._evaluate(context)
+        value.get_mutable_value().SetFromVector([touching[0], touching[1], force[0], force[1], support])
 
     def _evaluate(self, context):
+        """(touching (2), normal force (2), support) from the contact results."""
         results = self._results.Eval(context)
-        touching = np.zeros(2)
-        force = np.zeros(2)
+        box, paddles = self._box_int, self._paddle_ints
+        touching = [0.0, 0.0]
+        force = [0.0, 0.0]
         support = 0.0
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
-            a, b = info.bodyA_index(), info.bodyB_index()
-            if self._box not in (a, b):
+            a, b = int(info.bodyA_index()), int(info.bodyB_index())
+            if a == box:
+                other = b
+            elif b == box:
+                other = a
+            else:
                 continue
-            other = b if a == self._box else a
-            if other in self._paddles:
-                k = self._paddles.index(other)
+            if other in paddles:
+                k = paddles.index(other)
                 touching[k] = 1.0
-                normal = info.point_pair().nhat_BA_W
-                force[k] += abs(float(np.dot(info.contact_force(), normal)))
+                fx, fy, fz = info.contact_force().tolist()
+                nx, ny, nz = info.point_pair().nhat_BA_W.tolist()
+                force[k] += abs(fx * nx + fy * ny + fz * nz)
             else:
                 support = 1.0
-        return touching, force, support
+        return np.array(touching), np.array(force), support
