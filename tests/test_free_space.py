@@ -359,3 +359,69 @@ def test_scripted_path_is_continuous():
         np.testing.assert_allclose((path.position(t + h) - path.position(t - h)) / (2 * h), path.velocity(t), atol=1e-6)
         np.testing.assert_allclose((path.velocity(t + h) - path.velocity(t - h)) / (2 * h), path.acceleration(t), atol=1e-5)
     np.testing.assert_allclose(path.position(path.end_time + 1.0), path.stop, atol=1e-12)
+
+
+def test_centralized_ik_tracks_the_measured_state_and_resumes_without_a_jump(arms):
+    """``track_measured``: unconnected (or low) is the plain IK; high makes the desired state the
+    measured one (qdd_d = 0, end effectors at the measured state); when it drops the IK goes on
+    from there, so q_d and v_d stay continuous."""
+    plant = arms.plant
+    n = plant.num_positions()
+    q0 = np.asarray(SceneConfig().left_arm_q0 + SceneConfig().right_arm_q0)
+    dt, t_switch, t_end = 0.001, 0.2, 0.4
+    # The "real arms": a smooth motion away from q0, as [q; v].
+    times = np.linspace(0.0, t_end + 0.1, 51)
+    amplitude = 0.05 * np.linspace(1.0, -1.0, n)
+    samples = q0[:, None] + amplitude[:, None] * np.sin(2 * np.pi * 2.0 * times)[None, :]
+    slope = amplitude * 4 * np.pi  # d/dt at t = 0 and at the last sample (a whole number of periods)
+    measured_q = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(times, samples, slope, slope)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q0)
+    home_p = np.concatenate([f.CalcPoseInWorld(context).translation() for f in arms.paddle_frames])
+    home_quat = np.concatenate([f.CalcPoseInWorld(context).rotation().ToQuaternion().wxyz() for f in arms.paddle_frames])
+
+    def run(track):
+        builder = DiagramBuilder()
+        ik = builder.AddSystem(CentralizedIK(plant, arms.paddle_frames, dt, q0))
+        for name, value in (("grasp_position_desired", home_p), ("grasp_orientation_desired", home_quat),
+                            ("grasp_velocity_desired", np.zeros(12)), ("grasp_acceleration_desired", np.zeros(12))):
+            builder.Connect(builder.AddSystem(ConstantVectorSource(value)).get_output_port(), ik.GetInputPort(name))
+        arm = builder.AddSystem(TrajectorySource(measured_q, output_derivative_order=1))
+        builder.Connect(arm.get_output_port(), ik.GetInputPort("arm_state"))
+        if track is not None:
+            flag = builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold([0.0, t_switch, 10.0], np.array([track]))))
+            builder.Connect(flag.get_output_port(), ik.GetInputPort("track_measured"))
+        logs = {name: LogVectorOutput(ik.GetOutputPort(name), builder, dt)
+                for name in ("desired_state", "desired_acceleration", "end_effector_position")}
+        simulator = Simulator(builder.Build())
+        simulator.AdvanceTo(t_end)
+        found = {name: log.FindLog(simulator.get_context()) for name, log in logs.items()}
+        return found["desired_state"].sample_times(), {name: log.data() for name, log in found.items()}
+
+    t, plain = run(None)
+    _, low = run([0.0, 0.0, 0.0])
+    for name in plain:  # unconnected == connected and low: the IK without the port
+        np.testing.assert_array_equal(plain[name], low[name])
+
+    _, tracked = run([1.0, 0.0, 0.0])
+    x_d, qdd_d, p_ee = tracked["desired_state"], tracked["desired_acceleration"], tracked["end_effector_position"]
+    # A log at t shows the state of the tick at t - dt (publishes precede that step's updates).
+    measured = np.array([np.concatenate([measured_q.value(s - dt).ravel(), measured_q.EvalDerivative(s - dt, 1).ravel()])
+                         for s in t]).T
+    hold = (t > 0.5 * dt) & (t < t_switch + 0.5 * dt)
+    assert hold.sum() > 150
+    np.testing.assert_allclose(x_d[:, hold], measured[:, hold], atol=1e-12)
+    assert np.all(qdd_d[:, hold] == 0.0)
+    k = np.nonzero(hold)[0][-1]
+    plant.SetPositions(context, measured[:n, k])
+    fk = np.concatenate([f.CalcPoseInWorld(context).translation() for f in arms.paddle_frames])
+    np.testing.assert_allclose(p_ee[:, k], fk, atol=1e-12)
+    # The plain IK stays near q0 instead (arm_state is only its start).
+    assert np.abs(plain["desired_state"][:n, k] - measured[:n, k]).max() > 0.01
+    # After the switch: the IK solves again, from the measured state, without a jump.
+    after = t > t_switch + 0.5 * dt
+    assert np.abs(qdd_d[:, after]).max() > 0.0
+    dq, dv = np.abs(np.diff(x_d[:n], axis=1)), np.abs(np.diff(x_d[n:], axis=1))
+    v_max = np.abs(x_d[n:]).max()
+    assert dq.max() <= dt * v_max + 20.0 * dt**2  # q_d moves by about one tick of v_d
+    assert dv[:, k:].max() <= 20.0 * dt + 1e-9  # v_d by at most accel_limit * dt (no jump)

@@ -5,11 +5,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.common.eigen_geometry import Quaternion
-from pydrake.math import RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem
+from scipy.linalg import lapack as _lapack
 
 __all__ = ["CentralizedIK", "rotation_error"]
 
@@ -17,17 +16,42 @@ __all__ = ["CentralizedIK", "rotation_error"]
 def rotation_error(R_desired: np.ndarray, R: np.ndarray) -> np.ndarray:
     """Rotation vector (axis * angle, world frame) of R_desired @ R.T: the angular displacement
     that takes R to R_desired; exact for any angle below pi."""
-    R_err = R_desired @ R.T
-    c = 0.5 * (R_err[0, 0] + R_err[1, 1] + R_err[2, 2] - 1.0)
+    return np.array(_rotation_error_floats(R_desired, R))
+
+
+def _rotation_error_floats(R_desired: np.ndarray, R: np.ndarray) -> list:
+    """:func:`rotation_error` as a list of floats (scalar arithmetic after one 3 x 3 product)."""
+    (e00, e01, e02), (e10, e11, e12), (e20, e21, e22) = (R_desired @ R.T).tolist()
+    c = 0.5 * (e00 + e11 + e22 - 1.0)
     c = min(1.0, max(-1.0, c))
     angle = math.acos(c)
-    w = np.array([R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0], R_err[1, 0] - R_err[0, 1]])
+    w = (e21 - e12, e02 - e20, e10 - e01)
     s = math.sin(angle)
     if s < 1e-9:
         # Small angle: w = 2 sin(angle) * axis ~ 2 * rotation vector.  (Near pi the axis is
         # ill-defined; the paddles never need a half turn, so the half-sized vector suffices.)
-        return 0.5 * w
-    return (0.5 * angle / s) * w
+        return [0.5 * w[0], 0.5 * w[1], 0.5 * w[2]]
+    k = 0.5 * angle / s
+    return [k * w[0], k * w[1], k * w[2]]
+
+
+def _quaternion_matrix(qw, qx, qy, qz) -> np.ndarray:
+    """RotationMatrix(Quaternion(q / |q|)).matrix() without the pydrake objects (~20 us each):
+    normalise as before, then Drake's QuaternionToRotationMatrix formula."""
+    n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    w, x, y, z = qw / n, qx / n, qy / n, qz / n
+    two = 2.0 / (w * w + x * x + y * y + z * z)
+    sx, sy, sz = two * x, two * y, two * z
+    swx, swy, swz = sx * w, sy * w, sz * w
+    sxx, sxy, sxz = sx * x, sy * x, sz * x
+    syy, syz, szz = sy * y, sz * y, sz * z
+    return np.array(
+        [
+            [1.0 - syy - szz, sxy - swz, sxz + swy],
+            [sxy + swz, 1.0 - sxx - szz, syz - swx],
+            [sxz - swy, syz + swx, 1.0 - sxx - syy],
+        ]
+    )
 
 
 class CentralizedIK(LeafSystem):
@@ -73,8 +97,17 @@ class CentralizedIK(LeafSystem):
             (w, x, y, z), world.
         ``grasp_velocity_desired`` (12): V_d = [w_L, v_L, w_R, v_R] world [rad/s, m/s].
         ``grasp_acceleration_desired`` (12): A_d = [alpha_L, a_L, alpha_R, a_R] [rad/s^2, m/s^2].
-        ``arm_state`` (2n): the measured [q; v]; read ONLY by the initialization event, which
-            starts q_d, v_d there (if unconnected, the defaults below are kept).
+        ``arm_state`` (2n): the measured [q; v]; read by the initialization event, which
+            starts q_d, v_d there (if unconnected, the defaults below are kept), and by the
+            ticks while ``track_measured`` is high.
+        ``track_measured`` (1), optional: while connected and >= 0.5, a tick skips the solve
+            and resynchronises to the measured arms: q_d = q, v_d = v, qdd_d = 0, and the
+            end-effector outputs are those of the measured state (p(q), J v, Jdot v; not
+            predicted).  Costs one kinematics pass instead of the IK problem.  When it drops
+            below 0.5 the next tick solves from that measured state, so a joint impedance
+            controller fed by this IK takes over without a jump (e.g. driven by "another
+            controller has the arms": the desired state stays on the real arms meanwhile).
+            Unconnected: never tracks (the behaviour without this port).  Needs ``arm_state``.
     Output ports (all discrete state, so no direct feedthrough):
         ``desired_state`` (2n): [q_d; v_d] [rad, rad/s].
         ``desired_acceleration`` (n): qdd_d [rad/s^2].
@@ -143,6 +176,10 @@ class CentralizedIK(LeafSystem):
         self._q_lo = plant.GetPositionLowerLimits() + position_margin
         self._q_hi = plant.GetPositionUpperLimits() - position_margin
         self._eye_l2 = self._lambda2 * np.eye(n)
+        self._two_a_max = 2.0 * self._a_max
+        self._neg_v_max = -self._v_max
+        self._zeros3 = np.zeros(3)
+        self._zeros_n = np.zeros(n)
         self._J = np.zeros((12, n))
         self._jdotv = np.zeros(12)
         self._R = [np.eye(3), np.eye(3)]
@@ -153,6 +190,7 @@ class CentralizedIK(LeafSystem):
         self._vel_d = self.DeclareVectorInputPort("grasp_velocity_desired", 12)
         self._acc_d = self.DeclareVectorInputPort("grasp_acceleration_desired", 12)
         self._arm_state = self.DeclareVectorInputPort("arm_state", 2 * n)
+        self._track = self.DeclareVectorInputPort("track_measured", 1)
 
         self._x_idx = self.DeclareDiscreteState(np.concatenate([q_default, np.zeros(n)]))
         self._a_idx = self.DeclareDiscreteState(n)
@@ -172,18 +210,16 @@ class CentralizedIK(LeafSystem):
 
     def _kinematics(self, q: np.ndarray, v: np.ndarray) -> None:
         """Fill self._J, self._jdotv, self._R, self._p at (q, v)."""
-        plant, ctx, world = self._plant, self._ctx, self._world
+        plant, ctx, world, z3, kV = self._plant, self._ctx, self._world, self._zeros3, JacobianWrtVariable.kV
         plant.SetPositions(ctx, q)
         plant.SetVelocities(ctx, v)
         for i, frame in enumerate(self._frames):
             X = frame.CalcPoseInWorld(ctx)
             self._R[i] = X.rotation().matrix()
             self._p[i] = X.translation()
-            self._J[6 * i : 6 * i + 6] = plant.CalcJacobianSpatialVelocity(
-                ctx, JacobianWrtVariable.kV, frame, np.zeros(3), world, world
-            )
+            self._J[6 * i : 6 * i + 6] = plant.CalcJacobianSpatialVelocity(ctx, kV, frame, z3, world, world)
             self._jdotv[6 * i : 6 * i + 6] = plant.CalcBiasSpatialAcceleration(
-                ctx, JacobianWrtVariable.kV, frame, np.zeros(3), world, world
+                ctx, kV, frame, z3, world, world
             ).get_coeffs()
 
     def _ee_state(self, q, v, a):
@@ -216,37 +252,46 @@ class CentralizedIK(LeafSystem):
         n, dt = self._n, self._dt
         self._kinematics(q, v)
         J = self._J
-        V = J @ v
-        a_task = np.array(A_d, dtype=float)  # a copy: A_d is the input port's buffer
+        V = (J @ v).tolist()
+        # a_task on floats (numpy on 3-vectors costs more than the arithmetic).
+        a_task = A_d.tolist()
+        V_d, p_d, quat_d = V_d.tolist(), p_d.tolist(), quat_d.tolist()
+        kp_rot, kd_rot, kp_pos, kd_pos = self._kp_rot, self._kd_rot, self._kp_pos, self._kd_pos
         for i in range(2):
-            r, t = 6 * i, 6 * i + 3
-            qw = quat_d[4 * i : 4 * i + 4]
-            R_d = RotationMatrix(Quaternion(qw / np.linalg.norm(qw))).matrix()
-            a_task[r:t] += self._kd_rot * (V_d[r:t] - V[r:t]) + self._kp_rot * rotation_error(R_d, self._R[i])
-            if self._kp_pos or self._kd_pos:
-                a_task[t : t + 3] += self._kd_pos * (V_d[t : t + 3] - V[t : t + 3]) + self._kp_pos * (
-                    p_d[3 * i : 3 * i + 3] - self._p[i]
-                )
-        b = a_task - self._jdotv
+            r = 6 * i
+            R_d = _quaternion_matrix(*quat_d[4 * i : 4 * i + 4])
+            e = _rotation_error_floats(R_d, self._R[i])
+            for k in range(3):
+                a_task[r + k] += kd_rot * (V_d[r + k] - V[r + k]) + kp_rot * e[k]
+            if kp_pos or kd_pos:
+                p = self._p[i].tolist()
+                for k in range(3):
+                    t = r + 3 + k
+                    a_task[t] += kd_pos * (V_d[t] - V[t]) + kp_pos * (p_d[3 * i + k] - p[k])
+        b = np.array(a_task) - self._jdotv
         x_post = self._k_null * (self._q_posture - q) - self._d_null * v
 
         # Bounds on x for this tick.
-        a_max, v_max = self._a_max, self._v_max
+        a_max = self._a_max
         # Braking bound sqrt(2 a d), and d / dt so that one tick never steps past the limit.
         d_hi = np.maximum(self._q_hi - q, 0.0)
         d_lo = np.maximum(q - self._q_lo, 0.0)
-        v_hi = np.minimum(np.minimum(v_max, np.sqrt(2.0 * a_max * d_hi)), d_hi / dt)
-        v_lo = np.maximum(np.maximum(-v_max, -np.sqrt(2.0 * a_max * d_lo)), -d_lo / dt)
+        v_hi = np.minimum(np.minimum(self._v_max, np.sqrt(self._two_a_max * d_hi)), d_hi / dt)
+        v_lo = np.maximum(np.maximum(self._neg_v_max, -np.sqrt(self._two_a_max * d_lo)), -d_lo / dt)
         hi = np.minimum(a_max, (v_hi - v) / dt)
         lo = np.maximum(-a_max, (v_lo - v) / dt)
         bad = lo > hi
-        if np.any(bad):  # only when a limit is already violated: the velocity bound wins
+        if bad.any():  # only when a limit is already violated: the velocity bound wins
             lo[bad] = hi[bad] = np.clip(0.0, (v_lo[bad] - v[bad]) / dt, (v_hi[bad] - v[bad]) / dt)
 
         JtW = J.T * self._w2
         H = JtW @ J + self._eye_l2
         g = JtW @ b + self._lambda2 * x_post
-        x = np.linalg.solve(H, g)
+        # H = J^T W^2 J + lambda^2 I is symmetric positive definite (lambda > 0): Cholesky,
+        # straight to LAPACK (np.linalg.solve spends more in its checks than in the solve).
+        x = _solve_spd(H, g)
+        if not ((x > hi) | (x < lo)).any():
+            return x  # the usual case: no bound active
         free = np.ones(n, dtype=bool)
         for _ in range(n):
             over = free & ((x > hi) | (x < lo))
@@ -257,10 +302,31 @@ class CentralizedIK(LeafSystem):
             if not free.any():
                 break
             fixed = ~free
-            x[free] = np.linalg.solve(H[np.ix_(free, free)], g[free] - H[np.ix_(free, fixed)] @ x[fixed])
+            x[free] = _solve_spd(H[np.ix_(free, free)], g[free] - H[np.ix_(free, fixed)] @ x[fixed])
         return x
 
+    def _tracking(self, context) -> bool:
+        return self._track.HasValue(context) and self._track.Eval(context)[0] >= 0.5
+
+    def _track_measured(self, context, discrete_state) -> None:
+        """q_d, v_d = the measured arm state, qdd_d = 0, end-effector outputs at that state."""
+        if not self._arm_state.HasValue(context):
+            raise RuntimeError("CentralizedIK: track_measured is high but arm_state is not connected")
+        x = self._arm_state.Eval(context)
+        n = self._n
+        discrete_state.get_mutable_vector(self._x_idx).SetFromVector(x)
+        discrete_state.get_mutable_vector(self._a_idx).SetZero()
+        self._kinematics(x[:n], x[n:])
+        V = self._J @ x[n:]
+        jdotv = self._jdotv
+        discrete_state.get_mutable_vector(self._eep_idx).SetFromVector(np.concatenate(self._p))
+        discrete_state.get_mutable_vector(self._eev_idx).SetFromVector(np.concatenate([V[3:6], V[9:12]]))
+        discrete_state.get_mutable_vector(self._eea_idx).SetFromVector(np.concatenate([jdotv[3:6], jdotv[9:12]]))
+
     def _tick(self, context, discrete_state):
+        if self._tracking(context):
+            self._track_measured(context, discrete_state)
+            return
         n, dt = self._n, self._dt
         xs = context.get_discrete_state(self._x_idx).get_value()
         q, v = xs[:n], xs[n:]
@@ -285,3 +351,11 @@ class CentralizedIK(LeafSystem):
         discrete_state.get_mutable_vector(self._eep_idx).SetFromVector(np.concatenate(self._p) + dt * v_lin)
         discrete_state.get_mutable_vector(self._eev_idx).SetFromVector(v_lin)
         discrete_state.get_mutable_vector(self._eea_idx).SetFromVector(np.concatenate([A[3:6], A[9:12]]))
+
+
+def _solve_spd(H: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """H^{-1} g for symmetric positive definite H (Cholesky; LU if H is not numerically PD)."""
+    _, x, info = _lapack.dposv(H, g)
+    if info == 0:
+        return x
+    return np.linalg.solve(H, g)
