@@ -81,6 +81,46 @@ def _quat_exp(phi) -> np.ndarray:
     return np.array([math.cos(0.5 * angle), s * phi[0], s * phi[1], s * phi[2]])
 
 
+# The same operations on tuples of floats, for the planner tick (numpy on 3- and 4-vectors costs
+# ~1 µs a call, far more than the arithmetic).
+
+
+def _fqmul(a, b):
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    )
+
+
+def _fmatrix(q):
+    w, x, y, z = q
+    return (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+    )
+
+
+def _fquat_log(q):
+    if q[0] < 0.0:
+        q = (-q[0], -q[1], -q[2], -q[3])
+    s = math.sqrt(q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    k = 2.0 if s < 1e-12 else 2.0 * math.atan2(s, q[0]) / s
+    return (k * q[1], k * q[2], k * q[3])
+
+
+def _fquat_exp(phi):
+    angle = math.sqrt(phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2])
+    if angle < 1e-12:
+        return (1.0, 0.5 * phi[0], 0.5 * phi[1], 0.5 * phi[2])
+    s = math.sin(0.5 * angle) / angle
+    return (math.cos(0.5 * angle), s * phi[0], s * phi[1], s * phi[2])
+
+
 # ---------------------------------------------------------------------------------------------
 # Motion-capture filter
 
@@ -144,18 +184,25 @@ def coordination(x_rel: np.ndarray, v: np.ndarray, a: np.ndarray, radius: float,
     ||x_rel|| = r from both sides); gamma_ddot jumps there by -2 c (u . v)^2, which the paper's
     "class C^1" allows.  Returns (gamma, gamma_dot, gamma_ddot).
     """
-    d = math.sqrt(x_rel @ x_rel)
+    as_floats = lambda a: np.asarray(a, dtype=float).tolist()  # noqa: E731
+    return _coordination_floats(as_floats(x_rel), as_floats(v), as_floats(a), radius, sharpness)
+
+
+def _coordination_floats(x_rel, v, a, radius: float, sharpness: float):
+    """:func:`coordination` on 3-sequences of floats."""
+    x0, x1, x2 = x_rel
+    d = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
     s = d - radius
     if s <= 0.0 or d == 0.0:
         return 1.0, 0.0, 0.0
     gamma = math.exp(-sharpness * s * s)
-    u = x_rel / d
-    sdot = u @ v
+    u = (x0 / d, x1 / d, x2 / d)
+    sdot = u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
     f = -2.0 * sharpness * s * gamma  # d gamma / d s
     gamma_dot = f * sdot
     fdot = -2.0 * sharpness * (sdot * gamma + s * gamma_dot)
-    udot = (v - u * sdot) / d
-    sddot = udot @ v + u @ a
+    udot = [(v[k] - u[k] * sdot) / d for k in range(3)]
+    sddot = (udot[0] * v[0] + udot[1] * v[1] + udot[2] * v[2]) + (u[0] * a[0] + u[1] * a[1] + u[2] * a[2])
     gamma_ddot = fdot * sdot + f * sddot
     return gamma, gamma_dot, gamma_ddot
 
@@ -272,6 +319,14 @@ class VirtualObjectPlanner(LeafSystem):
         self._p_bg = [np.asarray(X.translation(), dtype=float) for X in grasp_offsets]
         self._z_bg = [X.rotation().matrix()[:, 2].copy() for X in grasp_offsets]
         self._q_bg = [X.rotation().ToQuaternion().wxyz() for X in grasp_offsets]
+        # The same as float tuples for the tick.
+        self._x_i_f = tuple(self._x_i.tolist())
+        self._q_i_f = tuple(self._q_i.tolist())
+        self._q_i_conj_f = (self._q_i_f[0], -self._q_i_f[1], -self._q_i_f[2], -self._q_i_f[3])
+        self._grasps_f = [
+            (tuple(p_bg.tolist()), tuple(z_bg.tolist()), tuple(q_bg.tolist()))
+            for p_bg, z_bg, q_bg in zip(self._p_bg, self._z_bg, self._q_bg)
+        ]
 
         self._pose_in = self.DeclareVectorInputPort("box_pose_measured", 7)
         self._ee_p = self.DeclareVectorInputPort("end_effector_position", 6)
@@ -339,38 +394,55 @@ class VirtualObjectPlanner(LeafSystem):
 
     def _object_estimate(self, context):
         """(x_e relative to x_I, xdot_e, xddot_e, q_e) at the current time."""
+        x_e, v_e, a_e, q_e, seen = self._object_estimate_floats(context)
+        return np.array(x_e), np.array(v_e), np.array(a_e), np.array(q_e), seen
+
+    def _object_estimate_floats(self, context):
+        """:meth:`_object_estimate` as tuples of floats."""
         meta = context.get_discrete_state(self._filt_meta_idx).get_value()
         if meta[1] == 0.0:
-            z = np.zeros(3)
-            return z, z, z, self._q_i, False
-        f = context.get_discrete_state(self._filt_idx).get_value()
-        p, v, a = f[0:3], f[3:6], f[6:9]
+            z = (0.0, 0.0, 0.0)
+            return z, z, z, self._q_i_f, False
+        f = context.get_discrete_state(self._filt_idx).get_value().tolist()
         dt = context.get_time() - meta[0]  # extrapolate from the last filter update
-        x_e = p + dt * v + 0.5 * dt * dt * a - self._x_i
-        v_e = v + dt * a
-        q_e = context.get_discrete_state(self._quat_idx).get_value()
-        return x_e, v_e, a.copy(), q_e, True
+        half_dt2 = 0.5 * dt * dt
+        x_i = self._x_i_f
+        x_e = tuple(f[k] + dt * f[3 + k] + half_dt2 * f[6 + k] - x_i[k] for k in range(3))
+        v_e = tuple(f[3 + k] + dt * f[6 + k] for k in range(3))
+        q_e = tuple(context.get_discrete_state(self._quat_idx).get_value().tolist())
+        return x_e, v_e, tuple(f[6:9]), q_e, True
 
     def _grasp_kinematics(self, q_v, w_v, alpha_v, gamma, gamma_dot, gamma_ddot, opening):
         """Per grasp point: offset r_i (world), its velocity and acceleration relative to the
         reference point, and the desired paddle quaternion."""
-        R = quat_to_matrix(q_v)
+        as_floats = lambda a: tuple(np.asarray(a, dtype=float).tolist())  # noqa: E731
+        out = self._grasp_kinematics_floats(
+            as_floats(q_v), as_floats(w_v), as_floats(alpha_v), gamma, gamma_dot, gamma_ddot, opening
+        )
+        return [tuple(np.array(x) for x in grasp) for grasp in out]
+
+    def _grasp_kinematics_floats(self, q_v, w_v, alpha_v, gamma, gamma_dot, gamma_ddot, opening):
+        """:meth:`_grasp_kinematics` on tuples of floats (written out: this runs 4 x a tick)."""
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = _fmatrix(q_v)
         c = self._params.standoff + opening * (1.0 - gamma)
         c_dot = -opening * gamma_dot
         c_ddot = -opening * gamma_ddot
+        wx, wy, wz = w_v
+        ax, ay, az = alpha_v
         out = []
-        for p_bg, z_bg, q_bg in zip(self._p_bg, self._z_bg, self._q_bg):
-            r = R @ (p_bg - c * z_bg)
-            n = R @ z_bg
-            rdot_body = -c_dot * n
-            v_rel = _cross(w_v, r) + rdot_body
+        for (px, py, pz), (zx, zy, zz), q_bg in self._grasps_f:
+            bx, by, bz = px - c * zx, py - c * zy, pz - c * zz
+            rx, ry, rz = r00 * bx + r01 * by + r02 * bz, r10 * bx + r11 * by + r12 * bz, r20 * bx + r21 * by + r22 * bz
+            nx, ny, nz = r00 * zx + r01 * zy + r02 * zz, r10 * zx + r11 * zy + r12 * zz, r20 * zx + r21 * zy + r22 * zz
+            dx, dy, dz = -c_dot * nx, -c_dot * ny, -c_dot * nz  # rdot_body
+            ux, uy, uz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx  # w x r
+            v_rel = (ux + dx, uy + dy, uz + dz)
             a_rel = (
-                _cross(alpha_v, r)
-                + _cross(w_v, _cross(w_v, r))
-                + 2.0 * _cross(w_v, rdot_body)
-                - c_ddot * n
+                (ay * rz - az * ry) + (wy * uz - wz * uy) + 2.0 * (wy * dz - wz * dy) - c_ddot * nx,
+                (az * rx - ax * rz) + (wz * ux - wx * uz) + 2.0 * (wz * dx - wx * dz) - c_ddot * ny,
+                (ax * ry - ay * rx) + (wx * uy - wy * ux) + 2.0 * (wx * dy - wy * dx) - c_ddot * nz,
             )
-            out.append((r, v_rel, a_rel, quat_multiply(q_v, q_bg)))
+            out.append(((rx, ry, rz), v_rel, a_rel, _fqmul(q_v, q_bg)))
         return out
 
     def _initialize_outputs(self, context, discrete_state):
@@ -380,90 +452,102 @@ class VirtualObjectPlanner(LeafSystem):
             discrete_state.get_mutable_value(self._out_p)[:] = self._ee_p.Eval(context)
 
     def _tick(self, context, discrete_state):
+        # Scalar arithmetic on tuples of floats throughout (the same operations, element by
+        # element, as on numpy 3-vectors, at a fraction of the per-call overhead).
         h = self._h
         a1, a2, a1r, a2r = self._a1, self._a2, self._a1r, self._a2r
-        ee_p = self._ee_p.Eval(context)
-        ee_v = self._ee_v.Eval(context)
-        ee_a = self._ee_a.Eval(context)
+        ee_p_arr = self._ee_p.Eval(context)
+        ee_v_arr = self._ee_v.Eval(context)
         vo = discrete_state.get_mutable_value(self._vo_idx)
         vo_meta = discrete_state.get_mutable_value(self._vo_meta_idx)
         if vo_meta[0] == 0.0:
             # Start at the midpoint of the end-effectors (authors' code), at their mean velocity.
-            vo[0:3] = 0.5 * (ee_p[0:3] + ee_p[3:6])
-            vo[3:6] = 0.5 * (ee_v[0:3] + ee_v[3:6])
+            vo[0:3] = 0.5 * (ee_p_arr[0:3] + ee_p_arr[3:6])
+            vo[3:6] = 0.5 * (ee_v_arr[0:3] + ee_v_arr[3:6])
             if self._params.pregrasp_opening < 0.0:
-                half_gap = 0.5 * np.linalg.norm(ee_p[0:3] - ee_p[3:6])
+                half_gap = 0.5 * np.linalg.norm(ee_p_arr[0:3] - ee_p_arr[3:6])
                 rest = 0.5 * np.linalg.norm(self._p_bg[0] - self._p_bg[1]) + self._params.standoff
                 vo_meta[1] = max(0.0, half_gap - rest)
             vo_meta[0] = 1.0
-        opening = vo_meta[1]
+        opening = float(vo_meta[1])
+        ee_p, ee_v, ee_a = ee_p_arr.tolist(), ee_v_arr.tolist(), self._ee_a.Eval(context).tolist()
+        x_i = self._x_i_f
 
-        x_e, v_e, a_e, q_e, seen = self._object_estimate(context)
+        x_e, v_e, a_e, q_e, seen = self._object_estimate_floats(context)
         p = self._params
         if seen:
-            gamma, gd, gdd = coordination(x_e, v_e, a_e, p.coordination_radius, p.coordination_sharpness)
+            gamma, gd, gdd = _coordination_floats(x_e, v_e, a_e, p.coordination_radius, p.coordination_sharpness)
         else:  # no measurement yet: wait at the intercept point
             gamma, gd, gdd = 0.0, 0.0, 0.0
         # Orientation: geodesic blend from the intercept orientation towards the measured one.
-        phi = _quat_log(quat_multiply(q_e, _quat_conj(self._q_i)))
+        phi = _fquat_log(_fqmul(q_e, self._q_i_conj_f))
 
         def orientation(g, g_dot, g_ddot):
-            return quat_multiply(_quat_exp(g * phi), self._q_i), g_dot * phi, g_ddot * phi
+            q = _fqmul(_fquat_exp((g * phi[0], g * phi[1], g * phi[2])), self._q_i_f)
+            return q, tuple(g_dot * c for c in phi), tuple(g_ddot * c for c in phi)
 
-        x_v = vo[0:3] - self._x_i
-        v_v = vo[3:6].copy()
+        vo_now = vo.tolist()
+        x_v = [vo_now[k] - x_i[k] for k in range(3)]
+        v_v = vo_now[3:6]
         q_v, w_v, al_v = orientation(gamma, gd, gdd)
-        grasps = self._grasp_kinematics(q_v, w_v, al_v, gamma, gd, gdd, opening)
+        grasps = self._grasp_kinematics_floats(q_v, w_v, al_v, gamma, gd, gdd, opening)
 
         # Eq. (15) at the reference point, eq. (14).
-        u_sum = np.zeros(3)
+        u_sum = [0.0, 0.0, 0.0]
         for i, (r, v_rel, a_rel, _) in enumerate(grasps):
-            s = slice(3 * i, 3 * i + 3)
-            x_vi = x_v + self._x_i + r
-            v_vi = v_v + v_rel
-            u_sum += (ee_a[s] - a_rel) + a2r * (v_vi - ee_v[s]) + a1r * (x_vi - ee_p[s])
-        acc_v = (
-            gamma * a_e
-            + 2.0 * gd * v_e
-            + gdd * x_e
-            + a2 * (v_v - gd * x_e - gamma * v_e)
-            + a1 * (x_v - gamma * x_e)
-            + u_sum
-        ) / 3.0
+            for k in range(3):
+                j = 3 * i + k
+                x_vi = x_v[k] + x_i[k] + r[k]
+                v_vi = v_v[k] + v_rel[k]
+                u_sum[k] += (ee_a[j] - a_rel[k]) + a2r * (v_vi - ee_v[j]) + a1r * (x_vi - ee_p[j])
+        two_gd = 2.0 * gd
+        acc_v = [
+            (
+                gamma * a_e[k]
+                + two_gd * v_e[k]
+                + gdd * x_e[k]
+                + a2 * (v_v[k] - gd * x_e[k] - gamma * v_e[k])
+                + a1 * (x_v[k] - gamma * x_e[k])
+                + u_sum[k]
+            )
+            / 3.0
+            for k in range(3)
+        ]
 
         # Integrate the virtual object to the next tick (semi-implicit Euler).
-        v_v = v_v + h * acc_v
-        x_v = x_v + h * v_v
-        vo[0:3] = x_v + self._x_i
-        vo[3:6] = v_v
+        v_v = [v_v[k] + h * acc_v[k] for k in range(3)]
+        x_v = [x_v[k] + h * v_v[k] for k in range(3)]
+        vo[:] = [x_v[k] + x_i[k] for k in range(3)] + v_v
 
         # Publish the references for the NEXT tick: a system reading these outputs at a tick
         # sees them one tick late (simultaneous discrete updates read the previous state), so
         # the grasp points, orientations and eq. (16) are evaluated at t + h, with the object
         # estimate and the end-effector states predicted to t + h (constant acceleration).
-        x_e1 = x_e + h * v_e + 0.5 * h * h * a_e
-        v_e1 = v_e + h * a_e
+        half_h2 = 0.5 * h * h
+        x_e1 = [x_e[k] + h * v_e[k] + half_h2 * a_e[k] for k in range(3)]
+        v_e1 = [v_e[k] + h * a_e[k] for k in range(3)]
         if seen:
-            g1, gd1, gdd1 = coordination(x_e1, v_e1, a_e, p.coordination_radius, p.coordination_sharpness)
+            g1, gd1, gdd1 = _coordination_floats(x_e1, v_e1, a_e, p.coordination_radius, p.coordination_sharpness)
         else:
             g1, gd1, gdd1 = 0.0, 0.0, 0.0
         q_v1, w_v1, al_v1 = orientation(g1, gd1, gdd1)
-        grasps1 = self._grasp_kinematics(q_v1, w_v1, al_v1, g1, gd1, gdd1, opening)
-        ee_p1 = ee_p + h * ee_v + 0.5 * h * h * ee_a
-        ee_v1 = ee_v + h * ee_a
-        out_p = discrete_state.get_mutable_value(self._out_p)
-        out_q = discrete_state.get_mutable_value(self._out_q)
-        out_v = discrete_state.get_mutable_value(self._out_v)
-        out_a = discrete_state.get_mutable_value(self._out_a)
+        grasps1 = self._grasp_kinematics_floats(q_v1, w_v1, al_v1, g1, gd1, gdd1, opening)
+        ee_p1 = [ee_p[j] + h * ee_v[j] + half_h2 * ee_a[j] for j in range(6)]
+        ee_v1 = [ee_v[j] + h * ee_a[j] for j in range(6)]
+        out_p, out_q, out_v, out_a = [], [], [], []
         for i, (r, v_rel, a_rel, q_paddle) in enumerate(grasps1):
-            s = slice(3 * i, 3 * i + 3)
-            x_vi = x_v + self._x_i + r
-            v_vi = v_v + v_rel
-            acc_d = acc_v + a_rel - a2r * (v_vi - ee_v1[s]) - a1r * (x_vi - ee_p1[s])
-            out_p[s] = x_vi
-            out_q[4 * i : 4 * i + 4] = q_paddle
-            out_v[6 * i : 6 * i + 3] = w_v1
-            out_v[6 * i + 3 : 6 * i + 6] = v_vi
-            out_a[6 * i : 6 * i + 3] = al_v1
-            out_a[6 * i + 3 : 6 * i + 6] = acc_d
+            x_vi = [x_v[k] + x_i[k] + r[k] for k in range(3)]
+            v_vi = [v_v[k] + v_rel[k] for k in range(3)]
+            acc_d = [
+                acc_v[k] + a_rel[k] - a2r * (v_vi[k] - ee_v1[3 * i + k]) - a1r * (x_vi[k] - ee_p1[3 * i + k])
+                for k in range(3)
+            ]
+            out_p += x_vi
+            out_q += q_paddle
+            out_v += [*w_v1, *v_vi]
+            out_a += [*al_v1, *acc_d]
+        discrete_state.get_mutable_value(self._out_p)[:] = out_p
+        discrete_state.get_mutable_value(self._out_q)[:] = out_q
+        discrete_state.get_mutable_value(self._out_v)[:] = out_v
+        discrete_state.get_mutable_value(self._out_a)[:] = out_a
         discrete_state.get_mutable_value(self._out_gamma)[:] = (gamma, gd, gdd)
