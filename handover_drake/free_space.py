@@ -127,11 +127,14 @@ def make_free_space_controller(
 
     ``target_filter``, if given, is a system inserted between the planner and the IK: it has
     input and output ports named ``grasp_{position,orientation,velocity,acceleration}_desired``
-    (the planner's layouts); its other input ports are exported under their own names (e.g. the
-    hand-over's ``GraspReleasePlanner`` adds ``release_command`` and ``retreat_command``).
+    (the planner's layouts); inputs named ``end_effector_{position,velocity,acceleration}`` get
+    the IK's commanded end-effector state (as the planner does), and its other input ports are
+    exported under their own names (e.g. the hand-over's ``GraspReleasePlanner`` adds
+    ``release_command`` and ``retreat_command``).
 
     Input ports:
         ``plant_state`` (scene plant's nx): the full plant state [q; v] (box included).
+        ``track_measured`` (1), optional: high while u2 is not in control (see CentralizedIK).
         ``box_pose_measured`` (7): quaternion wxyz + box centre xyz [m], world (NaN = lost).
     Output ports:
         ``tau`` (14): arm joint torques, left joints 1..7 then right 1..7 [N m]
@@ -187,9 +190,12 @@ def make_free_space_controller(
         for name in targets:
             builder.Connect(planner.GetOutputPort(name), target_filter.GetInputPort(name))
             builder.Connect(target_filter.GetOutputPort(name), ik.GetInputPort(name))
+        commanded = [f"end_effector_{name}" for name in ("position", "velocity", "acceleration")]
         for i in range(target_filter.num_input_ports()):
             port = target_filter.get_input_port(i)
-            if port.get_name() not in targets:
+            if port.get_name() in commanded:  # the IK's commanded end-effector state, for feedback
+                builder.Connect(ik.GetOutputPort(port.get_name()), port)
+            elif port.get_name() not in targets:
                 builder.ExportInput(port, port.get_name())
     for name in ("position", "velocity", "acceleration"):
         builder.Connect(ik.GetOutputPort(f"end_effector_{name}"), planner.GetInputPort(f"end_effector_{name}"))
@@ -200,6 +206,9 @@ def make_free_space_controller(
 
     builder.ExportInput(selector.get_input_port(), "plant_state")
     builder.ExportInput(planner.GetInputPort("box_pose_measured"), "box_pose_measured")
+    # Optional: high while another controller drives the arms, so the IK follows the measured
+    # arms (and costs nothing) and u2 takes over from where the arms are.
+    builder.ExportInput(ik.GetInputPort("track_measured"), "track_measured")
     builder.ExportOutput(controller.GetOutputPort("tau"), "tau")
     builder.ExportOutput(ik.GetOutputPort("desired_state"), "desired_state")
     builder.ExportOutput(ik.GetOutputPort("desired_acceleration"), "desired_acceleration")

@@ -333,6 +333,8 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     builder.Connect(mocap.GetOutputPort("box_pose_measured"), free.GetInputPort("box_pose_measured"))
     builder.Connect(supervisor.GetOutputPort("release_command"), free.GetInputPort("release_command"))
     builder.Connect(supervisor.GetOutputPort("retreat_command"), free.GetInputPort("retreat_command"))
+    if "track_measured" in _ports(free, "input") and "free_space_idle" in _ports(supervisor, "output"):
+        builder.Connect(supervisor.GetOutputPort("free_space_idle"), free.GetInputPort("track_measured"))
     systems["free_space"] = free
 
     contact = pick("contact", replace, lambda: make_contact_branch(scene, s.contact, arms))

@@ -46,6 +46,8 @@ class HandoverSupervisor(LeafSystem):
         ``release_command`` (1): 1 from RELEASE on.
         ``retreat_command`` (1): 1 in RETREAT.
         ``phase`` (1): the :class:`Phase`.
+        ``free_space_idle`` (1): 1 while u1 holds the box (contact mode before the release), when
+            the free-space branch is not in control and its IK should follow the measured arms.
     """
 
     def __init__(
@@ -93,6 +95,12 @@ class HandoverSupervisor(LeafSystem):
         self.DeclareVectorOutputPort("release_command", 1, lambda c, o: o.SetAtIndex(0, float(self.phase(c) >= Phase.RELEASE)), deps)
         self.DeclareVectorOutputPort("retreat_command", 1, lambda c, o: o.SetAtIndex(0, float(self.phase(c) == Phase.RETREAT)), deps)
         self.DeclareVectorOutputPort("phase", 1, lambda c, o: o.SetAtIndex(0, float(self.phase(c))), deps)
+        self.DeclareVectorOutputPort(
+            "free_space_idle",
+            1,
+            lambda c, o: o.SetAtIndex(0, float(self._mode.Eval(c)[0] >= 0.5 and self.phase(c) < Phase.RELEASE)),
+            {self.discrete_state_ticket(self._state), self._mode.ticket()},
+        )
 
     def phase(self, context) -> Phase:
         """The current phase."""
