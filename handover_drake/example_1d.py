@@ -30,7 +30,7 @@ from pydrake.systems.primitives import AffineSystem, LogVectorOutput, Multiplexe
 
 from handover_drake import scenario as sc
 from handover_drake.paths import DIAGRAMS_DIR
-from handover_drake.slots import check_slot_names, connect_inputs_by_name, pick, require_ports
+from handover_drake.slots import check_slot_names, connect_inputs_by_name, pick, ports, require_ports
 from handover_drake.systems.contact_probability_estimator import ContactProbabilityEstimator
 from handover_drake.systems.first_order_system import FirstOrderSystem
 from handover_drake.systems.mode_switch import ModeSwitch
@@ -155,9 +155,7 @@ def build_example_1d(scenario: Example1dScenario, replace: dict | None = None) -
     )
     builder.AddNamedSystem("selector", selector)
     require_ports("selector", selector, outputs={"mode": 1})
-    estimator_outputs = {
-        estimator.get_output_port(i).get_name(): estimator.get_output_port(i) for i in range(estimator.num_output_ports())
-    }
+    estimator_outputs = ports(estimator, "output")
     connect_inputs_by_name(builder, "selector", selector, estimator_outputs)
 
     switch = pick("switch", replace, lambda: ModeSwitch(1))

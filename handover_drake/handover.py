@@ -41,7 +41,7 @@ from handover_drake.free_space import FreeSpaceConfig, make_free_space_controlle
 from handover_drake.paths import DIAGRAMS_DIR
 from handover_drake.plant import PoseConfig, SceneConfig, arm_actuation_matrix, arm_state_selector, build_scene
 from handover_drake.progress import Progress
-from handover_drake.slots import check_slot_names, connect_inputs_by_name, pick, require_ports
+from handover_drake.slots import check_slot_names, connect_inputs_by_name, pick, ports, require_ports
 from handover_drake.systems.grasp_release_planner import GraspReleasePlanner
 from handover_drake.systems.handover_supervisor import HandoverSupervisor, Phase
 from handover_drake.systems.hold_last_valid import HoldLastValid
@@ -213,12 +213,6 @@ class HandoverDiagram:
     scenario: HandoverScenario
 
 
-def _ports(system, kind):
-    count = system.num_input_ports() if kind == "input" else system.num_output_ports()
-    get = system.get_input_port if kind == "input" else system.get_output_port
-    return {get(i).get_name(): get(i) for i in range(count)}
-
-
 def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, meshcat: Optional[Meshcat] = None) -> HandoverDiagram:
     """Build the hand-over Diagram (see the module docstring).
 
@@ -282,7 +276,7 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
         contact_distance=criterion.contact_distance, period=period, noise_std=criterion.noise_std))
     builder.AddNamedSystem("selector", selector)
     require_ports("selector", selector, outputs={"mode": 1})
-    connect_inputs_by_name(builder, "selector", selector, _ports(estimator, "output"))
+    connect_inputs_by_name(builder, "selector", selector, ports(estimator, "output"))
     mode = selector.GetOutputPort("mode")
     systems["selector"] = selector
 
@@ -296,7 +290,7 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     ))
     builder.AddNamedSystem("carrier", carrier)
     require_ports("carrier", carrier, inputs={"box_state": 13, "mode": 1}, outputs={"released": 1})
-    forces = _ports(carrier, "output").get("spatial_forces")
+    forces = ports(carrier, "output").get("spatial_forces")
     if forces is None or forces.get_data_type() != PortDataType.kAbstractValued:
         raise ValueError("slot 'carrier': needs an abstract output port 'spatial_forces' (ExternallyAppliedSpatialForce list)")
     builder.Connect(plant.get_state_output_port(scene.box), carrier.GetInputPort("box_state"))
@@ -333,7 +327,7 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     builder.Connect(mocap.GetOutputPort("box_pose_measured"), free.GetInputPort("box_pose_measured"))
     builder.Connect(supervisor.GetOutputPort("release_command"), free.GetInputPort("release_command"))
     builder.Connect(supervisor.GetOutputPort("retreat_command"), free.GetInputPort("retreat_command"))
-    if "track_measured" in _ports(free, "input") and "free_space_idle" in _ports(supervisor, "output"):
+    if "track_measured" in ports(free, "input") and "free_space_idle" in ports(supervisor, "output"):
         builder.Connect(supervisor.GetOutputPort("free_space_idle"), free.GetInputPort("track_measured"))
     systems["free_space"] = free
 
@@ -374,14 +368,14 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
         "paddle_positions": paddles.GetOutputPort("paddle_positions"),
         "markers_measured": mocap.GetOutputPort("marker_positions_measured"),
         "mode": mode,
-        "phase": supervisor.GetOutputPort("phase") if "phase" in _ports(supervisor, "output") else None,
+        "phase": supervisor.GetOutputPort("phase") if "phase" in ports(supervisor, "output") else None,
         "paddle_in_contact": monitor.GetOutputPort("paddle_in_contact"),
         "paddle_normal_force": monitor.GetOutputPort("paddle_normal_force"),
         "box_on_support": monitor.GetOutputPort("box_on_support"),
         "carrier_released": carrier.GetOutputPort("released"),
     }
     for name in ("contact_probability", "separation_probability", "distance_measured", "distance_mean"):
-        signals[name] = _ports(estimator, "output").get(name)
+        signals[name] = ports(estimator, "output").get(name)
     loggers = {}
     for name, port in signals.items():
         if port is not None:

@@ -13,7 +13,8 @@ from typing import Mapping
 from pydrake.systems.framework import PortDataType, System
 
 
-def _ports(system: System, kind: str):
+def ports(system: System, kind: str) -> dict:
+    """A system's ``"input"`` or ``"output"`` ports by name."""
     count = system.num_input_ports() if kind == "input" else system.num_output_ports()
     get = system.get_input_port if kind == "input" else system.get_output_port
     return {get(i).get_name(): get(i) for i in range(count)}
@@ -29,7 +30,7 @@ def require_ports(slot: str, system: System, inputs: Mapping[str, int] = {}, out
     """Raise ValueError unless ``system`` has every named vector port with the given size."""
     problems = []
     for kind, wanted in (("input", inputs), ("output", outputs)):
-        have = _ports(system, kind)
+        have = ports(system, kind)
         for name, size in wanted.items():
             port = have.get(name)
             if port is None:
@@ -49,7 +50,7 @@ def connect_inputs_by_name(builder, slot: str, system: System, sources: Mapping[
     ``sources`` maps a name to an ``OutputPort``.  An input with no source of its name, or one of
     another size, is a ValueError naming the slot and the available sources.
     """
-    for name, port in _ports(system, "input").items():
+    for name, port in ports(system, "input").items():
         source = sources.get(name)
         if source is None:
             raise ValueError(
