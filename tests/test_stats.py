@@ -134,7 +134,7 @@ def test_running_window_matches_brute_force_with_nans():
             assert mean == pytest.approx(valid.mean(), rel=1e-12, abs=1e-12)
             assert sum_sq == pytest.approx(float(valid @ valid), rel=1e-12, abs=1e-12)
         if valid.size > 1:
-            assert var == pytest.approx(valid.var(ddof=1), rel=1e-9, abs=1e-12)
+            assert var == pytest.approx(valid.var(ddof=1), rel=1e-12, abs=1e-15)
 
 
 def test_batch_path_equals_per_sample_path():
