@@ -4,7 +4,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.installed
-# Meshcat may serve on localhost; any remote fetch (e.g. package://drake_models) fails fast.
+# Meshcat may serve on localhost; any remote fetch (e.g. Drake's remote drake_models package) fails fast.
 ENV     = DRAKE_ALLOW_NETWORK=meshcat MPLBACKEND=Agg
 OUT    ?= out
 

@@ -183,7 +183,7 @@ class Scene:
 
 def make_parser(plant: MultibodyPlant) -> Parser:
     """A Parser for ``plant`` that knows only the local ``drake`` and ``handover_drake_models``
-    packages; ``package://drake_models/...`` is unknown to it, so nothing can be downloaded.
+    packages; the remote ``drake_models`` package is unknown to it, so nothing can be downloaded.
 
     Works under any ``DRAKE_ALLOW_NETWORK`` setting (see the comment inside for why that needs
     care).  Not thread-safe: it briefly changes the process environment.

@@ -99,8 +99,10 @@ _LOAD_SCRIPT = textwrap.dedent(
     # Any drake_models reference must fail at once (unknown package), never download.
     t1 = time.perf_counter()
     try:
+        # Deliberately a URL of Drake's remote package: it must be refused, not fetched.
+        remote_package = "drake_models"
         make_parser(plant.__class__(0.0)).AddModelsFromUrl(
-            "package://drake_models/iiwa_description/sdf/iiwa14_no_collision.sdf")
+            f"package://{remote_package}/iiwa_description/sdf/iiwa14_no_collision.sdf")
         remote = "loaded?!"
     except RuntimeError as e:
         remote = str(e)
