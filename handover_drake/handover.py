@@ -423,7 +423,8 @@ def simulate_handover(
     if realtime:
         simulator.set_target_realtime_rate(1.0)
     if built.visualizer is not None and record:
-        built.visualizer.StartRecording(False)
+        # Keep drawing live while recording only when someone watches (--meshcat).
+        built.visualizer.StartRecording(set_transforms_while_recording=realtime)
     bar = Progress(total=scenario.duration, label="handover", unit="s", quiet=not show_progress)
     wall_start = time.perf_counter()
     simulator.Initialize()
