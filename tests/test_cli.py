@@ -7,6 +7,7 @@ import sys
 import pytest
 
 from handover_drake import cli
+from handover_drake.paths import DIAGRAMS_DIR
 
 
 def _run(*args):
@@ -51,3 +52,13 @@ def test_demo_writes_the_figure(tmp_path):
     assert out.returncode == 0, out.stderr
     assert (tmp_path / "fig2.png").stat().st_size > 10_000
     assert "switches" in out.stdout
+
+
+def test_draw_writes_the_handover_block_diagram(tmp_path):
+    out = tmp_path / "handover.dot"
+    result = _run("draw", str(DIAGRAMS_DIR / "handover.yaml"), "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    dot = out.read_text()
+    assert dot.startswith("digraph")
+    for system in ("estimator", "selector", "mocap", "free_space", "contact", "switch"):
+        assert system in dot
