@@ -109,8 +109,6 @@ def test_controller_torque_decomposes_per_eq_25(solver):
     q_grasp = grasp_configuration(scene_config, 0.0015)
     config = ContactControllerConfig(solver=solver)
     controller = ProjectedInverseDynamicsController(config, scene_config)
-    # OSQP sees the inscribed pyramid: its facets touch the cone at cos(pi/n) of the radius.
-    pyramid = np.cos(np.pi / config.pyramid_facets) if solver == "osqp" else 1.0
     box = pose_to_vector(scene_config.box_pose.to_rigid_transform())
     rng = np.random.default_rng(11)
     mu_eff = config.mu / config.friction_safety_factor
@@ -126,7 +124,7 @@ def test_controller_torque_decomposes_per_eq_25(solver):
         terms = controller.evaluate(x, measured, desired, 0.05 * rng.standard_normal(6),
                                     0.1 * rng.standard_normal(6))
         assert terms.solver_ok
-        P, I_P = terms.P, np.eye(14) - terms.P
+        I_P = np.eye(14) - terms.P
         np.testing.assert_allclose(terms.tau, terms.tau_unconstrained + terms.tau_constrained)
         scale = np.abs(terms.tau).max()
         assert np.abs(I_P @ terms.tau_unconstrained).max() < 1e-9 * scale

@@ -6,7 +6,6 @@ import math
 import numpy as np
 import pytest
 
-from handover_drake import criteria as cr
 from handover_drake import montecarlo as mc
 from handover_drake.progress import Progress, progress
 

@@ -302,7 +302,6 @@ def test_state_selector_and_actuation_matrix(scene_and_context):
 
 def test_default_configuration_and_frames(scene_and_context):
     _, scene, _, plant_context = scene_and_context
-    plant = scene.plant
     lower, upper = (np.tile(x, 2) for x in iiwa_facts.position_limits())
     assert np.all(scene.q0 > lower) and np.all(scene.q0 < upper)
     zone = scene.handover_zone_centre

@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from handover_drake import criteria as cr
 from handover_drake import recording as rec
 from handover_drake.commands import evaluate_recording as command
 

@@ -4,7 +4,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
-from handover_drake import example_1d, handover, scenario as sc
+from handover_drake import example_1d, handover
 
 
 def register(subparsers):

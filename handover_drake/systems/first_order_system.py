@@ -1,6 +1,5 @@
 """FirstOrderSystem: x' = a x + b u + c, the plant and agent of the paper's 1-D example."""
 
-import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 
