@@ -20,9 +20,10 @@ import shutil
 import sys
 from pathlib import Path
 
-from handover_drake import montecarlo as mc
-from handover_drake import recording as rec
-from handover_drake import scenario as sc
+from handover_drake.evaluation import montecarlo as mc
+from handover_drake.evaluation import recording_evaluation as rec
+from handover_drake.sensing import recording
+from handover_drake.criterion import config as sc
 
 ROOT = Path(__file__).resolve().parent.parent
 KTH = ROOT / "tests" / "data" / "kth-handover-sample"
@@ -75,9 +76,9 @@ def best_at(rows, sigma, speed, max_false=0.01):
 
 
 def kth_report(release=False):
-    obj = rec.load_pose_csv(KTH / "baton_pose_saved.csv")
-    hands = [rec.load_pose_csv(KTH / "taker_RHand_pose_saved.csv"), rec.load_pose_csv(KTH / "taker_LHand_pose_saved.csv")]
-    return rec.evaluate_recording(obj, hands, rec.load_wrench_csv(KTH / "Wrench_taker_saved.csv"), release=release)
+    obj = recording.load_pose_csv(KTH / "baton_pose_saved.csv")
+    hands = [recording.load_pose_csv(KTH / "taker_RHand_pose_saved.csv"), recording.load_pose_csv(KTH / "taker_LHand_pose_saved.csv")]
+    return rec.evaluate_recording(obj, hands, recording.load_wrench_csv(KTH / "Wrench_taker_saved.csv"), release=release)
 
 
 def reading(best, kth, kth_release):
@@ -201,9 +202,9 @@ def main(argv=None) -> int:
         "",
         "Regenerate with `python examples/evaluation_report.py --figures examples/figures --readme README.md` "
         f"(seeded; {args.trials} trials per condition; CSVs in `out/evaluation/`). Definitions "
-        "(`handover_drake/montecarlo.py`): *false contact* = a trial in which some free→contact switch happens while "
+        "(`handover_drake/evaluation/montecarlo.py`): *false contact* = a trial in which some free→contact switch happens while "
         "the true distance D > δ; *missed* = no contact mode while D ≤ δ; *delay* = from the first tick with D ≤ δ to "
-        "contact mode; *release delay* = from D > δ again to free mode. Batch criteria (`handover_drake/criteria.py`) "
+        "contact mode; *release delay* = from D > δ again to free mode. Batch criteria (`handover_drake/criterion/batch.py`) "
         "are tested equal, sample for sample, to the Drake selectors.",
         "",
         "**6-D approach** (two 3-D grasp points, d = 6, 240 Hz, δ = 2 cm, hold at D = 5 mm, per-axis motion-capture "

@@ -1,7 +1,7 @@
 """Both paddles reach a moving box with the free-space controller u2 (paper Appendix A).
 
 The box is a free body pushed along a scripted straight path (0.2 m/s towards the arms, then a
-smooth stop in the hand-over zone) by a stiff PD force (handover_drake.systems.box_path_follower),
+smooth stop in the hand-over zone) by a stiff PD force (handover_drake.free_space.box_path_follower),
 so the plant simulates it and motion capture (240 Hz, optional noise) measures it.  The arms run
 VirtualObjectPlanner -> CentralizedIK -> JointImpedanceController and stop ``--standoff`` short of
 the faces (no contact in this example).
@@ -14,8 +14,8 @@ import sys
 
 import numpy as np
 
-from handover_drake.free_space import FreeSpaceConfig, simulate_free_space_reach
-from handover_drake.systems.box_path_follower import ScriptedBoxPath
+from handover_drake.free_space.builder import FreeSpaceConfig, simulate_free_space_reach
+from handover_drake.free_space.box_path_follower import ScriptedBoxPath
 
 
 def main(argv=None) -> int:

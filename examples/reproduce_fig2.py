@@ -9,8 +9,9 @@ import argparse
 import dataclasses
 import sys
 
-from handover_drake import example_1d, scenario
-from handover_drake.plotting import plot_example_1d
+from handover_drake import example_1d
+from handover_drake.criterion import config as scenario
+from handover_drake.evaluation.plotting import plot_example_1d
 
 
 def reproduce_fig2(out: str, seed: int = 0) -> dict:

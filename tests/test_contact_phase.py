@@ -14,16 +14,17 @@ import pytest
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.systems.analysis import Simulator
 
-from handover_drake import grasp, iiwa_facts
-from handover_drake.contact_phase import build_contact_simulation, grasp_configuration
-from handover_drake.controller_plant import make_arms_plant
-from handover_drake.plant import PoseConfig, SceneConfig
-from handover_drake.systems.min_jerk_pose_trajectory import pose_to_vector
-from handover_drake.systems.projected_inverse_dynamics_controller import (
+from handover_drake.contact import grasp
+from handover_drake.scene import iiwa_facts
+from handover_drake.contact.builder import build_contact_simulation, grasp_configuration
+from handover_drake.scene.controller_plant import make_arms_plant
+from handover_drake.scene.plant import PoseConfig, SceneConfig
+from handover_drake.contact.min_jerk_pose_trajectory import pose_to_vector
+from handover_drake.contact.projected_inverse_dynamics_controller import (
     ContactControllerConfig,
     ProjectedInverseDynamicsController,
 )
-from handover_drake.systems.spatial_force_pulses import ForcePulse
+from handover_drake.contact.spatial_force_pulses import ForcePulse
 from pydrake.multibody.tree import JacobianWrtVariable
 
 BOX_MASS = 2.5
@@ -178,8 +179,8 @@ def test_contact_branch_ports():
     scene_config = _zone_scene_config()
     from pydrake.systems.framework import DiagramBuilder
 
-    from handover_drake.contact_phase import make_contact_branch
-    from handover_drake.plant import arm_state_selector, build_scene
+    from handover_drake.contact.builder import make_contact_branch
+    from handover_drake.scene.plant import arm_state_selector, build_scene
 
     scene = build_scene(DiagramBuilder(), scene_config)
     branch = make_contact_branch(scene)

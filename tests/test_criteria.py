@@ -4,9 +4,9 @@ LeafSystem on the same series."""
 import numpy as np
 import pytest
 
-from handover_drake import criteria as cr
-from handover_drake import stats
-from handover_drake.recording import simulate_recording_modes
+from handover_drake.criterion import batch as cr
+from handover_drake.criterion import stats
+from handover_drake.evaluation.recording_evaluation import simulate_recording_modes
 
 NAN = np.nan
 RATE = 100.0  # ticks per second of the Drake replays below

@@ -5,10 +5,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from handover_drake import example_1d, scenario
+from handover_drake import example_1d
+from handover_drake.criterion import config as scenario
 from handover_drake.paths import DIAGRAMS_DIR
-from handover_drake.systems.hysteresis_selector import HysteresisSelector
-from handover_drake.systems.mode_switch import ModeSwitch
+from handover_drake.criterion.hysteresis_selector import HysteresisSelector
+from handover_drake.criterion.mode_switch import ModeSwitch
 
 SEEDS = range(20)
 

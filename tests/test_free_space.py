@@ -24,14 +24,14 @@ from pydrake.systems.primitives import (
 )
 from pydrake.trajectories import PiecewisePolynomial
 
-from handover_drake import iiwa_facts
-from handover_drake.controller_plant import make_arms_plant
-from handover_drake.free_space import FreeSpaceConfig, simulate_free_space_reach
-from handover_drake.plant import SceneConfig
-from handover_drake.systems.box_path_follower import ScriptedBoxPath
-from handover_drake.systems.centralized_ik import CentralizedIK
-from handover_drake.systems.joint_impedance_controller import JointImpedanceController
-from handover_drake.systems.virtual_object_planner import (
+from handover_drake.scene import iiwa_facts
+from handover_drake.scene.controller_plant import make_arms_plant
+from handover_drake.free_space.builder import FreeSpaceConfig, simulate_free_space_reach
+from handover_drake.scene.plant import SceneConfig
+from handover_drake.free_space.box_path_follower import ScriptedBoxPath
+from handover_drake.free_space.centralized_ik import CentralizedIK
+from handover_drake.free_space.joint_impedance_controller import JointImpedanceController
+from handover_drake.free_space.virtual_object_planner import (
     AlphaBetaGammaFilter,
     PlannerParameters,
     VirtualObjectPlanner,

@@ -13,9 +13,9 @@ import pytest
 
 from handover_drake import handover
 from handover_drake.paths import DIAGRAMS_DIR
-from handover_drake.stats import CriterionParameters
-from handover_drake.systems.contact_probability_estimator import ContactProbabilityEstimator
-from handover_drake.systems.handover_supervisor import Phase
+from handover_drake.criterion.stats import CriterionParameters
+from handover_drake.criterion.contact_probability_estimator import ContactProbabilityEstimator
+from handover_drake.handover.handover_supervisor import Phase
 
 SEEDS = [0, 1, 2, 3, 4]
 

@@ -6,8 +6,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from handover_drake.systems.human_carrier import HumanCarrier, minimum_jerk
-from handover_drake.systems.mocap_sensor import MocapSensor
+from handover_drake.handover.human_carrier import HumanCarrier, minimum_jerk
+from handover_drake.sensing.mocap_sensor import MocapSensor
 
 MARKERS = [[0.0, 0.0125, 0.0], [0.0, -0.0125, 0.0]]
 GRASPS = [[0.0, 0.1825, 0.0], [0.0, -0.1825, 0.0]]

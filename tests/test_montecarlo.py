@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from handover_drake import montecarlo as mc
+from handover_drake.evaluation import montecarlo as mc
 from handover_drake.progress import Progress, progress
 
 

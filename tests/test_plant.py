@@ -23,11 +23,11 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain
 
-from handover_drake import iiwa_facts
-from handover_drake.commands import show_scene
-from handover_drake.controller_plant import make_arms_plant
+from handover_drake.scene import iiwa_facts
+from handover_drake.cli import show_scene
+from handover_drake.scene.controller_plant import make_arms_plant
 from handover_drake.paths import MODELS_DIR
-from handover_drake.plant import (
+from handover_drake.scene.plant import (
     PREGRASP_HALF_GAP,
     PoseConfig,
     SceneConfig,
@@ -82,8 +82,8 @@ _LOAD_SCRIPT = textwrap.dedent(
     t0 = time.perf_counter()
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.multibody.tree import JointActuatorIndex
-    from handover_drake.plant import SceneConfig, build_scene, make_parser
-    from handover_drake.controller_plant import make_arms_plant
+    from handover_drake.scene.plant import SceneConfig, build_scene, make_parser
+    from handover_drake.scene.controller_plant import make_arms_plant
     builder = DiagramBuilder()
     scene = build_scene(builder, SceneConfig())
     arms = make_arms_plant()

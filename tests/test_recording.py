@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from handover_drake import recording as rec
-from handover_drake.commands import evaluate_recording as command
+from handover_drake.evaluation import recording_evaluation as rec
+from handover_drake.sensing import recording
+from handover_drake.cli import evaluate_recording as command
 
 DATA = Path(__file__).parent / "data" / "kth-handover-sample"
 OBJECT = DATA / "baton_pose_saved.csv"
@@ -20,9 +21,9 @@ WRENCH = DATA / "Wrench_taker_saved.csv"
 
 @pytest.fixture(scope="module")
 def report():
-    obj = rec.load_pose_csv(OBJECT)
-    hands = [rec.load_pose_csv(RIGHT), rec.load_pose_csv(LEFT)]
-    return rec.evaluate_recording(obj, hands, rec.load_wrench_csv(WRENCH))
+    obj = recording.load_pose_csv(OBJECT)
+    hands = [recording.load_pose_csv(RIGHT), recording.load_pose_csv(LEFT)]
+    return rec.evaluate_recording(obj, hands, recording.load_wrench_csv(WRENCH))
 
 
 def test_ground_truth_from_grip_force(report):
@@ -35,7 +36,7 @@ def test_noise_is_estimated_from_the_still_segment(report):
     right = report["hands"][0]
     assert right["noise_std_source"].startswith("estimated")
     # independent check: the first difference over the same still second gives the same scale
-    r = rec.hand_object_distance(rec.load_pose_csv(RIGHT), rec.load_pose_csv(OBJECT))[:120]
+    r = recording.hand_object_distance(recording.load_pose_csv(RIGHT), recording.load_pose_csv(OBJECT))[:120]
     first_diff = np.std(np.diff(r)) / np.sqrt(2)
     assert right["noise_std"] == pytest.approx(first_diff, rel=0.25)
     assert right["noise_std"] < 0.01 * report["contact_distance"]
@@ -71,9 +72,9 @@ def test_every_confidence_mode_gives_one_interval(report):
 
 def test_recording_source_replay_equals_batch_on_kth():
     """The Drake diagram (RecordingSource x2 -> estimator -> selector) == the batch path."""
-    obj = rec.load_pose_csv(OBJECT)
-    hand = rec.load_pose_csv(RIGHT)
-    r = rec.hand_object_distance(hand, obj)
+    obj = recording.load_pose_csv(OBJECT)
+    hand = recording.load_pose_csv(RIGHT)
+    r = recording.hand_object_distance(hand, obj)
     sigma = rec.estimate_noise_std(r, obj.rate)
     for crit in rec.criteria_by_name(["threshold", "confidence", "cusum"], contact_distance=0.22,
                                      noise_std=sigma, rate=obj.rate):
@@ -84,7 +85,7 @@ def test_recording_source_replay_equals_batch_on_kth():
 def test_recording_source_zero_order_hold():
     from pydrake.systems.analysis import Simulator
 
-    from handover_drake.systems.recording_source import RecordingSource
+    from handover_drake.sensing.recording_source import RecordingSource
 
     poses = np.arange(21, dtype=float).reshape(3, 7)
     source = RecordingSource(poses, rate=10.0)
@@ -103,14 +104,14 @@ def test_recording_source_zero_order_hold():
 def test_loader_checks_columns_and_reads_missing_cells(tmp_path):
     good = tmp_path / "p.csv"
     good.write_text("q0,q1,q2,q3,x,y,z\n1,0,0,0,0.1,0.2,0.3\n1,0,0,0,,0.2,0.3\n")
-    pose = rec.load_pose_csv(good, rate=100.0)
+    pose = recording.load_pose_csv(good, rate=100.0)
     np.testing.assert_array_equal(pose.position[0], [0.1, 0.2, 0.3])  # columns found by name
     assert np.isnan(pose.position[1, 0])
     np.testing.assert_allclose(pose.t, [0.0, 0.01])
     bad = tmp_path / "bad.csv"
     bad.write_text("x,y\n1,2\n")
     with pytest.raises(ValueError, match="missing column"):
-        rec.load_pose_csv(bad)
+        recording.load_pose_csv(bad)
 
 
 def test_command_json(capsys):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
-from handover_drake import stats
+from handover_drake.criterion import stats
 
 
 @pytest.mark.parametrize("d", [1, 2, 3, 6, 7, 30])
@@ -25,7 +25,8 @@ def test_chi_moments_design_numbers():
 
 
 def test_statistics_module_does_not_import_drake():
-    code = "import sys, handover_drake.stats; sys.exit('pydrake' in sys.modules)"
+    code = ("import sys, handover_drake.criterion.stats, handover_drake.criterion.batch; "
+            "sys.exit('pydrake' in sys.modules)")
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
 
 

@@ -6,14 +6,14 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from handover_drake import stats
+from handover_drake.criterion import stats
 from handover_drake.slots import connect_inputs_by_name, require_ports
-from handover_drake.systems.confidence_selector import ConfidenceSelector
-from handover_drake.systems.contact_probability_estimator import ContactProbabilityEstimator
-from handover_drake.systems.hysteresis_selector import HysteresisSelector
-from handover_drake.systems.mode_switch import ModeSwitch
-from handover_drake.systems.noisy_sensor import NoisySensor
-from handover_drake.systems.threshold_selector import ThresholdSelector
+from handover_drake.criterion.confidence_selector import ConfidenceSelector
+from handover_drake.criterion.contact_probability_estimator import ContactProbabilityEstimator
+from handover_drake.criterion.hysteresis_selector import HysteresisSelector
+from handover_drake.criterion.mode_switch import ModeSwitch
+from handover_drake.sensing.noisy_sensor import NoisySensor
+from handover_drake.criterion.threshold_selector import ThresholdSelector
 
 PERIOD = 1e-3
 

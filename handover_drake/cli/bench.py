@@ -1,0 +1,42 @@
+"""``handover-drake bench NAME [--json]``: speed figures (medians, with same-run references)."""
+
+import importlib
+import json
+
+# name -> ["module:function", ...]; each function takes quick: bool and returns a flat dict of
+# figures; a benchmark's figures are the union of its functions' dicts.
+BENCHES = {
+    "estimator": ["handover_drake.evaluation.benchmarks:bench_estimator"],
+    "controllers": [
+        "handover_drake.free_space.builder:bench_controllers_free_space",
+        "handover_drake.contact.builder:bench_controllers_contact",
+    ],
+    "evaluation": ["handover_drake.evaluation.montecarlo:bench_evaluation"],
+    "handover": ["handover_drake.evaluation.benchmarks:bench_handover"],
+}
+
+
+def register(subparsers):
+    parser = subparsers.add_parser("bench", help="speed benchmarks")
+    parser.add_argument("name", choices=sorted(BENCHES) + ["all"], help="which benchmark")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
+    parser.set_defaults(func=run)
+
+
+def run(args) -> int:
+    names = sorted(BENCHES) if args.name == "all" else [args.name]
+    figures = {}
+    for name in names:
+        result = {}
+        for target in BENCHES[name]:
+            module, function = target.split(":")
+            result.update(getattr(importlib.import_module(module), function)(quick=args.quick))
+        figures.update(result if len(names) == 1 else {f"{name}.{k}": v for k, v in result.items()})
+    if args.json:
+        print(json.dumps(figures))
+    else:
+        width = max(len(k) for k in figures)
+        for key, value in figures.items():
+            print(f"{key:<{width}}  {value:,.3f}" if isinstance(value, float) else f"{key:<{width}}  {value}")
+    return 0

@@ -1,0 +1,37 @@
+"""``handover-drake demo``: the main job, headless, on the built-in default scenario.
+
+Runs the dual-arm hand-over (``diagrams/handover.yaml``) and writes its Fig. 5-style plot and a
+self-contained Meshcat replay, then the paper's Fig. 2 reproduction (the 1-D example), into
+``--out``.
+"""
+
+import json
+import runpy
+from pathlib import Path
+
+from handover_drake import handover
+from handover_drake.paths import REPO_ROOT
+
+
+def register(subparsers):
+    parser = subparsers.add_parser("demo", help="run the main job headless (what `make demo` runs)")
+    parser.add_argument("--out", default="out", help="output directory (default: %(default)s)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--skip-handover", action="store_true", help="only the 1-D example (fast)")
+    parser.set_defaults(func=run)
+
+
+def run(args) -> int:
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if not args.skip_handover:
+        from handover_drake.evaluation.plotting import plot_handover
+
+        scenario = handover.load_handover()
+        scenario.seed = args.seed
+        result = handover.simulate_handover(scenario, record=str(out / "handover_replay.html"))
+        plot_handover(result, out / "handover.png")
+        print(json.dumps(result.metrics))
+        print(f"hand-over: plot {out / 'handover.png'}, Meshcat replay {out / 'handover_replay.html'}")
+    fig2 = runpy.run_path(str(REPO_ROOT / "examples" / "reproduce_fig2.py"))
+    return fig2["main"](["--out", str(out / "fig2.png"), "--seed", str(args.seed)])

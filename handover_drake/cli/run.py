@@ -1,0 +1,54 @@
+"""``handover-drake run``: simulate a hand-over scenario (default ``diagrams/handover.yaml``)."""
+
+import dataclasses
+
+from handover_drake import handover
+from handover_drake.cli.output import print_metrics
+
+
+def register(subparsers):
+    parser = subparsers.add_parser(
+        "run",
+        help="simulate the dual-arm hand-over (paper Section IV)",
+        description="Simulate a hand-over scenario and print its metrics.",
+    )
+    parser.add_argument("scenario", nargs="?", default=str(handover.DEFAULT_SCENARIO),
+                        help="scenario YAML (default: %(default)s)")
+    parser.add_argument("--meshcat", action="store_true", help="draw in Meshcat (prints the URL) at real time")
+    parser.add_argument("--record", metavar="OUT.html", help="save a self-contained Meshcat replay")
+    parser.add_argument("--plot", metavar="OUT.png", help="save a figure like the paper's Fig. 5")
+    parser.add_argument("--seed", type=int, help="random seed (motion-capture noise, start offset)")
+    parser.add_argument("--duration", type=float, metavar="S", help="simulated time [s]")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(func=run)
+
+
+def run(args) -> int:
+    scenario = handover.load_handover(args.scenario)
+    changes = {}
+    if args.seed is not None:
+        changes["seed"] = args.seed
+    if args.duration is not None:
+        changes["duration"] = args.duration
+    scenario = dataclasses.replace(scenario, **changes)
+    meshcat = None
+    if args.meshcat or args.record:
+        from pydrake.geometry import Meshcat
+
+        meshcat = Meshcat()
+        if args.meshcat:
+            print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    result = handover.simulate_handover(
+        scenario, meshcat=meshcat, record=args.record, realtime=args.meshcat, show_progress=not args.quiet
+    )
+    metrics = dict(result.metrics, scenario=args.scenario, seed=scenario.seed)
+    if args.plot:
+        from handover_drake.evaluation.plotting import plot_handover
+
+        plot_handover(result, args.plot)
+        metrics["plot"] = args.plot
+    if args.record:
+        metrics["record"] = args.record
+    print_metrics(metrics, args.json)
+    return 0

@@ -1,1 +1,0 @@
-"""Sub-commands of ``handover-drake`` (one module each, see :mod:`handover_drake.cli`)."""

@@ -1,0 +1,612 @@
+"""ProjectedInverseDynamicsController: the contact-phase controller u1 (paper Appendix B).
+
+The two paddles hold the box by friction alone.  The torque splits into two orthogonal parts
+(eqs. 20, 25), ``tau = P u1^u + (I - P) u1^c``:
+
+* ``P`` (eq. 19) projects onto the null space of the grasp constraint ``J_c`` (eq. 24): the joint
+  motions that keep the paddles still relative to each other, i.e. that move the grasped box (6)
+  plus each arm's elbow self-motion (1 + 1).  ``u1^u`` (eq. 26) is a Cartesian impedance on the
+  box pose in that space.
+* ``I - P`` spans the torques that only change the internal (squeezing) wrench between the
+  paddles.  ``u1^c`` (eq. 27) is the smallest such torque that keeps both contact wrenches inside
+  their friction cones, torsion and centre-of-pressure limits, with a safety factor.
+
+Reading of the paper (what it leaves open, and the choices made here):
+
+1. Model.  With the box in the hand, the arms see its weight and inertia through the contacts.
+   The box wrench about its centre O is ``G lambda = M_o Vdot_o + b_o - F_ext``; splitting the
+   contact wrenches ``lambda = G^+ G lambda + (I - G^+ G) lambda`` and using ``J^T G^+ = J_o^T``
+   (``J_o = (G^T)^+ J``, the box Jacobian) gives the *locked* arms+box dynamics
+   ``M_a qdd + h_a + J^T lambda_int = tau`` with ``M_a = M + J_o^T M_o J_o`` and
+   ``h_a = h + J_o^T (M_o Jdot_o qd + b_o)``, where ``J^T lambda_int`` lies in the range of
+   ``J_c^T`` = range of ``I - P``.  Eqs. (21)-(26) are applied to (M_a, h_a): the paper's M and H
+   are read as those of the arms *with the grasped object* (with the arms alone the box's weight
+   is never compensated and it sags by m g / K).
+2. Eq. (26).  J is the box task Jacobian J_o, x the box pose (position of O and orientation,
+   errors in world axes), xd the desired box pose.  ``Lambda_c`` is printed as
+   ``(J M_c^{-1} P J_c^T)^{-1}``, but ``P J_c^T = (J_c P)^T = 0``, so that matrix is zero; the
+   intended (and derived: ``xdd = J M_c^{-1} P tau + ...``) form is ``(J M_c^{-1} P J^T)^{-1}``.
+   ``h_c = Lambda_c (J M_c^{-1} (P H - Pdot qd) - Jdot qd)`` is used as printed, with
+   ``Pdot qd = -J_rel^+ Jdot_rel qd`` (exact on the constraint manifold).  The impedance leaves
+   the two elbow self-motions free; they get joint damping projected into the task's dynamically
+   consistent null space (not in the paper, needed so they do not drift).
+3. Eq. (27).  The paper minimises ``u^T (I - P) u`` subject to cone constraints on the contact
+   wrenches, which a sensorless controller must *predict*.  Here the prediction is
+   ``lambda = G^+ F_box + N xi``: ``F_box = M_o Vdot_pred + b_o - F_ext_est`` is the wrench the
+   paddles must apply to the box model (its weight from the configured mass, its predicted
+   acceleration under this tick's torque), ``N`` spans the internal wrenches (G N = 0), and the
+   6-vector xi (the internal wrench at contact 1; its normal part is the squeeze) is the decision
+   variable.  The torque that realises it is
+   ``u1^c = (I - P)(M qdd_pred + h + J^T G^+ F_box) + J^T N xi``: the first term keeps the
+   internal wrench where it is planned in spite of the arms' own gravity and inertia components
+   in the constrained subspace (without it the squeeze would be whatever the arms' weight makes
+   it).  The default ``cost="internal_wrench"`` minimises ``|xi_f|^2 + |xi_m / l|^2``, the
+   internal force and moment themselves, so the squeeze sits on the (safety-scaled) friction
+   cone and the centre of pressure stays central: minimal internal force, the brief of eq. 27.
+   ``cost="squeeze_torque"`` minimises the joint torque spent on it, ``|J^T N xi|^2``; seen
+   here, it buys torque with internal moments at the centre-of-pressure limit, where the pads
+   roll on their edge spheres and the box slides out (so it is not the default).
+   ``cost="constrained_torque"`` is the paper's literal ``|u1^c|^2``, which also lets the arms'
+   weight do squeezing for free and can squeeze far more than needed.
+4. No force sensor.  ``F_ext_est`` (``estimate_external_wrench``) reads the impedance's restoring
+   wrench ``K e + D edot`` as the quasi-static balance of an unmodelled push on the box, so a
+   push that displaces the box raises the planned squeeze before it can make the box slip.  With
+   it off, only the modelled weight and acceleration enter the cone constraints.  A push reaches
+   the contacts at once but the motion only tens of ms later, so each cone also keeps
+   ``disturbance_reserve / 2`` of tangential force in reserve (without it a 20 N downward push
+   on the 2.5 kg box made the contacts chatter for ~30 ms before the estimate caught up).
+
+Contact-frame limits (per paddle, wrench on the box at the paddle_contact origin, axes of the
+paddle_contact frame, z = normal into the box): ``f_min <= f_z <= f_max``;
+``|f_xy| <= (mu / safety) f_z - reserve / 2`` (a second-order cone for Clarabel, an inscribed pyramid for
+OSQP); ``|m_z| <= gamma f_z``; ``|m_x| <= d_y f_z``, ``|m_y| <= d_x f_z`` (centre of pressure
+inside the ``d_x x d_y`` half-size rectangle).
+
+Cost per tick: one arms-plant evaluation in a reused Context (M, bias, gravity, two Jacobians,
+two bias accelerations), one 14 x 14 LU solve with 8 right-hand sides, two 6 x 6 Cholesky solves
+and one 6 x 6 LU solve (straight to LAPACK), and one solve of a 6-variable program built once in
+``__init__`` whose coefficients are updated in place.  The Python side is kept to about a hundred
+numpy calls (preallocated templates, float arithmetic on 3-vectors); the conic solve dominates.
+"""
+
+# No ``from __future__ import annotations``: yaml_load_typed reads the dataclass field types at
+# run time and cannot resolve string annotations.
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.solvers import (
+    ClarabelSolver,
+    MathematicalProgram,
+    MathematicalProgramResult,
+    OsqpSolver,
+    SolverOptions,
+)
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+from handover_drake.contact import grasp
+from handover_drake.scene.controller_plant import ArmsPlant, make_arms_plant
+from handover_drake.scene.plant import SceneConfig
+
+__all__ = [
+    "ContactControllerConfig",
+    "ControllerTerms",
+    "ProjectedInverseDynamicsController",
+    "BOX_INERTIA_DIAG",
+]
+
+BOX_INERTIA_DIAG = [0.0407760, 0.0276510, 0.0423854]
+"""Principal inertia of models/box.sdf about its centre, box axes [kg m^2]."""
+
+NUM_JOINTS = 14
+SOLVERS = ("clarabel", "osqp")
+COSTS = ("internal_wrench", "squeeze_torque", "constrained_torque")
+
+
+@dataclass
+class ContactControllerConfig:
+    """Parameters of :class:`ProjectedInverseDynamicsController` (plain types: YAML-loadable)."""
+
+    translational_stiffness: float = 800.0
+    """K_d, box position [N/m] (eq. 26); a 20 N push moves the held box about 2.5 cm."""
+    rotational_stiffness: float = 60.0
+    """K_d, box orientation [N m/rad]."""
+    translational_damping: float = 150.0
+    """D_d, box linear velocity [N s/m]; near critical for the ~7-10 kg apparent mass."""
+    rotational_damping: float = 8.0
+    """D_d, box angular velocity [N m s/rad]."""
+    null_space_damping: float = 2.0
+    """Joint damping [N m s/rad] acting only in the null space of the box task (elbows)."""
+    mu: float = 0.6
+    """Paddle-box friction coefficient assumed by the controller; 0.6 is the pair's dynamic
+    coefficient, the one Drake's SAP solver uses (the static 0.8 would promise too much)."""
+    friction_safety_factor: float = 1.25
+    """The cone used is mu / friction_safety_factor (>= 1): the planned squeeze is this many
+    times the friction minimum for the predicted load."""
+    disturbance_reserve: float = 10.0
+    """Tangential force [N] the two contacts together keep in reserve for an unmeasured push:
+    each cone becomes |f_xy| <= (mu / safety) f_z - reserve / 2.  A push reaches the contacts at
+    once but shows in the motion (hence in the estimate below) only tens of ms later."""
+    min_normal_force: float = 5.0
+    """Smallest planned normal force per paddle [N], whatever the load (keeps the contact)."""
+    max_normal_force: float = 150.0
+    """Largest planned normal force per paddle [N] (do not crush); if the program is infeasible
+    within it, the last feasible internal wrench is kept."""
+    torsional_coefficient: float = 0.02
+    """gamma [m]: |m_z| <= gamma f_z.  The five pad spheres (4 at 92 mm from the centre) give
+    about mu * 0.07 m of torsional friction; 0.02 m leaves a margin."""
+    cop_half_sizes: list[float] = field(default_factory=lambda: [0.065, 0.065])
+    """(d_x, d_y) [m]: the centre of pressure stays inside +-d_x, +-d_y of the paddle_contact
+    origin.  The paddle plate is 0.15 x 0.15 m but it touches only through its pad spheres at
+    +-0.065 m, so the support polygon is 0.13 x 0.13 m."""
+    solver: str = "clarabel"
+    """"clarabel": second-order friction cones (SOCP); "osqp": inscribed friction pyramid (QP)."""
+    pyramid_facets: int = 8
+    """Facets of the inscribed friction pyramid used with "osqp" (>= 3)."""
+    cost: str = "internal_wrench"
+    """"internal_wrench": minimise |xi_f|^2 + |xi_m / l|^2, the internal force and moment (l =
+    the larger CoP half-size), so the squeeze is the least the cones allow and the centre of
+    pressure stays central.  "squeeze_torque": minimise |J^T N xi|^2, the joint torque spent on
+    the internal wrench.  "constrained_torque": the paper's literal u^T (I - P) u.  See the
+    module docstring."""
+    estimate_external_wrench: bool = True
+    """Treat the impedance's restoring wrench as balancing an unmodelled push on the box when
+    predicting the contact wrenches (no force sensor; see the module docstring)."""
+    box_mass: float = 2.5
+    """Mass of the box model [kg] (models/box.sdf)."""
+    box_inertia: list[float] = field(default_factory=lambda: list(BOX_INERTIA_DIAG))
+    """Principal moments of inertia of the box about its centre, box axes [kg m^2]."""
+
+
+class ControllerTerms(NamedTuple):
+    """One tick of :meth:`ProjectedInverseDynamicsController.evaluate` (world frame, Drake
+    ``[rotational; translational]`` ordering)."""
+
+    tau: np.ndarray
+    """Arm torques (14) = tau_unconstrained + tau_constrained (eq. 25)."""
+    tau_unconstrained: np.ndarray
+    """P u1^u (14)."""
+    tau_constrained: np.ndarray
+    """(I - P) u1^c (14)."""
+    P: np.ndarray
+    """Projector onto the null space of J_c (14 x 14)."""
+    J: np.ndarray
+    """Stacked paddle spatial Jacobians (12 x 14)."""
+    G: np.ndarray
+    """Grasp matrix about the measured box centre (6 x 12)."""
+    N: np.ndarray
+    """Internal-wrench basis, G N = 0 (12 x 6)."""
+    M_c: np.ndarray
+    """P M_a + I - P with M_a the arms+box inertia (14 x 14)."""
+    J_o: np.ndarray
+    """Box Jacobian (G^T)^+ J (6 x 14)."""
+    F_box: np.ndarray
+    """Predicted wrench the paddles must apply to the box, about its centre (6)."""
+    xi: np.ndarray
+    """Internal wrench at contact 1 chosen by the contact program (6)."""
+    wrenches_world: np.ndarray
+    """Predicted paddle wrenches on the box, at the contact points, world axes (12)."""
+    wrenches_contact: np.ndarray
+    """The same in each paddle's contact-frame axes (12): the ``contact_wrenches_planned``."""
+    solver_ok: bool
+    """False if the program failed and the last good xi was reused."""
+
+
+def _quaternion_to_rotation(qw, qx, qy, qz) -> np.ndarray:
+    n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    w, x, y, z = qw / n, qx / n, qy / n, qz / n
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def _rotation_error(R: np.ndarray, R_d: np.ndarray) -> np.ndarray:
+    """Rotation vector (world axes) of R R_d^T: the orientation error of R w.r.t. R_d."""
+    E = R @ R_d.T
+    vee = 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
+    s = math.sqrt(vee @ vee)
+    c = 0.5 * (E[0, 0] + E[1, 1] + E[2, 2] - 1.0)
+    angle = math.atan2(s, c)
+    return vee * (angle / s) if s > 1e-12 else vee
+
+
+class ProjectedInverseDynamicsController(LeafSystem):
+    """Contact-phase controller u1 = P u1^u + (I - P) u1^c (paper eqs. 19-27; module docstring).
+
+    Input ports:
+        ``arm_state`` (28): ``[q_left 1..7, q_right 1..7, v_left, v_right]`` (arms-plant order;
+            from the full plant state with ``handover_drake.scene.plant.arm_state_selector``).
+        ``box_pose_measured`` (7): box pose estimate ``[qw, qx, qy, qz, x, y, z]`` (world; the
+            layout of a floating body's positions).  Must be finite.
+        ``box_pose_desired`` (7): commanded box pose, same layout.
+        ``box_velocity_desired`` (6): commanded box spatial velocity ``[omega; v]`` (world, at the
+            box centre).  Optional: unconnected means zero.
+        ``box_acceleration_desired`` (6): commanded ``[alpha; a]``.  Optional: unconnected = 0.
+    Output ports:
+        ``tau`` (14): arm joint torques, left joints 1..7 then right 1..7.
+        ``contact_wrenches_planned`` (12): the predicted wrench of each paddle on the box,
+            ``[m; f]`` in that paddle's contact-frame axes (left then right; f_z = squeeze).
+        ``solver_ok`` (1): 1 if this tick's contact program was solved, 0 if the last good
+            internal wrench was reused.
+
+    Parameters:
+        config: gains, friction model and solver (:class:`ContactControllerConfig`).
+        scene_config: base poses and gravity of the arms (default ``SceneConfig()``).
+        arms: an arms-only plant to use (default: ``make_arms_plant(scene_config)``).
+
+    Direct feedthrough from every input to the outputs (no state): put it in a loop with a
+    discrete plant, whose state output has no feedthrough.  The last solved internal wrench is
+    kept in the system object (not the Context) as the solver's warm start and as the fallback
+    when a solve fails; outputs depend on it only in that failure case.
+    """
+
+    def __init__(
+        self,
+        config: ContactControllerConfig | None = None,
+        scene_config: SceneConfig | None = None,
+        arms: ArmsPlant | None = None,
+    ):
+        super().__init__()
+        config = config if config is not None else ContactControllerConfig()
+        self._check(config)
+        self._config = config
+        self._arms = arms if arms is not None else make_arms_plant(scene_config)
+        plant = self._arms.plant
+        if plant.num_positions() != NUM_JOINTS or plant.num_velocities() != NUM_JOINTS:
+            raise ValueError("ProjectedInverseDynamicsController needs the 14-joint arms plant")
+        # One Context, reused every tick (no per-tick plant allocation).
+        self._plant_context = plant.CreateDefaultContext()
+        self._world = plant.world_frame()
+        self._frames = self._arms.paddle_frames
+        self._gravity = np.array(plant.gravity_field().gravity_vector())
+
+        self._arm_state = self.DeclareVectorInputPort("arm_state", 2 * NUM_JOINTS)
+        self._box_pose = self.DeclareVectorInputPort("box_pose_measured", 7)
+        self._pose_desired = self.DeclareVectorInputPort("box_pose_desired", 7)
+        self._velocity_desired = self.DeclareVectorInputPort("box_velocity_desired", 6)
+        self._acceleration_desired = self.DeclareVectorInputPort("box_acceleration_desired", 6)
+
+        # Gains and box model as arrays, once.
+        c = config
+        self._K = np.array([c.rotational_stiffness] * 3 + [c.translational_stiffness] * 3)
+        self._D = np.array([c.rotational_damping] * 3 + [c.translational_damping] * 3)
+        self._I_box = np.diag(np.asarray(c.box_inertia, dtype=float))
+        self._I_box_diag = np.asarray(c.box_inertia, dtype=float)  # R I R^T = (R * diag) R^T
+        self._zeros3 = np.zeros(3)
+        self._eye = np.eye(NUM_JOINTS)
+        # Per-tick work buffers and templates (constant entries set here; evaluate() writes only
+        # the entries that change).
+        self._skew_d = np.zeros((3, 3))
+        self._G = grasp.grasp_matrix((np.zeros(3), np.zeros(3)), np.zeros(3))
+        self._N = grasp.internal_wrench_basis(np.zeros(3), np.zeros(3))
+        self._M_o = np.zeros((6, 6))
+        self._M_o[3:, 3:] = c.box_mass * np.eye(3)
+        self._b_o = np.zeros(6)
+        self._b_o[3:] = -c.box_mass * self._gravity
+        self._rhs = np.empty((NUM_JOINTS, 8))
+        self._e = np.empty(6)
+        self._Rt = np.zeros((12, 12))
+
+        self._build_program()
+        # Warm start and fallback (last solved internal wrench).  Not Context state: it only
+        # seeds the solver and covers a failed solve, so results do not depend on it otherwise.
+        self._xi = np.zeros(6)
+
+        # Everything is computed once per Context change into one cache entry; the outputs read
+        # slices of it.  Layout: tau (14) | wrenches (12) | solver_ok (1).
+        self._cache = self.DeclareCacheEntry(
+            "projected inverse dynamics solution",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(BasicVector(NUM_JOINTS + 12 + 1)),
+                calc=self._calc_solution,
+            ),
+            {self.all_input_ports_ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "tau", NUM_JOINTS, lambda ctx, out: out.SetFromVector(self._solution(ctx)[:14]),
+            {self._cache.ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "contact_wrenches_planned", 12,
+            lambda ctx, out: out.SetFromVector(self._solution(ctx)[14:26]),
+            {self._cache.ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "solver_ok", 1, lambda ctx, out: out.SetFromVector(self._solution(ctx)[26:]),
+            {self._cache.ticket()},
+        )
+
+    # ------------------------------------------------------------------------------------------
+    @staticmethod
+    def _check(c: ContactControllerConfig) -> None:
+        if c.solver not in SOLVERS:
+            raise ValueError(f"solver must be one of {SOLVERS}, got {c.solver!r}")
+        if c.cost not in COSTS:
+            raise ValueError(f"cost must be one of {COSTS}, got {c.cost!r}")
+        if not c.mu > 0 or not c.friction_safety_factor >= 1.0:
+            raise ValueError("need mu > 0 and friction_safety_factor >= 1")
+        if not 0 <= c.min_normal_force < c.max_normal_force:
+            raise ValueError("need 0 <= min_normal_force < max_normal_force")
+        if len(c.cop_half_sizes) != 2 or min(c.cop_half_sizes) < 0 or c.torsional_coefficient < 0:
+            raise ValueError("cop_half_sizes needs two values >= 0; torsional_coefficient >= 0")
+        if c.solver == "osqp" and c.pyramid_facets < 3:
+            raise ValueError("pyramid_facets must be >= 3")
+        if not c.box_mass > 0 or len(c.box_inertia) != 3:
+            raise ValueError("box_mass > 0 and three box_inertia values are needed")
+
+    @property
+    def config(self) -> ContactControllerConfig:
+        """The configuration this controller was built with."""
+        return self._config
+
+    @property
+    def arms(self) -> ArmsPlant:
+        """The arms-only plant used for M, h and the Jacobians."""
+        return self._arms
+
+    def _solution(self, context) -> np.ndarray:
+        return self._cache.Eval(context).get_value()
+
+    # ------------------------------------------------------------------------------------------
+    def _build_program(self) -> None:
+        """The contact program in xi (6), built once; each tick only its coefficients change."""
+        c = self._config
+        self._mu_eff = c.mu / c.friction_safety_factor
+        self._reserve = 0.5 * c.disturbance_reserve
+        d_x, d_y = c.cop_half_sizes
+        gamma = c.torsional_coefficient
+        # Rows S (in the contact-frame wrench w = [m; f]) with S w >= 0, or >= f_min / <= f_max.
+        # Order per contact: f_z >= f_min, -f_z >= -f_max, then the moment limits.
+        rows = [
+            [0, 0, 0, 0, 0, 1.0],
+            [0, 0, 0, 0, 0, -1.0],
+            [0, 0, -1.0, 0, 0, gamma],
+            [0, 0, 1.0, 0, 0, gamma],
+            [-1.0, 0, 0, 0, 0, d_y],  # |m_x| <= d_y f_z: CoP y-offset within d_y
+            [1.0, 0, 0, 0, 0, d_y],
+            [0, -1.0, 0, 0, 0, d_x],  # |m_y| <= d_x f_z: CoP x-offset within d_x
+            [0, 1.0, 0, 0, 0, d_x],
+        ]
+        offsets = [c.min_normal_force, -c.max_normal_force] + [0.0] * 6
+        if c.solver == "osqp":
+            # Inscribed pyramid: every facet lies inside the cone of mu_eff.
+            n = c.pyramid_facets
+            mu_in = self._mu_eff * math.cos(math.pi / n)
+            for k in range(n):
+                th = 2 * math.pi * k / n
+                rows.append([0, 0, 0, -math.cos(th), -math.sin(th), mu_in])
+                offsets.append(self._reserve * math.cos(math.pi / n))
+        self._S = np.array(rows)
+        self._S_offset = np.array(offsets * 2)
+        n_rows = 2 * len(rows)
+        self._S_blk = np.zeros((n_rows, 12))  # blkdiag(S, S): both contacts' rows in one product
+        self._S_blk[: len(rows), :6] = self._S_blk[len(rows) :, 6:] = self._S
+        self._inf_rows = np.full(n_rows, np.inf)
+        # Cone k reads [f_z, f_x, f_y] of contact k, scaled by [mu_eff, 1, 1].
+        self._cone_rows = [np.array([6 * k + 5, 6 * k + 3, 6 * k + 4]) for k in range(2)]
+        self._cone_scale = np.array([self._mu_eff, 1.0, 1.0])
+
+        # |xi_f|^2 + |xi_m / l|^2 (constant; the per-tick update is then a copy).
+        length = max(max(c.cop_half_sizes), 1e-3)
+        self._Q_internal = 2.0 * np.diag([1.0 / length**2] * 3 + [1.0] * 3)
+        self._zeros6 = np.zeros(6)
+        prog = MathematicalProgram()
+        xi = prog.NewContinuousVariables(6, "xi")
+        self._cost = prog.AddQuadraticCost(np.eye(6), np.zeros(6), xi, is_convex=True).evaluator()
+        if c.cost == "internal_wrench":  # constant: set once, not per tick
+            self._cost.UpdateCoefficients(self._Q_internal, self._zeros6, 0.0, True)
+        self._linear = prog.AddLinearConstraint(
+            np.zeros((n_rows, 6)), np.zeros(n_rows), np.full(n_rows, np.inf), xi
+        ).evaluator()
+        self._cones = []
+        if c.solver == "clarabel":
+            for _ in range(2):
+                # z = A xi + b in the Lorentz cone: z_0 >= |z_1..2|, z = [mu_eff f_z; f_x; f_y].
+                binding = prog.AddLorentzConeConstraint(np.zeros((3, 6)), np.zeros(3), xi)
+                self._cones.append(binding.evaluator())
+            self._solver = ClarabelSolver()
+        else:
+            self._solver = OsqpSolver()
+        self._options = SolverOptions()
+        if c.solver == "osqp":
+            # Tight enough that the squeeze lands on the pyramid (defaults stop at ~1e-3 N).
+            self._options.SetOption(self._solver.id(), "eps_abs", 1e-6)
+            self._options.SetOption(self._solver.id(), "eps_rel", 1e-6)
+            self._options.SetOption(self._solver.id(), "polishing", 1)
+        self._prog = prog
+        self._xi_vars = xi
+        self._result = MathematicalProgramResult()
+
+    # ------------------------------------------------------------------------------------------
+    def _calc_solution(self, context, abstract_value) -> None:
+        terms = self.evaluate(
+            self._arm_state.Eval(context),
+            self._box_pose.Eval(context),
+            self._pose_desired.Eval(context),
+            self._optional(self._velocity_desired, context),
+            self._optional(self._acceleration_desired, context),
+        )
+        values = np.empty(NUM_JOINTS + 13)
+        values[:14] = terms.tau
+        values[14:26] = terms.wrenches_contact
+        values[26] = 1.0 if terms.solver_ok else 0.0
+        abstract_value.get_mutable_value().SetFromVector(values)
+
+    def evaluate(self, x, box_pose, pose_desired, velocity_desired, acceleration_desired):
+        """One controller tick outside a Context (the output ports call this).  Arguments as the
+        input ports; returns :class:`ControllerTerms` with tau and the intermediate terms."""
+        # Written for a ~1 kHz loop in Python: the cost is the number of numpy calls, not the
+        # flops, so the small blocks are filled in preallocated templates (only their non-constant
+        # entries change), 3-vector algebra is done on Python floats, the small solves go straight
+        # to LAPACK (grasp.solve / solve_spd), and products that share a factor are batched.
+        c = self._config
+        plant, pc = self._arms.plant, self._plant_context
+        v = x[NUM_JOINTS:]
+        plant.SetPositionsAndVelocities(pc, x)
+
+        # --- Arms-plant dynamics and paddle kinematics -----------------------------------------
+        M = plant.CalcMassMatrix(pc)
+        h = plant.CalcBiasTerm(pc)
+        h -= plant.CalcGravityGeneralizedForces(pc)
+        kV, f_1, f_2, world, z3 = JacobianWrtVariable.kV, *self._frames, self._world, self._zeros3
+        J = np.empty((12, NUM_JOINTS))  # [J_1; J_2]; fresh, it is returned in the terms
+        J[:6] = plant.CalcJacobianSpatialVelocity(pc, kV, f_1, z3, world, world)
+        J[6:] = plant.CalcJacobianSpatialVelocity(pc, kV, f_2, z3, world, world)
+        bias = np.empty(12)  # [Jdot_1 v; Jdot_2 v]
+        bias[:6] = plant.CalcBiasSpatialAcceleration(pc, kV, f_1, z3, world, world).get_coeffs()
+        bias[6:] = plant.CalcBiasSpatialAcceleration(pc, kV, f_2, z3, world, world).get_coeffs()
+        X_1, X_2 = f_1.CalcPoseInWorld(pc), f_2.CalcPoseInWorld(pc)
+        R_1, R_2 = X_1.rotation().matrix(), X_2.rotation().matrix()
+        p1x, p1y, p1z = X_1.translation().tolist()
+        p2x, p2y, p2z = X_2.translation().tolist()
+        J_1 = J[:6]
+        V = J @ v
+        w1x, w1y, w1z, v1x, v1y, v1z, _, _, _, v2x, v2y, v2z = V.tolist()
+
+        # --- Constraint projection (eqs. 19, 24): P from the full-row-rank relative Jacobian ---
+        # J_rel = J_2 - J_1 with [d]x J_1^w added to its linear rows (grasp.relative_jacobian).
+        dx, dy, dz = p2x - p1x, p2y - p1y, p2z - p1z
+        J_rel = J[6:] - J_1
+        S_d = self._skew_d
+        S_d[0, 1], S_d[0, 2], S_d[1, 0], S_d[1, 2], S_d[2, 0], S_d[2, 1] = -dz, dy, dz, -dx, -dy, dx
+        J_rel[3:] += S_d @ J_1[:3]
+        # P = I - J_rel^+ J_rel with J_rel^+ = J_rel^T (J_rel J_rel^T)^{-1} (grasp.projection_...).
+        J_rel_pinv = grasp.solve_spd(J_rel @ J_rel.T, J_rel).T
+        P = self._eye - J_rel_pinv @ J_rel
+        I_P = self._eye - P
+        # Jdot_rel v (grasp.relative_bias), on floats: b_2 - b_1 - alpha_1 x d - w_1 x (v_2 - v_1).
+        a1x, a1y, a1z = bias[:3].tolist()
+        ux, uy, uz = v2x - v1x, v2y - v1y, v2z - v1z
+        rel_bias = bias[6:] - bias[:6]
+        rel_bias[3:] -= (
+            (a1y * dz - a1z * dy) + (w1y * uz - w1z * uy),
+            (a1z * dx - a1x * dz) + (w1z * ux - w1x * uz),
+            (a1x * dy - a1y * dx) + (w1x * uy - w1y * ux),
+        )
+        Pdot_v = -(J_rel_pinv @ rel_bias)
+
+        # --- Box task: G, J_o, Jdot_o v, box model -----------------------------------------------
+        qw, qx, qy, qz, pOx, pOy, pOz = box_pose.tolist()
+        R_box = _quaternion_to_rotation(qw, qx, qy, qz)
+        r1x, r1y, r1z = p1x - pOx, p1y - pOy, p1z - pOz
+        r2x, r2y, r2z = p2x - pOx, p2y - pOy, p2z - pOz
+        G = self._G  # grasp.grasp_matrix: only the two [r_i]x blocks change
+        G[0, 4], G[0, 5], G[1, 3], G[1, 5], G[2, 3], G[2, 4] = -r1z, r1y, r1z, -r1x, -r1y, r1x
+        G[0, 10], G[0, 11], G[1, 9], G[1, 11], G[2, 9], G[2, 10] = -r2z, r2y, r2z, -r2x, -r2y, r2x
+        G = G.copy()  # returned in the terms
+        Gt_pinv = grasp.solve_spd(G @ G.T, G)  # (G^T)^+ = (G G^T)^{-1} G, 6 x 12
+        J_o = Gt_pinv @ J
+        V_o = J_o @ v
+        wx, wy, wz = V_o[:3].tolist()
+        # d/dt (G^T)^+ applied to a rigid twist field: + [0; (w x r_i) x w] per contact.
+        for k, (rx, ry, rz) in ((3, (r1x, r1y, r1z)), (9, (r2x, r2y, r2z))):
+            cx, cy, cz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx
+            bias[k : k + 3] += (cy * wz - cz * wy, cz * wx - cx * wz, cx * wy - cy * wx)
+        Jdot_o_v = Gt_pinv @ bias
+        M_o = self._M_o  # blkdiag(I_W, m I); the m I block is set once
+        I_W = (R_box * self._I_box_diag) @ R_box.T
+        M_o[:3, :3] = I_W
+        Iwx, Iwy, Iwz = (I_W @ V_o[:3]).tolist()
+        b_o = self._b_o  # [w x I_W w; -m g]; the force part is constant
+        b_o[:3] = (wy * Iwz - wz * Iwy, wz * Iwx - wx * Iwz, wx * Iwy - wy * Iwx)
+        M_a = M + J_o.T @ (M_o @ J_o)
+        h_a = h + J_o.T @ (M_o @ Jdot_o_v + b_o)
+
+        # --- Unconstrained part u1^u (eqs. 22, 23, 26) ------------------------------------------
+        M_c = P @ M_a + I_P  # grasp.constrained_inertia
+        # Null-space torque: hold the elbows' self-motion against gravity and damp it.
+        tau_0 = h_a - c.null_space_damping * v
+        rhs = self._rhs  # P [J_o^T, h_a, tau_0], then - Pdot v on column 6
+        rhs[:, :6] = J_o.T
+        rhs[:, 6] = h_a
+        rhs[:, 7] = tau_0
+        rhs = P @ rhs
+        rhs[:, 6] -= Pdot_v
+        X = grasp.solve(M_c, rhs)  # M_c^{-1} [P J_o^T, P h_a - Pdot v, P tau_0]
+        X_J = X[:, :6]
+        JX = J_o @ X  # [Lambda_c^{-1}, J_o M_c^{-1} (P h_a - Pdot v), J_o M_c^{-1} P tau_0]
+
+        R_d = _quaternion_to_rotation(*pose_desired[:4].tolist())
+        e = self._e
+        e[:3] = _rotation_error(R_box, R_d)
+        e[3:] = (pOx, pOy, pOz)
+        e[3:] -= pose_desired[4:]
+        restoring = self._K * e + self._D * (V_o - velocity_desired)
+        # Eq. (26) plus the null-space damping, both through Lambda_c, with one solve:
+        # F + F_null = Lambda_c (J_o X_6 - Jdot_o v + A_d - J_o X_7) - restoring
+        # (h_c = Lambda_c (J_o X_6 - Jdot_o v), F_null = -Lambda_c J_o X_7, N^T as before).
+        task = grasp.solve(JX[:, :6], JX[:, 6] - Jdot_o_v + acceleration_desired - JX[:, 7])
+        F_total = task - restoring
+        u_u = J_o.T @ F_total + tau_0
+        tau_u = P @ u_u
+
+        # --- Predicted motion and contact load (no force sensor) -------------------------------
+        # qdd = M_c^{-1} (P tau - P h_a + Pdot v), with P tau = P J_o^T (F + F_null) + P tau_0,
+        # plus M_c^{-1} P J_o^T F_ext for the push's own effect on the motion.
+        if c.estimate_external_wrench:
+            F_ext = restoring
+            qdd = X_J @ task + X[:, 7] - X[:, 6]  # F_total + F_ext = task
+        else:
+            F_ext = None
+            qdd = X_J @ F_total + X[:, 7] - X[:, 6]
+        Vdot_o = J_o @ qdd + Jdot_o_v
+        F_box = M_o @ Vdot_o + b_o
+        if F_ext is not None:
+            F_box -= F_ext
+        lam_0 = Gt_pinv.T @ F_box  # G^+ F_box = G^T (G G^T)^{-1} F_box
+        N = self._N  # grasp.internal_wrench_basis: only -[p_1 - p_2]x changes
+        N[6, 4], N[6, 5], N[7, 3], N[7, 5], N[8, 3], N[8, 4] = -dz, dy, dz, -dx, -dy, dx
+        N = N.copy()  # returned in the terms
+        a = I_P @ (M @ qdd + h + J.T @ lam_0)
+        B = J.T @ N
+
+        # --- Constrained part u1^c (eq. 27) ---------------------------------------------------
+        Rt = self._Rt  # blkdiag(R_1^T, R_1^T, R_2^T, R_2^T): world -> contact-frame axes
+        Rt[0:3, 0:3] = Rt[3:6, 3:6] = R_1.T
+        Rt[6:9, 6:9] = Rt[9:12, 9:12] = R_2.T
+        ok = self._solve_contact_program(a, B, Rt @ N, Rt @ lam_0)
+        xi = self._xi
+        tau_c = I_P @ (a + B @ xi)
+        tau = tau_u + tau_c
+
+        lam = lam_0 + N @ xi
+        return ControllerTerms(
+            tau=tau, tau_unconstrained=tau_u, tau_constrained=tau_c, P=P, J=J, G=G, N=N,
+            M_c=M_c, J_o=J_o, F_box=F_box, xi=xi.copy(), wrenches_world=lam,
+            wrenches_contact=Rt @ lam, solver_ok=ok,
+        )
+
+    @staticmethod
+    def _optional(port, context) -> np.ndarray:
+        return port.Eval(context) if port.HasValue(context) else np.zeros(6)
+
+    def _solve_contact_program(self, a, B, A, w0) -> bool:
+        """Update the program's coefficients for this tick and solve for xi; keeps the last
+        good xi (and returns False) if the solver fails.  The contact-frame wrenches (12, both
+        contacts) are ``A xi + w0``."""
+        c = self._config
+        # Linear rows S w_k >= offset of both contacts at once (S_blk = blkdiag(S, S)).
+        S_blk = self._S_blk
+        self._linear.UpdateCoefficients(S_blk @ A, self._S_offset - S_blk @ w0, self._inf_rows)
+        # Cones on [mu_eff f_z - reserve; f_x; f_y] of each contact.
+        for cone, rows in zip(self._cones, self._cone_rows):
+            b_c = self._cone_scale * w0[rows]
+            b_c[0] -= self._reserve
+            cone.UpdateCoefficients(self._cone_scale[:, None] * A[rows], b_c)
+        if c.cost != "internal_wrench":  # the internal-wrench cost is constant (set once)
+            BtB = B.T @ B
+            Q = 2.0 * (BtB + 1e-9 * np.trace(BtB) * np.eye(6))
+            b = 2.0 * (B.T @ a) if c.cost == "constrained_torque" else self._zeros6
+            self._cost.UpdateCoefficients(Q, b, 0.0, True)
+        self._solver.Solve(self._prog, self._xi, self._options, self._result)
+        if not self._result.is_success():
+            return False
+        self._xi = self._result.GetSolution()  # xi is the program's only variable
+        return True

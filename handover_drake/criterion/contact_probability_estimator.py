@@ -1,0 +1,84 @@
+"""ContactProbabilityEstimator: the paper's windowed contact probability as a Drake system."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from handover_drake.criterion.stats import CriterionParameters, RunningWindow, probabilities
+
+
+class ContactProbabilityEstimator(LeafSystem):
+    """P(true distance <= delta) over the last T_k samples of ||x - x^e|| (paper eq. 8).
+
+    Every ``period`` seconds it measures r = ||system_position - agent_position||, pushes it into
+    a running window kept in its discrete state (O(1) per tick) and updates its outputs, which
+    are held between ticks.  A NaN in either input (a lost marker) is a missing sample; see
+    :mod:`handover_drake.criterion.stats` for what the window does with it and for the three modes.
+
+    Input ports:
+        ``system_position`` (size d): the robot's grasp points x (stacked).
+        ``agent_position`` (size d): the object's grasp points x^e, as measured.
+    Output ports:
+        ``contact_probability`` (1): P(D <= delta), upper-bound model (for making contact).
+        ``separation_probability`` (1): P(D > delta), lower-bound model (for breaking contact).
+        ``distance_measured`` (1): the latest r (NaN for a missing sample).
+        ``distance_mean`` (1): window mean of r (NaN while the window is empty).
+        ``distance_spread`` (1): window standard deviation of r (NaN below two samples).
+
+    Parameters:
+        parameters: the criterion (d, T_k, delta, sigma~, mode, spread, min_valid).
+        period: tick [s]; match the sensor's sample time, so each sample enters once.
+
+    The outputs are state, so a sample taken at tick k is seen downstream at tick k + 1.
+    """
+
+    def __init__(self, parameters: CriterionParameters, period: float):
+        super().__init__()
+        if not period > 0:
+            raise ValueError(f"ContactProbabilityEstimator: period must be > 0, got {period!r}")
+        self._params = parameters
+        d = parameters.dimension
+        self._system = self.DeclareVectorInputPort("system_position", d)
+        self._agent = self.DeclareVectorInputPort("agent_position", d)
+        # One state group: the window, then the outputs, so a tick touches the state once.
+        window_state = RunningWindow.initial_state(parameters.window_size)
+        self._first_output = window_state.size
+        self._state = self.DeclareDiscreteState(np.concatenate([window_state, [0.0, 0.0, np.nan, np.nan, np.nan]]))
+        for index, name in enumerate(self.OUTPUTS, start=self._first_output):
+            self.DeclareVectorOutputPort(
+                name,
+                1,
+                lambda context, output, index=index: output.SetAtIndex(
+                    0, context.get_discrete_state(self._state).GetAtIndex(index)
+                ),
+                prerequisites_of_calc={self.discrete_state_ticket(self._state)},
+            )
+        # One window object whose state array is pointed at the Context's state each tick.
+        self._window = RunningWindow(parameters.window_size)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._tick)
+
+    OUTPUTS = ("contact_probability", "separation_probability", "distance_measured", "distance_mean", "distance_spread")
+    """Output port names, in the order of the outputs' state group."""
+
+    @property
+    def parameters(self) -> CriterionParameters:
+        """The criterion this estimator evaluates."""
+        return self._params
+
+    def _tick(self, context, discrete_state):
+        # NaN propagates: a missing sample.  (math on lists beats numpy on 6-vectors here.)
+        r = math.dist(self._system.Eval(context).tolist(), self._agent.Eval(context).tolist())
+        window = self._window
+        state = window.state = discrete_state.get_mutable_value(self._state)
+        n, mean, var, sum_sq = window.push(r)
+        contact, separation = probabilities(n, mean, var, sum_sq, self._params)
+        state[self._first_output :] = (
+            contact,
+            separation,
+            r,
+            mean,
+            math.sqrt(var) if var == var else math.nan,
+        )

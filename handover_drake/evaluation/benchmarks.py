@@ -1,0 +1,119 @@
+"""Speed figures of the detection pipeline and the whole hand-over (``handover-drake bench estimator``,
+``handover-drake bench handover``).
+
+Machines are noisy: every figure is the median of several repetitions, and each one sits next
+to a reference measured in the same run, so the ratio is what to compare across machines.
+"""
+
+import dataclasses
+import statistics
+import time
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource
+
+from handover_drake.criterion import stats
+from handover_drake.criterion.contact_probability_estimator import ContactProbabilityEstimator
+
+PERIOD = 1.0 / 240.0  # the motion-capture rate of the paper's experiment
+
+
+class PassThroughSampler(LeafSystem):
+    """The cheapest useful Python LeafSystem: copies its input into its state every tick."""
+
+    def __init__(self, size: int, period: float):
+        super().__init__()
+        self._input = self.DeclareVectorInputPort("value", size)
+        state = self.DeclareDiscreteState(size)
+        self.DeclareStateOutputPort("held", state)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._tick)
+
+    def _tick(self, context, discrete_state):
+        discrete_state.get_mutable_vector(0).SetFromVector(self._input.Eval(context))
+
+
+def _us_per_tick(make_system, inputs: dict, ticks: int, repeats: int) -> float:
+    """Median wall time per tick [µs] of a Simulator running ``make_system()`` alone."""
+    samples = []
+    for _ in range(repeats):
+        builder = DiagramBuilder()
+        system = builder.AddSystem(make_system())
+        for name, value in inputs.items():
+            source = builder.AddSystem(ConstantVectorSource(value))
+            builder.Connect(source.get_output_port(), system.GetInputPort(name))
+        simulator = Simulator(builder.Build())
+        simulator.Initialize()
+        start = time.perf_counter()
+        simulator.AdvanceTo(ticks * PERIOD)
+        samples.append((time.perf_counter() - start) / ticks * 1e6)
+    return statistics.median(samples)
+
+
+def bench_estimator(quick: bool = False) -> dict:
+    """µs per ContactProbabilityEstimator tick (d = 6, T_k = 15) next to a pass-through system,
+    and samples per second of the batch path (normal mode; chi and exact reported too)."""
+    ticks, repeats = (2000, 3) if quick else (20000, 7)
+    rng = np.random.default_rng(0)
+    robot = np.zeros(6)
+    grasp = np.array([0.0, 0.0, 0.1, 0.0, 0.0, -0.1])
+    figures = {}
+    for mode in stats.MODES:
+        params = stats.CriterionParameters(6, 15, 0.17, 0.004, mode=mode)
+        figures[f"estimator_{mode}_us"] = _us_per_tick(
+            lambda: ContactProbabilityEstimator(params, PERIOD),
+            {"system_position": robot, "agent_position": grasp},
+            ticks,
+            repeats,
+        )
+    figures["estimator_us"] = figures["estimator_normal_us"]
+    figures["passthrough_us"] = _us_per_tick(lambda: PassThroughSampler(6, PERIOD), {"value": grasp}, ticks, repeats)
+    figures["estimator_over_passthrough"] = figures["estimator_us"] / figures["passthrough_us"]
+
+    shape = (20, 20000) if quick else (100, 50000)
+    r = np.abs(0.15 + 0.004 * rng.standard_normal(shape))
+    r[rng.random(shape) < 0.05] = np.nan
+    for mode in stats.MODES:
+        params = stats.CriterionParameters(6, 15, 0.17, 0.004, mode=mode)
+        runs = []
+        for _ in range(3):
+            start = time.perf_counter()
+            stats.contact_probability_batch(r, params)
+            runs.append(time.perf_counter() - start)
+        figures[f"batch_{mode}_samples_per_s"] = r.size / statistics.median(runs)
+    figures["batch_samples_per_s"] = figures["batch_normal_samples_per_s"]
+    return figures
+
+
+def bench_handover(quick: bool = False) -> dict:
+    """Wall time per simulated second of the default hand-over, next to the same plant stepped
+    with zero torques in the same run (``handover-drake bench handover``)."""
+    from handover_drake.handover.builder import simulate_handover
+    from handover_drake.handover.scenario import load_handover
+    from handover_drake.scene.plant import PoseConfig, build_scene
+
+    scenario = load_handover()
+    duration = 3.0 if quick else scenario.duration
+    scenario = dataclasses.replace(scenario, duration=duration)
+    full = simulate_handover(scenario, show_progress=False).metrics["wall_time_s"] / duration
+
+    def plant_only() -> float:
+        builder = DiagramBuilder()
+        scene = build_scene(builder, dataclasses.replace(
+            scenario.scene, box_pose=PoseConfig(xyz=list(scenario.carrier.start_position), rpy=[0.0, 0.0, 0.0])))
+        zero = builder.AddSystem(ConstantVectorSource(np.zeros(scene.plant.num_actuated_dofs())))
+        builder.Connect(zero.get_output_port(), scene.plant.get_actuation_input_port())
+        simulator = Simulator(builder.Build())
+        simulator.Initialize()
+        start = time.perf_counter()
+        simulator.AdvanceTo(duration)
+        return (time.perf_counter() - start) / duration
+
+    plant = float(np.median([plant_only() for _ in range(3)]))
+    return {
+        "wall_per_sim_s": full,
+        "plant_only_wall_per_sim_s": plant,
+        "systems_over_plant": full / plant,
+        "real_time_factor": 1.0 / full,
+    }

@@ -1,0 +1,22 @@
+"""Free-space control u2 (paper Appendix A): the virtual-object planner, a centralized
+differential IK over both arms, and joint impedance (eq. 18).
+
+Exports ``VirtualObjectPlanner``, ``CentralizedIK``, ``JointImpedanceController``, the branch
+(``FreeSpaceConfig``, ``make_free_space_controller``, ``add_free_space_branch``) and the reach test
+bench (``simulate_free_space_reach``, ``ScriptedBoxPath``).
+"""
+
+from handover_drake._exports import lazy_exports
+
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    "PlannerParameters": "virtual_object_planner",
+    "VirtualObjectPlanner": "virtual_object_planner",
+    "CentralizedIK": "centralized_ik",
+    "JointImpedanceController": "joint_impedance_controller",
+    "ScriptedBoxPath": "box_path_follower",
+    "BoxPathFollower": "box_path_follower",
+    "FreeSpaceConfig": "builder",
+    "make_free_space_controller": "builder",
+    "add_free_space_branch": "builder",
+    "simulate_free_space_reach": "builder",
+})

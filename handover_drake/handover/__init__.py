@@ -1,0 +1,27 @@
+"""The dual-arm hand-over (paper Section IV) as one Drake Diagram: the person, the supervisor of
+the task, the release planner, the scenario, the diagram builder and its metrics.
+
+Exports ``HandoverScenario`` (and ``load_handover``, ``DEFAULT_SCENARIO``), ``build_handover``,
+``simulate_handover``, ``handover_metrics``, ``HumanCarrier``, ``HandoverSupervisor``, ``Phase`` and
+``GraspReleasePlanner``.
+"""
+
+from handover_drake._exports import lazy_exports
+
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    "HumanCarrier": "human_carrier",
+    "HandoverSupervisor": "handover_supervisor",
+    "Phase": "handover_supervisor",
+    "GraspReleasePlanner": "grasp_release_planner",
+    "CarrierConfig": "scenario",
+    "TaskConfig": "scenario",
+    "HandoverScenario": "scenario",
+    "DEFAULT_SCENARIO": "scenario",
+    "load_handover": "scenario",
+    "SLOTS": "builder",
+    "HandoverDiagram": "builder",
+    "build_handover": "builder",
+    "HandoverResult": "builder",
+    "simulate_handover": "builder",
+    "handover_metrics": "metrics",
+})

@@ -1,0 +1,280 @@
+"""The hand-over of the paper's Section IV as one Drake Diagram, built from a scenario file.
+
+A person brings the box; two paddle arms reach it with the virtual-object planner and the joint
+impedance controller (u2), detect contact from noisy 240 Hz motion capture alone (the paper's
+criterion over d = 6: both paddle contact points against both markers), take it over with the
+projected inverse dynamics controller (u1), carry it, put it on the table, open, and - once the
+criterion confirms that contact is broken - go home::
+
+    HumanCarrier ──spatial force──▶ MultibodyPlant ──state──▶ PaddlePositions ──▶ estimator
+         ▲ mode                       ▲ actuation  └──box state──▶ MocapSensor ──markers──▶ estimator
+         │                            │                                 │ box pose
+     selector ◀── probabilities ── ContactProbabilityEstimator            ▼
+         │ mode                       │                        HoldLastValid ──▶ supervisor, u1
+         ▼                            │
+    ModeSwitch ◀── u2: VirtualObjectPlanner → GraspReleasePlanner → CentralizedIK → JointImpedance
+         ▲    ◀── release switch ◀── u1: ProjectedInverseDynamics ◀── supervisor (box pose desired)
+
+Each named slot (:data:`SLOTS`) can be swapped: by a YAML tag where the scenario has a Union
+(``selector``), or in Python with ``replace={"slot": system}``; a replacement is checked for the
+slot's ports.  :func:`simulate_handover` runs it and returns logs and the metrics of
+:func:`~handover_drake.handover.metrics.handover_metrics`.
+
+Each branch wires itself: :func:`~handover_drake.sensing.builder.add_motion_capture`,
+:func:`~handover_drake.criterion.builder.add_criterion`,
+:func:`~handover_drake.free_space.builder.add_free_space_branch` and
+:func:`~handover_drake.contact.builder.add_contact_branch`; this module adds the person, the task
+supervisor, the two mode switches, the contact monitor and the loggers.
+"""
+
+import dataclasses
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, PortDataType
+from pydrake.systems.primitives import LogVectorOutput, MatrixGain
+
+from handover_drake.contact.builder import add_contact_branch
+from handover_drake.criterion.builder import add_criterion
+from handover_drake.criterion.mode_switch import ModeSwitch
+from handover_drake.free_space.builder import add_free_space_branch
+from handover_drake.handover.grasp_release_planner import GraspReleasePlanner
+from handover_drake.handover.handover_supervisor import HandoverSupervisor
+from handover_drake.handover.human_carrier import HumanCarrier
+from handover_drake.handover.metrics import handover_metrics
+from handover_drake.handover.scenario import HandoverScenario
+from handover_drake.progress import Progress
+from handover_drake.scene.controller_plant import make_arms_plant
+from handover_drake.scene.paddle_contact_monitor import PaddleContactMonitor
+from handover_drake.scene.paddle_positions import PaddlePositions
+from handover_drake.scene.plant import PoseConfig, arm_actuation_matrix, arm_state_selector, build_scene
+from handover_drake.sensing.builder import add_motion_capture
+from handover_drake.slots import check_slot_names, pick, ports, require_ports
+
+SLOTS = ("mocap", "estimator", "selector", "carrier", "free_space", "contact", "supervisor")
+"""Replaceable components of the hand-over diagram."""
+
+
+@dataclass
+class HandoverDiagram:
+    """The built diagram and what a caller needs from it."""
+
+    diagram: object
+    scene: object
+    systems: dict
+    """Systems by slot name, plus "switch", "release_switch", "monitor", "paddles"."""
+    loggers: dict
+    """VectorLogSinks by signal name."""
+    visualizer: Optional[MeshcatVisualizer]
+    scenario: HandoverScenario
+
+
+def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, meshcat: Optional[Meshcat] = None) -> HandoverDiagram:
+    """Build the hand-over Diagram (see the module docstring).
+
+    ``replace`` maps slot names of :data:`SLOTS` to systems used instead of the configured ones;
+    each is checked for the ports it is wired through.  With ``meshcat`` the scene is drawn there
+    (illustration geometry).
+    """
+    check_slot_names(replace, SLOTS)
+    scenario.validate()
+    s = scenario
+    rng = np.random.default_rng(s.seed)
+    start = np.asarray(s.carrier.start_position, dtype=float) + rng.uniform(-1, 1, 3) * s.carrier.start_jitter
+    scene_config = dataclasses.replace(s.scene, box_pose=PoseConfig(xyz=[float(v) for v in start], rpy=[0.0, 0.0, 0.0]))
+
+    builder = DiagramBuilder()
+    scene = build_scene(builder, scene_config)
+    plant = scene.plant
+    arms = make_arms_plant(scene_config)
+    period = 1.0 / s.mocap.rate
+    box_state = plant.get_state_output_port(scene.box)
+    plant_state = plant.get_state_output_port()
+
+    arm_state = builder.AddNamedSystem("arm_state", MatrixGain(arm_state_selector(plant, scene.arm_instances)))
+    builder.Connect(plant_state, arm_state.get_input_port())
+    paddles = builder.AddNamedSystem("paddle_positions", PaddlePositions(arms.plant, arms.paddle_frames))
+    builder.Connect(arm_state.get_output_port(), paddles.GetInputPort("arm_state"))
+    paddle_positions = paddles.GetOutputPort("paddle_positions")
+
+    mocap, held_pose = add_motion_capture(builder, scene, box_state, paddle_positions, s.mocap, s.seed, start, replace)
+    estimator, selector = add_criterion(
+        builder, s.estimator, s.selector, dimension=6, default_noise_std=s.mocap.noise_std, period=period,
+        system_position=paddle_positions, agent_position=mocap.GetOutputPort("marker_positions_measured"),
+        replace=replace)
+    mode = selector.GetOutputPort("mode")
+    carrier = _add_carrier(builder, scene, s, start, box_state, mode, replace)
+    supervisor = _add_supervisor(builder, s, mode, carrier, held_pose, replace)
+
+    home = np.concatenate([frame.CalcPoseInWorld(plant.CreateDefaultContext()).translation() for frame in scene.paddle_frames])
+    t = s.task
+    release_planner = GraspReleasePlanner(home, opening=t.opening, opening_duration=t.opening_duration,
+                                          retreat_duration=t.retreat_duration)
+    free = add_free_space_branch(builder, scene, arms, s.free_space, release_planner, plant_state,
+                                 mocap.GetOutputPort("box_pose_measured"), supervisor, replace)
+    contact = add_contact_branch(builder, scene, arms, s.contact, plant_state, held_pose.GetOutputPort("held"),
+                                 supervisor, replace)
+    switch, release_switch = _add_mode_switches(builder, scene, free, contact, supervisor, mode)
+
+    box_body = plant.GetBodyByName("box", scene.box)
+    paddle_bodies = [frame.body().index() for frame in scene.paddle_frames]
+    monitor = builder.AddNamedSystem("contact_monitor", PaddleContactMonitor(box_body.index(), paddle_bodies))
+    builder.Connect(plant.get_contact_results_output_port(), monitor.GetInputPort("contact_results"))
+
+    systems = {"paddles": paddles, "mocap": mocap, "estimator": estimator, "selector": selector,
+               "carrier": carrier, "supervisor": supervisor, "free_space": free, "contact": contact,
+               "switch": switch, "release_switch": release_switch, "monitor": monitor}
+    signals = {
+        "box_state": box_state,
+        "paddle_positions": paddle_positions,
+        "markers_measured": mocap.GetOutputPort("marker_positions_measured"),
+        "mode": mode,
+        "phase": supervisor.GetOutputPort("phase") if "phase" in ports(supervisor, "output") else None,
+        "paddle_in_contact": monitor.GetOutputPort("paddle_in_contact"),
+        "paddle_normal_force": monitor.GetOutputPort("paddle_normal_force"),
+        "box_on_support": monitor.GetOutputPort("box_on_support"),
+        "carrier_released": carrier.GetOutputPort("released"),
+    }
+    for name in ("contact_probability", "separation_probability", "distance_measured", "distance_mean"):
+        signals[name] = ports(estimator, "output").get(name)
+    loggers = {}
+    for name, port in signals.items():
+        if port is not None:
+            loggers[name] = LogVectorOutput(port, builder, period)
+            loggers[name].set_name(f"log_{name}")
+
+    visualizer = None
+    if meshcat is not None:
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, scene.scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration)
+        )
+    diagram = builder.Build()
+    diagram.set_name("handover")
+    return HandoverDiagram(diagram, scene, systems, loggers, visualizer, scenario)
+
+
+def _add_carrier(builder, scene, s: HandoverScenario, start, box_state, mode, replace):
+    """The ``carrier`` slot: the person's hand, pushing the box through the plant's applied forces."""
+    plant = scene.plant
+    box_body = plant.GetBodyByName("box", scene.box)
+    c = s.carrier
+    carrier = pick("carrier", replace, lambda: HumanCarrier(
+        box_body.index(), box_body.default_mass(), start, scene.handover_zone_centre,
+        start_time=c.start_time, approach_duration=c.approach_duration, sway_amplitude=c.sway_amplitude,
+        sway_frequency=c.sway_frequency, stiffness=c.stiffness, rotational_stiffness=c.rotational_stiffness,
+        release_delay=c.release_delay, release_duration=c.release_duration, push_force=c.push_force,
+        push_delay=c.push_delay, push_duration=c.push_duration,
+    ))
+    builder.AddNamedSystem("carrier", carrier)
+    require_ports("carrier", carrier, inputs={"box_state": 13, "mode": 1}, outputs={"released": 1})
+    forces = ports(carrier, "output").get("spatial_forces")
+    if forces is None or forces.get_data_type() != PortDataType.kAbstractValued:
+        raise ValueError("slot 'carrier': needs an abstract output port 'spatial_forces' (ExternallyAppliedSpatialForce list)")
+    builder.Connect(box_state, carrier.GetInputPort("box_state"))
+    builder.Connect(mode, carrier.GetInputPort("mode"))
+    builder.Connect(forces, plant.get_applied_spatial_force_input_port())
+    return carrier
+
+
+def _add_supervisor(builder, s: HandoverScenario, mode, carrier, held_pose, replace):
+    """The ``supervisor`` slot: the task's phases and the box pose the robots should hold."""
+    t = s.task
+    supervisor = pick("supervisor", replace, lambda: HandoverSupervisor(
+        t.place_position, lift_clearance=t.lift_clearance, load_delay=t.load_delay,
+        carry_duration=t.carry_duration, lower_duration=t.lower_duration,
+        settle_duration=t.settle_duration, press_depth=t.press_depth,
+    ))
+    builder.AddNamedSystem("supervisor", supervisor)
+    require_ports("supervisor", supervisor, inputs={"mode": 1, "carrier_released": 1, "box_pose_measured": 7},
+                  outputs={"box_pose_desired": 7, "box_velocity_desired": 6, "box_acceleration_desired": 6,
+                           "release_command": 1, "retreat_command": 1})
+    builder.Connect(mode, supervisor.GetInputPort("mode"))
+    builder.Connect(carrier.GetOutputPort("released"), supervisor.GetInputPort("carrier_released"))
+    builder.Connect(held_pose.GetOutputPort("held"), supervisor.GetInputPort("box_pose_measured"))
+    return supervisor
+
+
+def _add_mode_switches(builder, scene, free, contact, supervisor, mode):
+    """u1 or u2 by the selector's mode, into the plant's actuation; returns ``(switch, release_switch)``."""
+    # Once the box is down, the contact-mode command is the opening motion, which the free-space
+    # machinery (planner -> release planner -> IK -> joint impedance) produces; the selector
+    # still decides when contact is over.
+    plant = scene.plant
+    release_switch = builder.AddNamedSystem("release_switch", ModeSwitch(14, input_names=("u_release", "u_hold")))
+    builder.Connect(free.GetOutputPort("tau"), release_switch.GetInputPort("u_release"))
+    builder.Connect(contact.GetOutputPort("tau"), release_switch.GetInputPort("u_hold"))
+    builder.Connect(supervisor.GetOutputPort("release_command"), release_switch.GetInputPort("mode"))
+    switch = builder.AddNamedSystem("switch", ModeSwitch(14))
+    builder.Connect(release_switch.GetOutputPort("u"), switch.GetInputPort("u_contact"))
+    builder.Connect(free.GetOutputPort("tau"), switch.GetInputPort("u_free"))
+    builder.Connect(mode, switch.GetInputPort("mode"))
+    actuation = builder.AddNamedSystem("actuation", MatrixGain(arm_actuation_matrix(plant, scene.arm_instances)))
+    builder.Connect(switch.GetOutputPort("u"), actuation.get_input_port())
+    builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port())
+    return switch, release_switch
+
+
+@dataclass
+class HandoverResult:
+    """Logs of one run (sampled at the motion-capture rate) and its metrics."""
+
+    t: np.ndarray
+    logs: dict
+    """Signal name -> array (rows = components, columns = samples)."""
+    metrics: dict
+    scenario: HandoverScenario
+
+
+def simulate_handover(
+    scenario: HandoverScenario,
+    replace: Optional[dict] = None,
+    meshcat: Optional[Meshcat] = None,
+    record: Optional[str] = None,
+    realtime: bool = False,
+    show_progress: bool = True,
+) -> HandoverResult:
+    """Build and simulate ``scenario.duration`` seconds; optionally record a Meshcat replay.
+
+    ``record`` is a path for a self-contained HTML replay (needs ``meshcat``, made here if
+    None).  ``realtime`` paces the simulation at the wall clock (for watching live).
+    """
+    if record and meshcat is None:
+        meshcat = Meshcat()
+    built = build_handover(scenario, replace, meshcat)
+    simulator = Simulator(built.diagram)
+    if realtime:
+        simulator.set_target_realtime_rate(1.0)
+    if built.visualizer is not None and record:
+        # Keep drawing live while recording only when someone watches (--meshcat).
+        built.visualizer.StartRecording(set_transforms_while_recording=realtime)
+    bar = Progress(total=scenario.duration, label="handover", unit="s", quiet=not show_progress)
+    wall_start = time.perf_counter()
+    simulator.Initialize()
+    t = 0.0
+    while t < scenario.duration - 1e-9:
+        t = min(t + 0.1, scenario.duration)
+        simulator.AdvanceTo(t)
+        bar.update(t)
+    bar.close()
+    wall = time.perf_counter() - wall_start
+    if built.visualizer is not None and record:
+        built.visualizer.StopRecording()
+        built.visualizer.PublishRecording()
+        Path(record).parent.mkdir(parents=True, exist_ok=True)
+        Path(record).write_text(meshcat.StaticHtml())
+    context = simulator.get_context()
+    logs = {}
+    times = None
+    for name, logger in built.loggers.items():
+        log = logger.FindLog(context)
+        logs[name] = log.data().copy()
+        times = log.sample_times().copy() if times is None else times
+    metrics = handover_metrics(times, logs, scenario)
+    metrics["sim_time_s"] = float(scenario.duration)
+    metrics["wall_time_s"] = float(wall)
+    return HandoverResult(times, logs, metrics, scenario)

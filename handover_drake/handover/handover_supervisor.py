@@ -1,0 +1,216 @@
+"""HandoverSupervisor: the task sequence around the transition rule (hold, carry, place, let go)."""
+
+import math
+from enum import IntEnum
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+from handover_drake.handover.human_carrier import minimum_jerk
+
+
+class Phase(IntEnum):
+    """Task phases, in order; the ``phase`` output carries the value."""
+
+    APPROACH = 0  # free mode: the arms reach for the moving box
+    HOLD = 1  # contact mode, the person still holds: keep the box where contact was detected
+    CARRY = 2  # the person has let go: carry the box above the place pose
+    LOWER = 3  # put it down
+    SETTLE = 4  # let the table take the weight
+    RELEASE = 5  # open the paddles (until the selector reports free mode)
+    RETREAT = 6  # contact is confidently broken: return the arms home
+
+
+class HandoverSupervisor(LeafSystem):
+    """Sequences the hand-over; the transition itself stays with the selector.
+
+    It never decides contact: it reads the selector's ``mode``.  APPROACH turns into HOLD when
+    the mode becomes 1; CARRY starts ``load_delay`` s after the person has let go
+    (``carrier_released``); CARRY, LOWER and SETTLE follow their durations; RELEASE commands the
+    opening of the paddles; RETREAT starts when the selector reports free mode again, i.e. when
+    the break of contact is confirmed by the criterion, not by the clock.
+
+    The desired box motion is a minimum-jerk path in position and a slerp in orientation from
+    the held pose to upright (yaw kept) above the place pose, then straight down to
+    ``press_depth`` below the resting height, so the table takes the weight before the release.
+
+    Input ports:
+        ``mode`` (1): the selector's mode.
+        ``carrier_released`` (1): 1 once the person has let go.
+        ``box_pose_measured`` (7): [qw qx qy qz x y z], finite (hold the last valid sample).
+    Output ports:
+        ``box_pose_desired`` (7): [qw qx qy qz x y z].
+        ``box_velocity_desired`` (6): [omega; v] in world.
+        ``box_acceleration_desired`` (6): [alpha; a] in world.
+        ``release_command`` (1): 1 from RELEASE on.
+        ``retreat_command`` (1): 1 in RETREAT.
+        ``phase`` (1): the :class:`Phase`.
+        ``free_space_idle`` (1): 1 while u1 holds the box (contact mode before the release), when
+            the free-space branch is not in control and its IK should follow the measured arms.
+    """
+
+    def __init__(
+        self,
+        place_position,
+        period: float = 1e-3,
+        lift_clearance: float = 0.08,
+        load_delay: float = 0.3,
+        carry_duration: float = 2.5,
+        lower_duration: float = 1.5,
+        settle_duration: float = 0.5,
+        press_depth: float = 0.004,
+    ):
+        super().__init__()
+        for name, value in dict(period=period, carry_duration=carry_duration, lower_duration=lower_duration).items():
+            if not value > 0:
+                raise ValueError(f"HandoverSupervisor: {name} must be > 0, got {value!r}")
+        self._place = np.asarray(place_position, dtype=float)
+        self._above = self._place + np.array([0.0, 0.0, lift_clearance])
+        self._down = self._place - np.array([0.0, 0.0, press_depth])
+        self._load_delay = float(load_delay)
+        self._durations = {Phase.CARRY: float(carry_duration), Phase.LOWER: float(lower_duration),
+                           Phase.SETTLE: float(settle_duration)}
+        self._mode = self.DeclareVectorInputPort("mode", 1)
+        self._released = self.DeclareVectorInputPort("carrier_released", 1)
+        self._pose = self.DeclareVectorInputPort("box_pose_measured", 7)
+        # [phase, phase start time, time the person let go (NaN), segment start pose (7), segment end pose (7)]
+        self._state = self.DeclareDiscreteState(np.concatenate([[0.0, 0.0, np.nan], np.zeros(14)]))
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        # The desired pose, velocity and acceleration are computed together, once per change of
+        # time, state or (in APPROACH, where the measured pose is passed through) the pose input,
+        # into one cache entry [pose (7) | velocity (6) | acceleration (6)]; the three outputs
+        # read slices of it (before, each output recomputed the whole reference).
+        self._reference_cache = self.DeclareCacheEntry(
+            "reference",
+            ValueProducer(allocate=lambda: AbstractValue.Make(BasicVector(19)), calc=self._calc_reference),
+            {self.time_ticket(), self.discrete_state_ticket(self._state), self._pose.ticket()},
+        )
+        ref = {self._reference_cache.ticket()}
+        self.DeclareVectorOutputPort("box_pose_desired", 7, lambda c, o: o.SetFromVector(self._reference_vector(c)[:7]), ref)
+        self.DeclareVectorOutputPort("box_velocity_desired", 6, lambda c, o: o.SetFromVector(self._reference_vector(c)[7:13]), ref)
+        self.DeclareVectorOutputPort("box_acceleration_desired", 6, lambda c, o: o.SetFromVector(self._reference_vector(c)[13:]), ref)
+        # The phase flags change only with the state.
+        deps = {self.discrete_state_ticket(self._state)}
+        self.DeclareVectorOutputPort("release_command", 1, lambda c, o: o.SetAtIndex(0, float(self.phase(c) >= Phase.RELEASE)), deps)
+        self.DeclareVectorOutputPort("retreat_command", 1, lambda c, o: o.SetAtIndex(0, float(self.phase(c) == Phase.RETREAT)), deps)
+        self.DeclareVectorOutputPort("phase", 1, lambda c, o: o.SetAtIndex(0, float(self.phase(c))), deps)
+        self.DeclareVectorOutputPort(
+            "free_space_idle",
+            1,
+            lambda c, o: o.SetAtIndex(0, float(self._mode.Eval(c)[0] >= 0.5 and self.phase(c) < Phase.RELEASE)),
+            {self.discrete_state_ticket(self._state), self._mode.ticket()},
+        )
+
+    def phase(self, context) -> Phase:
+        """The current phase."""
+        return Phase(int(context.get_discrete_state(self._state).GetAtIndex(0)))
+
+    def _update(self, context, discrete_state):
+        s = discrete_state.get_mutable_value(self._state)
+        phase, start = Phase(int(s[0])), s[1]
+        t = context.get_time()
+        contact = self._mode.Eval(context)[0] >= 0.5
+
+        if phase == Phase.APPROACH and contact:
+            s[0], s[1] = float(Phase.HOLD), t
+            s[3:10] = s[10:17] = self._pose.Eval(context)
+        elif phase == Phase.HOLD:
+            if s[2] != s[2] and self._released.Eval(context)[0] >= 0.5:
+                s[2] = t
+            if s[2] == s[2] and t - s[2] >= self._load_delay:
+                s[0], s[1] = float(Phase.CARRY), t
+                s[10:17] = np.concatenate([_upright(s[3:7]), self._above])
+        elif phase in self._durations and t - start >= self._durations[phase]:
+            following = Phase(phase + 1)
+            s[0], s[1] = float(following), t
+            s[3:10] = s[10:17]
+            if following == Phase.LOWER:
+                s[14:17] = self._down
+        elif phase == Phase.RELEASE and not contact:
+            s[0], s[1] = float(Phase.RETREAT), t
+
+    def _segment(self, context, s):
+        """Pose, velocity, acceleration on the current segment at the context time."""
+        return _split(self._segment_vector(context.get_time(), s))
+
+    def _segment_vector(self, t, s) -> list:
+        """[pose (7), velocity (6), acceleration (6)] on the current segment at time t, as one
+        list of floats (scalar arithmetic: numpy calls on 3- and 4-vectors cost more than the
+        arithmetic)."""
+        phase = Phase(int(s[0]))
+        duration = self._durations.get(phase)
+        if duration is None or phase == Phase.SETTLE:
+            return s[10:17].tolist() + [0.0] * 12
+        x, dx, ddx = minimum_jerk((t - s[1]) / duration)
+        start, end = s[3:10].tolist(), s[10:17].tolist()
+        v_scale, a_scale = dx / duration, ddx / duration**2
+        step = [end[k] - start[k] for k in range(4, 7)]
+        p = [start[k + 4] + x * step[k] for k in range(3)]
+        q, axis_angle = _slerp_floats(start[:4], end[:4], x)
+        return (q + p + [c * v_scale for c in axis_angle] + [c * v_scale for c in step]
+                + [c * a_scale for c in axis_angle] + [c * a_scale for c in step])
+
+    def _calc_reference(self, context, value) -> None:
+        s = context.get_discrete_state(self._state).get_value()
+        if int(s[0]) == Phase.APPROACH:
+            ref = np.zeros(19)
+            ref[:7] = self._pose.Eval(context)
+        else:
+            ref = self._segment_vector(context.get_time(), s)
+        value.get_mutable_value().SetFromVector(ref)
+
+    def _reference_vector(self, context) -> np.ndarray:
+        return self._reference_cache.Eval(context).get_value()
+
+    def _reference(self, context):
+        """(pose (7), velocity (6), acceleration (6)) desired at the context time (copies)."""
+        return _split(self._reference_vector(context))
+
+
+def _split(ref):
+    ref = np.array(ref, dtype=float)
+    return ref[:7], ref[7:13], ref[13:]
+
+
+def _upright(q):
+    """The quaternion with the same yaw as q and no roll or pitch."""
+    w, x, y, z = q
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+
+
+def _slerp(q0, q1, s):
+    """Spherical interpolation q0 -> q1 at fraction s; also the world rotation vector q0 -> q1."""
+    q, axis_angle = _slerp_floats(list(map(float, q0)), list(map(float, q1)), s)
+    return np.array(q), np.array(axis_angle)
+
+
+def _slerp_floats(q0, q1, s):
+    """:func:`_slerp` on lists of floats (returns two lists)."""
+    n0 = math.sqrt(sum(c * c for c in q0))
+    n1 = math.sqrt(sum(c * c for c in q1))
+    aw, ax, ay, az = (c / n0 for c in q0)
+    bw, bx, by, bz = (c / n1 for c in q1)
+    if aw * bw + ax * bx + ay * by + az * bz < 0:
+        bw, bx, by, bz = -bw, -bx, -by, -bz
+    # Relative rotation in world axes: q1 = dq * q0, dq = q1 * conj(q0).
+    dw = bw * aw + bx * ax + by * ay + bz * az
+    dx = -bw * ax + bx * aw - by * az + bz * ay
+    dy = -bw * ay + bx * az + by * aw - bz * ax
+    dz = -bw * az - bx * ay + by * ax + bz * aw
+    sin_half = math.sqrt(dx * dx + dy * dy + dz * dz)
+    angle = 2.0 * math.atan2(sin_half, dw)
+    if angle > 1e-12:
+        ux, uy, uz = dx / sin_half, dy / sin_half, dz / sin_half
+    else:
+        ux = uy = uz = 0.0
+    cw, sw = math.cos(s * angle / 2), math.sin(s * angle / 2)
+    cx, cy, cz = sw * ux, sw * uy, sw * uz
+    q = [
+        cw * aw - cx * ax - cy * ay - cz * az,
+        cw * ax + cx * aw + cy * az - cz * ay,
+        cw * ay - cx * az + cy * aw + cz * ax,
+        cw * az + cx * ay - cy * ax + cz * aw,
+    ]
+    return q, [ux * angle, uy * angle, uz * angle]

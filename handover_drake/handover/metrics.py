@@ -1,0 +1,81 @@
+"""The figures of one hand-over run, computed from its logs (:func:`handover_metrics`)."""
+
+import math
+
+import numpy as np
+
+from handover_drake.handover.handover_supervisor import Phase
+
+
+def handover_metrics(t, logs, scenario) -> dict:
+    """The run's figures from its logs.
+
+    - ``placed_error_m``: distance of the final box centre from the place target.
+    - ``tilt_deg``: final angle between the box's z axis and the vertical.
+    - ``handed_over``: the person let go (after a steady contact mode).
+    - ``dropped``: the box left both paddles for more than 50 ms while only the robots held it
+      (carry to settle), or ended on a support more than 5 cm from the target.
+    - ``switches`` (and ``switches_to_contact``, ``switches_to_free``): mode changes.
+    - ``false_contact_s``: seconds in contact mode while Drake reports no paddle touching the box,
+      before the release was commanded (after it, the time to confirm the break is
+      ``release_delay_s``).
+    - ``detection_delay_s``: from the first instant both paddles touch to the first switch to
+      contact (negative: switched before touching).
+    - ``release_delay_s``: from the last paddle leaving the box after the release command to the
+      switch back to free.
+    """
+    dt = float(np.median(np.diff(t)))
+    box = logs["box_state"]
+    q, p = box[:4, -1], box[4:7, -1]
+    target = np.asarray(scenario.task.place_position, dtype=float)
+    placed_error = float(np.linalg.norm(p - target))
+    w, x, y, z = q / np.linalg.norm(q)
+    cos_tilt = 1.0 - 2.0 * (x * x + y * y)
+    tilt = math.degrees(math.acos(max(-1.0, min(1.0, cos_tilt))))
+    mode = logs["mode"][0] >= 0.5
+    touching = logs["paddle_in_contact"]
+    both = (touching[0] > 0.5) & (touching[1] > 0.5)
+    none = (touching[0] < 0.5) & (touching[1] < 0.5)
+    phase = logs["phase"][0] if "phase" in logs else np.zeros_like(t)
+    released = phase >= Phase.RELEASE
+    changes = np.flatnonzero(mode[1:] != mode[:-1]) + 1
+    to_contact = [k for k in changes if mode[k]]
+    to_free = [k for k in changes if not mode[k]]
+    robots_only = (phase >= Phase.CARRY) & (phase <= Phase.SETTLE)
+    lost = robots_only & none
+    on_support = logs["box_on_support"][0] > 0.5
+    handed_over = bool(np.any(logs["carrier_released"][0] > 0.5))
+    # Dropped: the robots alone lost the box, or it ended on a support away from the target.
+    dropped = bool(_longest_run(lost) * dt > 0.05 or (handed_over and on_support[-1] and placed_error > 0.05))
+    first_both = np.flatnonzero(both)
+    detection = None
+    if to_contact and first_both.size:
+        detection = float(t[to_contact[0]] - t[first_both[0]])
+    release_delay = None
+    if to_free and np.any(released):
+        first_release = np.flatnonzero(released)[0]
+        touching_after = np.flatnonzero(~none[first_release:])
+        left = first_release + (touching_after[-1] + 1 if touching_after.size else 0)
+        release_delay = float(t[to_free[-1]] - t[min(left, len(t) - 1)])
+    return {
+        "placed_error_m": placed_error,
+        "tilt_deg": tilt,
+        "handed_over": handed_over,
+        "dropped": dropped,
+        "switches": int(len(changes)),
+        "switches_to_contact": len(to_contact),
+        "switches_to_free": len(to_free),
+        "false_contact_s": float(np.count_nonzero(mode & none & ~released) * dt),
+        "detection_delay_s": detection,
+        "release_delay_s": release_delay,
+        "first_contact_time_s": float(t[to_contact[0]]) if to_contact else None,
+    }
+
+
+def _longest_run(flags) -> int:
+    """Length of the longest run of True in a boolean array."""
+    best = run = 0
+    for flag in flags:
+        run = run + 1 if flag else 0
+        best = max(best, run)
+    return best

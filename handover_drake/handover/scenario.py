@@ -1,0 +1,132 @@
+"""The hand-over scenario: every component and number of one run, as ``diagrams/handover.yaml``
+fills it in (:func:`load_handover`).
+"""
+
+import math
+from dataclasses import dataclass, field
+
+from handover_drake.contact.projected_inverse_dynamics_controller import ContactControllerConfig
+from handover_drake.criterion import config as sc
+from handover_drake.free_space.builder import FreeSpaceConfig
+from handover_drake.paths import DIAGRAMS_DIR
+from handover_drake.scenario_file import load_scenario
+from handover_drake.scene.plant import SceneConfig
+from handover_drake.sensing.builder import MocapConfig
+
+DEFAULT_SCENARIO = DIAGRAMS_DIR / "handover.yaml"
+
+MARKER_OFFSET = 0.17
+"""Distance of each marker inside the box from its grasp surface [m] (paper Fig. 5)."""
+
+GRASP_TOLERANCE = 0.002
+"""Per-paddle tolerance on top of the marker offset [m].  It must exceed what the criterion
+needs to be confident at the true contact distance (about 2.3 standard errors of the window
+mean: 0.6 mm at 1 mm noise, T_k = 15) plus small paddle misalignments, and stay small enough
+that a paddle a millimetre short of the face is not taken for contact."""
+
+
+def _default_free_space() -> FreeSpaceConfig:
+    # gamma rises over the last ~0.4 m of the person's approach, so the paddles close in only as
+    # the box arrives (not chasing it at the edge of the workspace), and they aim 1 cm inside the
+    # faces, so they arrive moving and pressing: the contact is real and quick, and the window
+    # mean still lags the approach when the paddles touch (no early switch).
+    return FreeSpaceConfig(coordination_radius=0.08, coordination_sharpness=30.0, standoff=-0.01)
+
+
+@dataclass
+class CarrierConfig:
+    """The person (see :class:`~handover_drake.handover.human_carrier.HumanCarrier`)."""
+
+    start_position: list[float] = field(default_factory=lambda: [1.1, 0.05, 0.35])
+    """Where the person picks the box up (box centre, world) [m]."""
+    start_jitter: float = 0.03
+    """Seeded random offset of the start position, per axis, uniform in +-this [m]."""
+    start_time: float = 0.3
+    """When the person starts walking [s]."""
+    approach_duration: float = 3.0
+    """Minimum-jerk approach to the hand-over zone [s]."""
+    sway_amplitude: float = 0.005
+    """Sway of the hand while holding [m]."""
+    sway_frequency: float = 0.4
+    """[Hz]."""
+    stiffness: float = 400.0
+    """Hand impedance [N/m] (critically damped with the box mass)."""
+    rotational_stiffness: float = 10.0
+    """Hand rotational impedance [N m/rad]."""
+    release_delay: float = 0.5
+    """Contact mode must hold this long before the person lets go [s]."""
+    release_duration: float = 0.5
+    """The hand's force ramps to zero over this time [s]."""
+    push_force: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    """A second person's push during the carry (paper Fig. 4d-f), world [N]; zeros: none."""
+    push_delay: float = 1.0
+    """Push start after the release has finished [s]."""
+    push_duration: float = 0.3
+    """[s]."""
+
+
+@dataclass
+class TaskConfig:
+    """What happens after the take-over (see :class:`~handover_drake.handover.handover_supervisor.HandoverSupervisor`)."""
+
+    place_position: list[float] = field(default_factory=lambda: [0.5, 0.0, 0.127])
+    """Box centre when placed: on the table top (z = 0) with the box half-height 0.125 [m]."""
+    lift_clearance: float = 0.08
+    """Height above the place pose the box is carried to before lowering [m]."""
+    load_delay: float = 0.3
+    """Wait after the person let go, before the carry [s]."""
+    carry_duration: float = 2.5
+    """[s]."""
+    lower_duration: float = 1.5
+    """[s]."""
+    settle_duration: float = 0.5
+    """[s]."""
+    press_depth: float = 0.004
+    """Commanded depth below the resting height, so the table takes the weight [m]."""
+    opening: float = 0.06
+    """How far the paddles back off the faces when releasing [m]."""
+    opening_duration: float = 1.0
+    """[s]."""
+    retreat_duration: float = 2.0
+    """Return home after the criterion confirms the release [s]."""
+
+
+@dataclass
+class HandoverScenario:
+    """One run of the hand-over: every component and number."""
+
+    duration: float = 14.0
+    """Simulated time [s]."""
+    seed: int = 0
+    """Random seed: motion-capture noise and the person's start offset."""
+    scene: SceneConfig = field(default_factory=SceneConfig)
+    """The plant (arms, box, table); the box starts at the carrier's start position."""
+    mocap: MocapConfig = field(default_factory=MocapConfig)
+    carrier: CarrierConfig = field(default_factory=CarrierConfig)
+    estimator: sc.ContactProbabilityEstimator = field(
+        default_factory=lambda: sc.ContactProbabilityEstimator(
+            window_size=15, contact_distance=math.sqrt(2.0) * (MARKER_OFFSET + GRASP_TOLERANCE), mode="normal"
+        )
+    )
+    """The criterion over d = 6; delta is the stacked two-paddle distance, sqrt(2) x (offset +
+    tolerance).  Its tick is the motion-capture period."""
+    selector: sc.Selector = field(default_factory=lambda: sc.ConfidenceSelector(confidence=0.99, release=True))
+    """The transition rule (YAML tag)."""
+    free_space: FreeSpaceConfig = field(default_factory=_default_free_space)
+    """u2: planner, IK and joint impedance gains."""
+    contact: ContactControllerConfig = field(default_factory=ContactControllerConfig)
+    """u1: projected inverse dynamics gains and friction model."""
+    task: TaskConfig = field(default_factory=TaskConfig)
+    """Carry, place and release."""
+
+    def validate(self) -> None:
+        """Raise ValueError naming a bad field (YAML loading bypasses __init__)."""
+        if not self.duration > 0:
+            raise ValueError(f"duration must be > 0, got {self.duration!r}")
+        if len(self.carrier.start_position) != 3 or len(self.task.place_position) != 3:
+            raise ValueError("carrier.start_position and task.place_position need 3 values")
+
+
+def load_handover(path=DEFAULT_SCENARIO) -> HandoverScenario:
+    """Read a :class:`HandoverScenario` from a YAML file."""
+    return load_scenario(HandoverScenario, path)

@@ -1,0 +1,147 @@
+"""MocapSensor: a motion-capture system tracking the box (paper Section IV, Fig. 5)."""
+
+import math
+
+import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RotationMatrix
+
+from handover_drake.sensing.seeded import SeededSystem
+
+
+class MocapSensor(SeededSystem):
+    """Samples the box's rigid-body pose at ``rate`` Hz (zero-order hold) as a mocap system would.
+
+    Each marker is triangulated on its own, so each gets independent Gaussian noise
+    (``noise_std`` per axis); the rigid-body pose is the markers' fit: its position error is the
+    mean of the two markers' errors, plus a small random rotation (``rotation_noise_std``).  The
+    independence matters: a common error of both markers would cancel in the distance between
+    two opposed paddles and two opposed markers.  The paper's markers sit inside the box,
+    0.17 m from each grasp surface (Fig. 5); their box-frame positions are parameters.
+
+    Imperfections, as the paper reports them ("obscured partly by the robots when it is close to
+    them ... the measurements are not only noisy but also they might be wrong"):
+
+    - dropouts: a sample is lost (NaN, ``valid`` = 0) with a probability that rises linearly from
+      ``dropout_probability`` when both paddles are farther than ``occlusion_distance`` from
+      their grasp points to ``occluded_dropout_probability`` when they touch;
+    - forced dropouts: every sample inside one of the ``forced_dropouts`` time windows is lost
+      (to reproduce a blackout at a chosen moment);
+    - outliers: with ``outlier_probability`` one marker (either, at random) is wrong by
+      ``outlier_magnitude`` in a random direction (a mislabelled marker), and so is the pose fit
+      by half of that, but the sample is reported valid.
+
+    Input ports:
+        ``box_state`` (13): the box's floating-body state [qw qx qy qz x y z, w, v] as the
+            plant's per-instance state output gives it.
+        ``paddle_positions`` (6): the two paddle contact points in world (left, then right);
+            read only when the occlusion model is on.
+    Output ports (held between samples):
+        ``box_pose_measured`` (7): [qw qx qy qz x y z] (the layout of a floating body's
+            positions in Drake, so the true pose plugs into the same ports); NaN when lost.
+        ``marker_positions_measured`` (6): the two markers in world (left, then right); NaN
+            when lost.
+        ``valid`` (1): 1 for a delivered sample, 0 for a lost one (and before the first).
+    """
+
+    def __init__(
+        self,
+        marker_positions_in_box,
+        grasp_positions_in_box,
+        rate: float = 240.0,
+        noise_std: float = 0.002,
+        rotation_noise_std: float = 0.005,
+        dropout_probability: float = 0.0,
+        occluded_dropout_probability: float = 0.0,
+        occlusion_distance: float = 0.1,
+        outlier_probability: float = 0.0,
+        outlier_magnitude: float = 0.05,
+        forced_dropouts=(),
+        seed: int = 0,
+    ):
+        super().__init__(seed)
+        markers = np.asarray(marker_positions_in_box, dtype=float).reshape(2, 3)
+        grasps = np.asarray(grasp_positions_in_box, dtype=float).reshape(2, 3)
+        checks = {
+            "rate": rate > 0,
+            "noise_std": noise_std >= 0,
+            "rotation_noise_std": rotation_noise_std >= 0,
+            "dropout_probability": 0 <= dropout_probability < 1,
+            "occluded_dropout_probability": 0 <= occluded_dropout_probability < 1,
+            "occlusion_distance": occlusion_distance > 0,
+            "outlier_probability": 0 <= outlier_probability < 1,
+            "outlier_magnitude": outlier_magnitude >= 0,
+        }
+        for name, ok in checks.items():
+            if not ok:
+                raise ValueError(f"MocapSensor: bad {name}: {locals()[name]!r}")
+        windows = [tuple(map(float, w)) for w in forced_dropouts]
+        if any(len(w) != 2 or w[1] < w[0] for w in windows):
+            raise ValueError(f"MocapSensor: forced_dropouts must be [start, end] pairs, got {forced_dropouts!r}")
+        self._markers = markers
+        self._grasps = grasps
+        self._noise = float(noise_std)
+        self._rotation_noise = float(rotation_noise_std)
+        self._dropout = float(dropout_probability)
+        self._occluded_dropout = float(occluded_dropout_probability)
+        self._occlusion_distance = float(occlusion_distance)
+        self._outlier = float(outlier_probability)
+        self._outlier_magnitude = float(outlier_magnitude)
+        self._windows = windows
+        self._box_state = self.DeclareVectorInputPort("box_state", 13)
+        self._paddles = self.DeclareVectorInputPort("paddle_positions", 6)
+        self._pose = self.DeclareDiscreteState(np.full(7, np.nan))
+        self._marker_state = self.DeclareDiscreteState(np.full(6, np.nan))
+        self._valid = self.DeclareDiscreteState(np.zeros(1))
+        self.DeclareStateOutputPort("box_pose_measured", self._pose)
+        self.DeclareStateOutputPort("marker_positions_measured", self._marker_state)
+        self.DeclareStateOutputPort("valid", self._valid)
+        self.DeclarePeriodicDiscreteUpdateEvent(1.0 / rate, 0.0, self._sample)
+
+    def dropout_probability(self, context, R_WB: np.ndarray, p_WB: np.ndarray) -> float:
+        """The loss probability at a box pose (the occlusion model; reads ``paddle_positions``)."""
+        if self._occluded_dropout == self._dropout:
+            return self._dropout
+        grasps = p_WB + self._grasps @ R_WB.T
+        paddles = self._paddles.Eval(context).reshape(2, 3)
+        closest = float(np.min(np.linalg.norm(paddles - grasps, axis=1)))
+        nearness = min(max(1.0 - closest / self._occlusion_distance, 0.0), 1.0)
+        return self._dropout + (self._occluded_dropout - self._dropout) * nearness
+
+    def _sample(self, context, discrete_state):
+        rng = self.tick_rng(context, discrete_state)
+        x = self._box_state.Eval(context)
+        q_true = Quaternion(x[:4] / np.linalg.norm(x[:4]))
+        p_WB = x[4:7]
+        R_true = RotationMatrix(q_true).matrix()
+        t = context.get_time()
+        lost = any(start <= t < end for start, end in self._windows)
+        if not lost:
+            p_lost = self.dropout_probability(context, R_true, p_WB)
+            lost = p_lost > 0.0 and rng.random() < p_lost
+        pose = discrete_state.get_mutable_value(self._pose)
+        markers = discrete_state.get_mutable_value(self._marker_state)
+        valid = discrete_state.get_mutable_value(self._valid)
+        if lost:
+            pose[:] = np.nan
+            markers[:] = np.nan
+            valid[0] = 0.0
+            return
+        errors = self._noise * rng.standard_normal((2, 3))
+        if self._outlier > 0.0 and rng.random() < self._outlier:
+            direction = rng.standard_normal(3)
+            errors[rng.integers(2)] += self._outlier_magnitude * direction / np.linalg.norm(direction)
+        q_meas = _small_rotation(self._rotation_noise * rng.standard_normal(3)).multiply(q_true)
+        pose[:4] = q_meas.wxyz()
+        pose[4:] = p_WB + errors.mean(axis=0)
+        markers[:] = (p_WB + self._markers @ R_true.T + errors).ravel()
+        valid[0] = 1.0
+
+
+def _small_rotation(rotation_vector: np.ndarray) -> Quaternion:
+    """The unit quaternion of a rotation vector (axis * angle)."""
+    angle = float(np.linalg.norm(rotation_vector))
+    if angle < 1e-12:
+        return Quaternion()
+    axis = rotation_vector / angle
+    return Quaternion(np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) * axis]))

@@ -1,1 +1,0 @@
-"""Drake systems of the toolbox: one ``LeafSystem`` per module."""
