@@ -21,10 +21,14 @@ def register(subparsers):
     parser.add_argument("name", choices=sorted(BENCHES) + ["all"], help="which benchmark")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
+    parser.add_argument("--breakdown", action="store_true",
+                        help="with 'handover': µs per tick of every system, each alone on logged inputs")
     parser.set_defaults(func=run)
 
 
 def run(args) -> int:
+    if args.breakdown:
+        return _run_breakdown(args)
     names = sorted(BENCHES) if args.name == "all" else [args.name]
     figures = {}
     for name in names:
@@ -39,4 +43,14 @@ def run(args) -> int:
         width = max(len(k) for k in figures)
         for key, value in figures.items():
             print(f"{key:<{width}}  {value:,.3f}" if isinstance(value, float) else f"{key:<{width}}  {value}")
+    return 0
+
+
+def _run_breakdown(args) -> int:
+    if args.name != "handover":
+        raise ValueError(f"--breakdown applies to 'handover', not {args.name!r}")
+    from handover_drake.evaluation.breakdown import bench_handover_breakdown, format_breakdown
+
+    figures = bench_handover_breakdown(quick=args.quick)
+    print(json.dumps(figures) if args.json else format_breakdown(figures))
     return 0

@@ -91,29 +91,31 @@ def bench_handover(quick: bool = False) -> dict:
     with zero torques in the same run (``handover-drake bench handover``)."""
     from handover_drake.handover.builder import simulate_handover
     from handover_drake.handover.scenario import load_handover
-    from handover_drake.scene.plant import PoseConfig, build_scene
 
     scenario = load_handover()
     duration = 3.0 if quick else scenario.duration
     scenario = dataclasses.replace(scenario, duration=duration)
     full = simulate_handover(scenario, show_progress=False).metrics["wall_time_s"] / duration
-
-    def plant_only() -> float:
-        builder = DiagramBuilder()
-        scene = build_scene(builder, dataclasses.replace(
-            scenario.scene, box_pose=PoseConfig(xyz=list(scenario.carrier.start_position), rpy=[0.0, 0.0, 0.0])))
-        zero = builder.AddSystem(ConstantVectorSource(np.zeros(scene.plant.num_actuated_dofs())))
-        builder.Connect(zero.get_output_port(), scene.plant.get_actuation_input_port())
-        simulator = Simulator(builder.Build())
-        simulator.Initialize()
-        start = time.perf_counter()
-        simulator.AdvanceTo(duration)
-        return (time.perf_counter() - start) / duration
-
-    plant = float(np.median([plant_only() for _ in range(3)]))
+    plant = float(np.median([plant_only_wall_per_sim_s(scenario, duration) for _ in range(3)]))
     return {
         "wall_per_sim_s": full,
         "plant_only_wall_per_sim_s": plant,
         "systems_over_plant": full / plant,
         "real_time_factor": 1.0 / full,
     }
+
+
+def plant_only_wall_per_sim_s(scenario, duration: float) -> float:
+    """Wall time per simulated second of the scenario's plant alone, stepped with zero torques."""
+    from handover_drake.scene.plant import PoseConfig, build_scene
+
+    builder = DiagramBuilder()
+    scene = build_scene(builder, dataclasses.replace(
+        scenario.scene, box_pose=PoseConfig(xyz=list(scenario.carrier.start_position), rpy=[0.0, 0.0, 0.0])))
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(scene.plant.num_actuated_dofs())))
+    builder.Connect(zero.get_output_port(), scene.plant.get_actuation_input_port())
+    simulator = Simulator(builder.Build())
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    return (time.perf_counter() - start) / duration

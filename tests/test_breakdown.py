@@ -1,0 +1,83 @@
+"""The per-system breakdown (``bench handover --breakdown``): snapshots reproduce the diagram."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import InitializeParams, Simulator
+
+from handover_drake import example_1d
+from handover_drake.evaluation import breakdown as bd
+
+
+def _built():
+    return example_1d.build_example_1d(example_1d.load_example_1d())
+
+
+def test_a_snapshot_stepped_alone_computes_what_the_diagram_computes():
+    built = _built()
+    simulator = Simulator(built.diagram)
+    simulator.Initialize()
+    simulator.AdvanceTo(0.6)  # in the middle of the approach: the window is full and moving
+    root = simulator.get_context()
+    for system in (built.estimator, built.selector, built.system_sensor):
+        alone = Simulator(system, bd.snapshot(system, root))
+        alone.Initialize(InitializeParams(suppress_initialization_events=True))
+        alone.AdvanceTo(0.6 + 1e-3)
+        expected = Simulator(built.diagram, root.Clone())
+        expected.Initialize(InitializeParams(suppress_initialization_events=True))
+        expected.AdvanceTo(0.6 + 1e-3)
+        in_diagram = system.GetMyContextFromRoot(expected.get_context())
+        for group in range(system.num_discrete_state_groups()):
+            got = alone.get_context().get_discrete_state(group).get_value()
+            want = in_diagram.get_discrete_state(group).get_value()
+            np.testing.assert_array_equal(got, want, err_msg=f"{system.get_name()} group {group}")
+
+
+def test_a_snapshot_has_the_inputs_the_system_had():
+    built = _built()
+    simulator = Simulator(built.diagram)
+    simulator.Initialize()
+    simulator.AdvanceTo(0.3)
+    root = simulator.get_context()
+    snap = bd.snapshot(built.estimator, root)
+    for i in range(built.estimator.num_input_ports()):
+        port = built.estimator.get_input_port(i)
+        np.testing.assert_array_equal(port.Eval(snap), port.Eval(built.estimator.GetMyContextFromRoot(root)))
+
+
+def test_breakdown_lists_every_leaf_and_honours_the_active_predicate():
+    built = _built()
+    leaves = bd.leaf_systems(built.diagram)
+    selector_path = built.selector.GetSystemPathname()
+    # The selector counts as computed only in the second half of the run.
+    rows, diagram_us, extra = bd.breakdown(
+        built.diagram, 0.4, 40, 1e-3, active={selector_path: lambda root: root.get_time() >= 0.2})
+    assert sorted(row.path for row in rows) == sorted(s.GetSystemPathname() for s in leaves)
+    by_path = {row.path: row for row in rows}
+    selector = by_path[selector_path]
+    assert selector.active_fraction == pytest.approx(0.5, abs=0.05)
+    assert selector.samples == round(selector.active_fraction * 40)
+    assert selector.average_us == pytest.approx(selector.mean_us * selector.active_fraction)
+    assert all(row.active_fraction == 1.0 for row in rows if row.path != selector_path)
+    assert all(row.mean_us > 0 and row.p95_us >= 0 for row in rows if row.samples)
+    assert [row.average_us for row in rows] == sorted((row.average_us for row in rows), reverse=True)
+    assert diagram_us > 0 and extra["idle_system_us"] > 0
+
+
+def test_a_prefix_does_not_match_a_sibling_with_a_longer_name():
+    # "::diagram::selector" must not switch off "::diagram::selector_extra" (the hand-over's
+    # "contact" branch and its "contact_monitor" sibling).
+    built = _built()
+    estimator_path = built.estimator.GetSystemPathname()
+    prefix = estimator_path[: -len("estimator")] + "est"
+    rows, _, _ = bd.breakdown(built.diagram, 0.05, 5, 1e-3, active={prefix: lambda root: False})
+    assert {row.path: row.active_fraction for row in rows}[estimator_path] == 1.0
+
+
+def test_format_breakdown_has_a_row_per_system_and_the_totals():
+    figures = {"rows": [{"path": "::handover::a", "kind": "python", "mean_us": 10.0, "p95_us": 12.0,
+                         "active_fraction": 0.5, "average_us": 5.0, "samples": 3}],
+               "systems_sum_us_per_tick": 5.0, "plant_only_us_per_tick": 200.0, "diagram_us_per_tick": 300.0,
+               "idle_system_us": 3.0}
+    text = bd.format_breakdown(figures)
+    assert "| `a` | python | 10.0 / 12.0 | 50 % | 5.0 |" in text
+    assert "300" in text and "200" in text
