@@ -6,11 +6,9 @@ self-contained Meshcat replay, then the paper's Fig. 2 reproduction (the 1-D exa
 """
 
 import json
-import runpy
 from pathlib import Path
 
 from handover_drake import handover
-from handover_drake.paths import REPO_ROOT
 
 
 def register(subparsers):
@@ -33,5 +31,8 @@ def run(args) -> int:
         plot_handover(result, out / "handover.png")
         print(json.dumps(result.metrics))
         print(f"hand-over: plot {out / 'handover.png'}, Meshcat replay {out / 'handover_replay.html'}")
-    fig2 = runpy.run_path(str(REPO_ROOT / "examples" / "reproduce_fig2.py"))
-    return fig2["main"](["--out", str(out / "fig2.png"), "--seed", str(args.seed)])
+    from handover_drake.evaluation.fig2 import format_fig2, reproduce_fig2
+
+    print(format_fig2(reproduce_fig2(str(out / "fig2.png"), args.seed)))
+    print(f"figure: {out / 'fig2.png'}")
+    return 0
