@@ -23,6 +23,10 @@ def handover_metrics(t, logs, scenario) -> dict:
       contact (negative: switched before touching).
     - ``release_delay_s``: from the last paddle leaving the box after the release command to the
       switch back to free.
+    - ``peak_free_space_force_n``: the largest normal force of either paddle on the box (Drake's
+      contact results) while the mode is free, before the release was commanded: what u2 presses
+      with before the criterion hands the box to u1, sampled at the log rate (the motion-capture
+      rate; 0 if no paddle touched in free mode).
     """
     dt = float(np.median(np.diff(t)))
     box = logs["box_state"]
@@ -69,7 +73,15 @@ def handover_metrics(t, logs, scenario) -> dict:
         "detection_delay_s": detection,
         "release_delay_s": release_delay,
         "first_contact_time_s": float(t[to_contact[0]]) if to_contact else None,
+        "peak_free_space_force_n": _peak_free_space_force(logs, mode, released),
     }
+
+
+def _peak_free_space_force(logs, mode, released) -> float:
+    """Max paddle normal force [N] over the samples in free mode before the release command."""
+    free = ~mode & ~released
+    force = logs["paddle_normal_force"][:, free]
+    return float(force.max()) if force.size else 0.0
 
 
 def _longest_run(flags) -> int:

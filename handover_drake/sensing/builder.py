@@ -36,6 +36,11 @@ class MocapConfig:
     """Size of an outlier [m]."""
     forced_dropouts: list[list[float]] = field(default_factory=list)
     """[start, end] time windows [s] in which every sample is lost."""
+    burst_dropout_fraction: float = 0.0
+    """Long-run fraction of samples lost in bursts (the two-state burst model of MocapSensor;
+    e.g. 0.01); 0 turns the model off and leaves every other random draw as it was."""
+    burst_duration: list[float] = field(default_factory=lambda: [0.02, 0.1])
+    """[shortest, longest] burst [s]; each burst's length is uniform over the whole samples in it."""
 
 
 
@@ -58,7 +63,8 @@ def add_motion_capture(builder, scene, box_state, paddle_positions, config: Moca
         rate=m.rate, noise_std=m.noise_std, rotation_noise_std=m.rotation_noise_std,
         dropout_probability=m.dropout_probability, occluded_dropout_probability=m.occluded_dropout_probability,
         occlusion_distance=m.occlusion_distance, outlier_probability=m.outlier_probability,
-        outlier_magnitude=m.outlier_magnitude, forced_dropouts=m.forced_dropouts, seed=seed,
+        outlier_magnitude=m.outlier_magnitude, forced_dropouts=m.forced_dropouts,
+        burst_dropout_fraction=m.burst_dropout_fraction, burst_duration=m.burst_duration, seed=seed,
     ))
     builder.AddNamedSystem("mocap", mocap)
     require_ports("mocap", mocap, inputs={"box_state": 13, "paddle_positions": 6},

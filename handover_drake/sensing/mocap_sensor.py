@@ -27,6 +27,15 @@ class MocapSensor(SeededSystem):
       their grasp points to ``occluded_dropout_probability`` when they touch;
     - forced dropouts: every sample inside one of the ``forced_dropouts`` time windows is lost
       (to reproduce a blackout at a chosen moment);
+    - burst dropouts (off unless ``burst_dropout_fraction`` > 0): a two-state model of a marker
+      hidden for a while.  After each *seen* sample a burst starts with probability p; a burst
+      loses a whole number of consecutive samples L, drawn uniformly in ``burst_duration``
+      (seconds, rounded to samples), and is followed by at least one seen sample.  The seen
+      state is memoryless (geometric runs of mean 1 / p samples), so the long-run fraction lost
+      is p E[L] / (1 + p E[L]); p is chosen to make it ``burst_dropout_fraction``
+      (:meth:`burst_start_probability`).  Its random numbers come from
+      the same seeded tick stream, drawn first and only when the model is on, so runs without it
+      are unchanged bit for bit;
     - outliers: with ``outlier_probability`` one marker (either, at random) is wrong by
       ``outlier_magnitude`` in a random direction (a mislabelled marker), and so is the pose fit
       by half of that, but the sample is reported valid.
@@ -57,6 +66,8 @@ class MocapSensor(SeededSystem):
         outlier_probability: float = 0.0,
         outlier_magnitude: float = 0.05,
         forced_dropouts=(),
+        burst_dropout_fraction: float = 0.0,
+        burst_duration=(0.02, 0.1),
         seed: int = 0,
     ):
         super().__init__(seed)
@@ -71,6 +82,8 @@ class MocapSensor(SeededSystem):
             "occlusion_distance": occlusion_distance > 0,
             "outlier_probability": 0 <= outlier_probability < 1,
             "outlier_magnitude": outlier_magnitude >= 0,
+            "burst_dropout_fraction": 0 <= burst_dropout_fraction < 1,
+            "burst_duration": len(burst_duration) == 2 and 0 < burst_duration[0] <= burst_duration[1],
         }
         for name, ok in checks.items():
             if not ok:
@@ -88,15 +101,43 @@ class MocapSensor(SeededSystem):
         self._outlier = float(outlier_probability)
         self._outlier_magnitude = float(outlier_magnitude)
         self._windows = windows
+        # Burst lengths in whole samples (at least one), and the per-sample start probability.
+        self._burst_fraction = float(burst_dropout_fraction)
+        self._burst_min = max(1, int(round(float(burst_duration[0]) * rate)))
+        self._burst_max = max(self._burst_min, int(round(float(burst_duration[1]) * rate)))
+        self._burst_start = self.burst_start_probability()
         self._box_state = self.DeclareVectorInputPort("box_state", 13)
         self._paddles = self.DeclareVectorInputPort("paddle_positions", 6)
         self._pose = self.DeclareDiscreteState(np.full(7, np.nan))
         self._marker_state = self.DeclareDiscreteState(np.full(6, np.nan))
         self._valid = self.DeclareDiscreteState(np.zeros(1))
+        self._burst_left = self.DeclareDiscreteState(np.zeros(1))  # samples still to lose in this burst
         self.DeclareStateOutputPort("box_pose_measured", self._pose)
         self.DeclareStateOutputPort("marker_positions_measured", self._marker_state)
         self.DeclareStateOutputPort("valid", self._valid)
         self.DeclarePeriodicDiscreteUpdateEvent(1.0 / rate, 0.0, self._sample)
+
+    @property
+    def burst_samples(self) -> tuple[int, int]:
+        """(shortest, longest) burst in samples."""
+        return self._burst_min, self._burst_max
+
+    def burst_start_probability(self) -> float:
+        """p of the burst model: solves f = p E[L] / (1 + p E[L]) for the configured fraction f."""
+        f = self._burst_fraction
+        mean_length = 0.5 * (self._burst_min + self._burst_max)
+        return f / (mean_length * (1.0 - f))
+
+    def _burst_lost(self, rng, discrete_state) -> bool:
+        """One step of the burst model: whether this sample falls in a burst."""
+        left = discrete_state.get_mutable_value(self._burst_left)
+        if left[0] > 0.0:
+            left[0] -= 1.0
+            return True
+        # Seen: decide whether a burst takes the next samples.
+        if rng.random() < self._burst_start:
+            left[0] = float(rng.integers(self._burst_min, self._burst_max + 1))
+        return False
 
     def dropout_probability(self, context, R_WB: np.ndarray, p_WB: np.ndarray) -> float:
         """The loss probability at a box pose (the occlusion model; reads ``paddle_positions``)."""
@@ -115,7 +156,10 @@ class MocapSensor(SeededSystem):
         p_WB = x[4:7]
         R_true = RotationMatrix(q_true).matrix()
         t = context.get_time()
-        lost = any(start <= t < end for start, end in self._windows)
+        # The burst chain steps every sample (also inside forced windows), so its bursts do not
+        # depend on the other dropout models.
+        burst = self._burst_start > 0.0 and self._burst_lost(rng, discrete_state)
+        lost = burst or any(start <= t < end for start, end in self._windows)
         if not lost:
             p_lost = self.dropout_probability(context, R_true, p_WB)
             lost = p_lost > 0.0 and rng.random() < p_lost
