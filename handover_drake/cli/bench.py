@@ -1,6 +1,7 @@
 """``handover-drake bench NAME [--json]``: speed figures (medians, with same-run references)."""
 
 import importlib
+import inspect
 import json
 
 # name -> ["module:function", ...]; each function takes quick: bool and returns a flat dict of
@@ -23,6 +24,11 @@ def register(subparsers):
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
     parser.add_argument("--breakdown", action="store_true",
                         help="with 'handover': µs per tick of every system, each alone on logged inputs")
+    parser.add_argument("--executor", choices=("processes", "dask"), default=None,
+                        help="with 'evaluation' and dask: also hand-overs per minute on Dask "
+                        "(a 2-worker LocalCluster, or the cluster at --scheduler)")
+    parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                        help="with 'evaluation': a Dask scheduler address (implies --executor dask)")
     parser.set_defaults(func=run)
 
 
@@ -35,7 +41,11 @@ def run(args) -> int:
         result = {}
         for target in BENCHES[name]:
             module, function = target.split(":")
-            result.update(getattr(importlib.import_module(module), function)(quick=args.quick))
+            bench = getattr(importlib.import_module(module), function)
+            # Only the benchmarks that can run on a cluster take the executor options.
+            options = {key: getattr(args, key) for key in ("executor", "scheduler")
+                       if key in inspect.signature(bench).parameters}
+            result.update(bench(quick=args.quick, **options))
         figures.update(result if len(names) == 1 else {f"{name}.{k}": v for k, v in result.items()})
     if args.json:
         print(json.dumps(figures))

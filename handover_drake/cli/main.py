@@ -17,6 +17,7 @@ COMMAND_MODULES = [
     "handover_drake.cli.draw",
     "handover_drake.cli.evaluate_recording",
     "handover_drake.cli.example_1d",
+    "handover_drake.cli.robustness",
     "handover_drake.cli.run",
     "handover_drake.cli.show_scene",
     "handover_drake.cli.sweep",

@@ -36,11 +36,21 @@ def register(subparsers):
     parser.add_argument("--latched", action="store_true", help="confidence criteria never release (paper's experiment)")
     parser.add_argument("--workers", type=int, default=mc.DEFAULT_WORKERS,
                         help="processes (default %(default)s; 1 = serial in this process)")
+    add_executor_arguments(parser)
     parser.add_argument("--chunk", type=int, default=50, help="trials per task (default %(default)s)")
     parser.add_argument("--out", default="out/sweep", help="output directory (default %(default)s)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--json", action="store_true", help="print the rows as JSON instead of a table")
     parser.set_defaults(func=run)
+
+
+def add_executor_arguments(parser) -> None:
+    """``--executor processes|dask`` and ``--scheduler ADDRESS`` (shared with ``robustness``)."""
+    parser.add_argument("--executor", choices=mc.EXECUTORS, default=None,
+                        help="where tasks run: local processes (default) or Dask (a LocalCluster of --workers "
+                        "processes, or the cluster at --scheduler)")
+    parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                        help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (implies --executor dask)")
 
 
 def run(args) -> int:
@@ -58,7 +68,8 @@ def run(args) -> int:
         chunk=args.chunk,
     )
     try:
-        rows = mc.sweep(config, workers=args.workers, quiet=args.quiet)
+        with mc.open_executor(args.executor, args.workers, args.scheduler) as executor:
+            rows = mc.sweep(config, executor=executor, workers=args.workers, quiet=args.quiet)
     except ValueError as error:
         print(f"sweep: {error}", file=sys.stderr)
         return 2

@@ -49,19 +49,22 @@ same trial index draws the same standard normals in every condition, i.e. common
 numbers: differences between conditions are not sampling noise.)  Work is split into tasks of
 ``chunk`` trials for one condition; tasks run on any :class:`concurrent.futures.Executor`,
 by default a ``ProcessPoolExecutor`` with 2 workers, and their results are put back in task
-order.  On a cluster, pass a Dask distributed executor::
+order.  On Dask (``--executor dask`` on the command line), :func:`make_executor` returns a
+:class:`DaskExecutor`: a ``distributed.LocalCluster`` of ``workers`` processes with one thread
+each, or, given a scheduler address, a client of that cluster::
 
-    from dask.distributed import Client
-    client = Client("tcp://scheduler:8786")        # or Client() for a local cluster
-    rows = montecarlo.sweep(config, executor=client.get_executor())
+    with montecarlo.open_executor("dask", workers=2, scheduler="tcp://scheduler:8786") as executor:
+        rows = montecarlo.sweep(config, executor=executor)
 
-(``Client.get_executor()`` returns a ``concurrent.futures.Executor``; the task function and
-its arguments are plain picklable module-level objects, and the package must be importable on
-the workers.)  ``executor="serial"`` (or ``workers=1``) runs in-process.
+The task function and its arguments are plain picklable module-level objects (Drake systems
+are built inside the task), and the package must be importable on the workers.  Results do
+not depend on the executor: each task's numbers come from its seeds alone.
+``executor="serial"`` (or ``workers=1``) runs in-process.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import math
@@ -317,11 +320,88 @@ def run_task(task: Task) -> list[dict]:
     return [trial_metrics(c.criterion.modes(r), D, t, task.scenario.contact_distance) for c in task.configs]
 
 
-def make_executor(workers: int = DEFAULT_WORKERS) -> Executor:
-    """A process pool of ``workers`` processes (fork start: the workers inherit the imports)."""
+EXECUTORS = ("processes", "dask")
+"""Kinds of executor :func:`make_executor` makes (``--executor`` on the command line)."""
+
+
+class DaskExecutor(Executor):
+    """A ``concurrent.futures.Executor`` on a Dask distributed cluster.
+
+    With ``scheduler`` (an address such as ``tcp://10.0.0.5:8786``) it connects a
+    ``distributed.Client`` to that running cluster; without, it starts a
+    ``distributed.LocalCluster`` of ``workers`` worker processes with one thread each, listening
+    on the loopback interface only, with no dashboard.  :meth:`shutdown` closes the client and
+    the cluster it started (never a cluster it only connected to).
+    """
+
+    def __init__(self, scheduler: str | None = None, workers: int = DEFAULT_WORKERS):
+        from distributed import Client, LocalCluster
+
+        self.cluster = None
+        if scheduler is None:
+            # One thread per worker: the tasks are CPU-bound Python and Drake, and processes
+            # sidestep the GIL just as the local process pool does.
+            self.cluster = LocalCluster(n_workers=max(1, int(workers)), threads_per_worker=1, processes=True,
+                                        host="127.0.0.1", dashboard_address=None)
+            self.client = Client(self.cluster)
+        else:
+            try:
+                self.client = Client(scheduler)
+            except OSError as error:  # unreachable, or not a scheduler
+                raise ValueError(f"cannot connect to the Dask scheduler at {scheduler}: {error}") from None
+        # pure=False: every submitted task runs (no de-duplication by hashing the arguments).
+        self._executor = self.client.get_executor(pure=False)
+
+    @property
+    def worker_count(self) -> int:
+        """Workers currently connected to the scheduler."""
+        return len(self.client.scheduler_info()["workers"])
+
+    def run_on_workers(self, fn) -> None:
+        """Run ``fn()`` once on every worker (e.g. imports, outside a timing)."""
+        self.client.run(fn)
+
+    def submit(self, fn, /, *args, **kwargs):
+        return self._executor.submit(fn, *args, **kwargs)
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        self._executor.shutdown(wait=wait)
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def make_executor(workers: int = DEFAULT_WORKERS, kind: str = "processes", scheduler: str | None = None) -> Executor:
+    """An executor of ``kind`` (:data:`EXECUTORS`): a process pool of ``workers`` processes (fork
+    start: the workers inherit the imports), or a :class:`DaskExecutor` (a LocalCluster of
+    ``workers``, or the cluster at ``scheduler``)."""
     import multiprocessing
 
+    if kind not in EXECUTORS:
+        raise ValueError(f"unknown executor {kind!r}; valid: {', '.join(EXECUTORS)}")
+    if kind == "dask":
+        return DaskExecutor(scheduler, workers)
+    if scheduler is not None:
+        raise ValueError("a scheduler address needs the dask executor (--executor dask)")
     return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork"))
+
+
+@contextlib.contextmanager
+def open_executor(kind: str | None = "processes", workers: int = DEFAULT_WORKERS, scheduler: str | None = None):
+    """``with open_executor(...) as executor``: what :func:`map_tasks` takes, shut down on exit.
+
+    ``kind`` None means "processes", or "dask" when a ``scheduler`` is given.  Processes with
+    ``workers`` <= 1 yield "serial" (in this process).
+    """
+    kind = kind or ("dask" if scheduler else "processes")
+    if kind == "processes" and workers <= 1 and scheduler is None:
+        yield "serial"
+        return
+    executor = make_executor(workers, kind, scheduler)
+    try:
+        yield executor
+    finally:
+        executor.shutdown()
 
 
 def map_tasks(fn, tasks, executor: Executor | str | None = None, workers: int = DEFAULT_WORKERS,
@@ -523,8 +603,60 @@ def run_1d_closed_loop(trials: int, selector=None, base_seed: int = 0, executor=
 # Speed
 
 
-def bench_evaluation(quick: bool = False) -> dict:
+def _warm_up_handover() -> None:
+    """Import the hand-over and build a tiny run (done once per process, outside a timing)."""
+    from handover_drake.evaluation import robustness as rb
+
+    rb.run_one(rb.RunTask("warm-up", rb.scenario_text(overrides={"duration": 0.05}), 0))
+
+
+def bench_handovers(quick: bool = False, executor: str | None = None, scheduler: str | None = None) -> dict:
+    """Hand-overs per minute of wall time: runs of the default scenario as the robustness matrix
+    runs them (:func:`handover_drake.evaluation.robustness.run_one`: build from YAML text and a
+    seed, simulate, metrics), serial, on a 2-process pool, and on Dask when ``executor`` is
+    "dask" (a 2-worker LocalCluster, or the cluster at ``scheduler``).
+
+    Each run simulates ``handover_run_s`` seconds: the whole 14 s hand-over, or 3 s with
+    ``quick`` (approach and switch only).  Imports and the first build happen outside the
+    timing in every process.  The Dask figure uses 2 runs per connected worker.
+    """
+    from handover_drake.evaluation import robustness as rb
+
+    duration = 3.0 if quick else 14.0
+    text = rb.scenario_text(overrides={"duration": duration})
+
+    def tasks(count):
+        return [rb.RunTask("bench", text, k) for k in range(count)]
+
+    def per_minute(count, where):
+        start = time.perf_counter()
+        map_tasks(rb.run_one, tasks(count), where, quiet=True)
+        return 60.0 * count / (time.perf_counter() - start)
+
+    _warm_up_handover()
+    figures = {"handover_run_s": duration, "handovers_per_min_serial": per_minute(2, "serial")}
+    pool = make_executor(DEFAULT_WORKERS)  # forked after the warm-up: the workers are warm too
+    try:
+        pool.submit(math.sqrt, 1.0).result()
+        figures["handovers_per_min_parallel"] = per_minute(2 * DEFAULT_WORKERS, pool)
+    finally:
+        pool.shutdown()
+    if executor == "dask" or scheduler is not None:
+        cluster = make_executor(DEFAULT_WORKERS, "dask", scheduler)
+        try:
+            cluster.run_on_workers(_warm_up_handover)
+            workers = cluster.worker_count
+            figures["handovers_per_min_dask"] = per_minute(2 * workers, cluster)
+            figures["dask_workers"] = workers
+        finally:
+            cluster.shutdown()
+    return figures
+
+
+def bench_evaluation(quick: bool = False, executor: str | None = None, scheduler: str | None = None) -> dict:
     """Speed figures of the evaluation (wall clock; machines are noisy, compare ratios).
+
+    - ``handovers_per_min_serial`` / ``_parallel`` / ``_dask``: :func:`bench_handovers`.
 
     - ``mc_1d_trials_per_s_serial`` / ``_parallel``: closed-loop Drake trials of the 1-D example
       (2 s simulated each, the confidence selector) per second, in-process and on a 2-process
@@ -563,7 +695,7 @@ def bench_evaluation(quick: bool = False) -> dict:
     loop = [[cr.modes_loop(r[i], c) for i in range(n_loop)] for c in crits]
     loop_time = (time.perf_counter() - start) * n_batch / n_loop
     agree = all(np.array_equal(b[:n_loop], np.array(lo)) for b, lo in zip(batch, loop))
-    return {
+    figures = {
         "mc_1d_trials_per_s_serial": serial,
         "mc_1d_trials_per_s_parallel": parallel,
         "mc_1d_offline_trials_per_s": offline,
@@ -572,3 +704,5 @@ def bench_evaluation(quick: bool = False) -> dict:
         "workers": DEFAULT_WORKERS,
         "cpu_count": os.cpu_count(),
     }
+    figures.update(bench_handovers(quick, executor, scheduler))
+    return figures

@@ -1,0 +1,47 @@
+# The hand-over's robustness matrix (issue 11): handover-drake robustness [diagrams/robustness.yaml]
+# Each condition is a name plus overrides of the base scenario, written as in the scenario file;
+# `start` places the person's start (box centre) relative to the scene's hand-over zone centre
+# (SceneConfig.handover_zone_centre, [0.55, 0, 0.45]): straight-line `distance` [m], `azimuth_deg`
+# in the horizontal plane from the robots' front (+x, positive towards +y), and `height` [m]
+# above the centre.  The nominal start, [1.1, 0.05, 0.35], is 0.56 m away at about 0 deg and
+# height -0.10 m.  Every condition runs the same seeds (--seeds N, from --first-seed).
+scenario: handover.yaml
+conditions:
+  - name: nominal
+
+  # How fast the person brings the box (nominal: 3.0 s).
+  - name: approach_1.2s
+    overrides: {carrier: {approach_duration: 1.2}}
+  - name: approach_1.5s
+    overrides: {carrier: {approach_duration: 1.5}}
+  - name: approach_2.0s
+    overrides: {carrier: {approach_duration: 2.0}}
+  - name: approach_4.0s
+    overrides: {carrier: {approach_duration: 4.0}}
+
+  # From the side, 0.8 m away (the nominal approach time, so a longer and faster walk).
+  - name: start_az-50
+    start: {distance: 0.8, azimuth_deg: -50, height: -0.10}
+  - name: start_az-25
+    start: {distance: 0.8, azimuth_deg: -25, height: -0.10}
+  - name: start_az+25
+    start: {distance: 0.8, azimuth_deg: 25, height: -0.10}
+  - name: start_az+50
+    start: {distance: 0.8, azimuth_deg: 50, height: -0.10}
+
+  # From above and below the hand-over point, and from farther away.
+  - name: start_up_0.15
+    start: {distance: 0.8, azimuth_deg: 0, height: 0.15}
+  - name: start_down_0.15
+    start: {distance: 0.8, azimuth_deg: 0, height: -0.15}
+  - name: start_far_1.0m
+    start: {distance: 1.0, azimuth_deg: 0, height: -0.10}
+
+  # A less steady hand (nominal: 5 mm at 0.4 Hz).
+  - name: sway_2cm_0.5Hz
+    overrides: {carrier: {sway_amplitude: 0.02, sway_frequency: 0.5}}
+
+  # Motion capture lost in bursts: 1 % of the samples, in bursts of 20-100 ms (on top of the
+  # nominal independent and occlusion dropouts).
+  - name: mocap_bursts_1pct
+    overrides: {mocap: {burst_dropout_fraction: 0.01, burst_duration: [0.02, 0.1]}}

@@ -1,0 +1,58 @@
+"""``handover-drake robustness``: the hand-over's robustness matrix (conditions x seeds)."""
+
+import json
+import sys
+
+from handover_drake.cli.sweep import add_executor_arguments
+from handover_drake.evaluation import montecarlo as mc
+from handover_drake.evaluation import robustness as rb
+
+
+def register(subparsers):
+    parser = subparsers.add_parser(
+        "robustness",
+        help="hand-over robustness matrix: success rate, delays and free-space forces per condition",
+        description="Run every condition of a robustness matrix (overrides of the default hand-over scenario) "
+        "for N seeds in parallel; write a CSV (one row per run) and a figure (success rate and detection-delay "
+        "spread per condition) and print a markdown table. A run succeeds when the box is handed over, placed "
+        "< 3 cm from the target, tilted < 5 deg, the mode switches once each way and there is no false contact.",
+    )
+    parser.add_argument("matrix", nargs="?", default=str(rb.DEFAULT_MATRIX), metavar="FILE",
+                        help="robustness matrix YAML (default: %(default)s)")
+    parser.add_argument("--seeds", type=int, default=rb.DEFAULT_SEEDS, help="seeds per condition (default %(default)s)")
+    parser.add_argument("--first-seed", type=int, default=0, help="seeds are FIRST_SEED .. FIRST_SEED + N - 1")
+    parser.add_argument("--workers", type=int, default=mc.DEFAULT_WORKERS,
+                        help="processes (default %(default)s; 1 = serial in this process)")
+    add_executor_arguments(parser)
+    parser.add_argument("--condition", action="append", metavar="NAME",
+                        help="run only this condition (repeatable)")
+    parser.add_argument("--duration", type=float, metavar="S", help="simulated time of every run [s] (a smoke run)")
+    parser.add_argument("--out", default="out/robustness", help="output directory (default %(default)s)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--json", action="store_true", help="print the per-condition summary as JSON")
+    parser.set_defaults(func=run)
+
+
+def run(args) -> int:
+    try:
+        conditions = rb.load_matrix(args.matrix, duration=args.duration)
+        if args.condition:
+            known = {c.name for c in conditions}
+            unknown = [name for name in args.condition if name not in known]
+            if unknown:
+                raise ValueError(f"unknown condition '{unknown[0]}'; valid: {', '.join(sorted(known))}")
+            conditions = [c for c in conditions if c.name in args.condition]
+        with mc.open_executor(args.executor, args.workers, args.scheduler) as executor:
+            result = rb.run_and_write(conditions, args.out, seeds=args.seeds, first_seed=args.first_seed,
+                                      executor=executor, workers=args.workers, quiet=args.quiet)
+    except (ValueError, FileNotFoundError) as error:
+        print(f"robustness: {error}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps({"conditions": result["summary"], "csv": result["csv"], "figure": result["figure"],
+                          "wall_time_s": result["wall_time_s"]}))
+        return 0
+    print(rb.format_table(result["summary"], result["rows"]))
+    print(f"\n{len(result['rows'])} runs in {result['wall_time_s']:.0f} s wall time\n"
+          f"CSV: {result['csv']}\nfigure: {result['figure']}")
+    return 0

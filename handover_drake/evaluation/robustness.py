@@ -1,0 +1,501 @@
+"""The hand-over's robustness matrix: conditions x seeds, success rates, delays and forces.
+
+A matrix file (default ``diagrams/robustness.yaml``) names a base scenario and a list of
+conditions.  Each condition is a name plus overrides of the base scenario, written as the
+scenario file would be (``carrier: {approach_duration: 1.5}``), and optionally a ``start`` given
+relative to the scene's hand-over zone centre (``start: {distance: 0.8, azimuth_deg: -50,
+height: -0.1}``; see :func:`start_position`)::
+
+    scenario: handover.yaml            # relative to the matrix file
+    conditions:
+      - name: nominal
+      - name: approach_1.5s
+        overrides: {carrier: {approach_duration: 1.5}}
+
+The overrides are merged into the base file's YAML (component tags such as
+``!ThresholdSelector`` survive), checked field by field against :class:`HandoverScenario`
+(an unknown field fails with one line naming the condition and the field) and loaded with
+:func:`~handover_drake.scenario_file.load_scenario`.  A run is then plain data: the merged YAML
+text and a seed (:class:`RunTask`), so any process, local or on a Dask cluster, builds the
+diagram itself and returns plain numbers (:func:`run_one`).  Seeds are ``first_seed ..
+first_seed + seeds - 1`` in every condition (common random numbers: the same seed draws the
+same start offset and motion-capture noise wherever the condition leaves them alone).
+
+A run *succeeds* (:func:`failure_reasons` is empty) when the person handed the box over, it
+ended < 3 cm from the target and tilted < 5 deg, the mode switched exactly once to contact and
+once back, and there was no false contact.  Per condition (:func:`summarize`): success rate,
+detection-delay median and p95 (first switch to contact after both pads touch), release-delay
+p95, the peak free-space pad force (Drake's contact results, free mode, before the release),
+and the runs with a false contact or a drop.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import re
+import time
+import types
+import typing
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from handover_drake.evaluation import montecarlo as mc
+from handover_drake.paths import DIAGRAMS_DIR
+
+DEFAULT_MATRIX = DIAGRAMS_DIR / "robustness.yaml"
+DEFAULT_SEEDS = 10
+
+PLACED_TOLERANCE_M = 0.03
+"""A successful run places the box closer than this to the target [m]."""
+TILT_TOLERANCE_DEG = 5.0
+"""... and tilted less than this [deg]."""
+
+CONDITION_KEYS = ("name", "overrides", "start")
+START_KEYS = ("distance", "azimuth_deg", "height")
+
+
+# --------------------------------------------------------------------------------------------
+# YAML that keeps component tags (``!ConfidenceSelector``) through a load / merge / dump
+
+
+@dataclasses.dataclass
+class Tagged:
+    """A YAML node with a local tag (``!Name``): the tag and the plain value under it."""
+
+    tag: str
+    value: object
+
+
+class _Loader(yaml.SafeLoader):
+    pass
+
+
+class _Dumper(yaml.SafeDumper):
+    pass
+
+
+def _construct_tagged(loader, suffix, node):
+    if isinstance(node, yaml.MappingNode):
+        value = loader.construct_mapping(node, deep=True)
+    elif isinstance(node, yaml.SequenceNode):
+        value = loader.construct_sequence(node, deep=True)
+    else:
+        value = loader.construct_scalar(node)
+    return Tagged("!" + suffix, value)
+
+
+def _represent_tagged(dumper, data: Tagged):
+    if isinstance(data.value, dict):
+        return dumper.represent_mapping(data.tag, data.value)
+    if isinstance(data.value, list):
+        return dumper.represent_sequence(data.tag, data.value)
+    return dumper.represent_scalar(data.tag, str(data.value))
+
+
+_Loader.add_multi_constructor("!", _construct_tagged)
+# YAML 1.1 (PyYAML) reads 1e-3 as a string; the scenario files are read by Drake as YAML 1.2,
+# where it is a float: resolve floats the 1.2 way so a merge keeps them numbers.
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+    |\.[0-9_]+(?:[eE][-+][0-9]+)?
+    |[-+]?\.(?:inf|Inf|INF)
+    |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+_Dumper.add_representer(Tagged, _represent_tagged)
+
+
+def _load_yaml(text: str):
+    return yaml.load(text, Loader=_Loader)
+
+
+def _dump_yaml(data) -> str:
+    return yaml.dump(data, Dumper=_Dumper, sort_keys=False, default_flow_style=None)
+
+
+def merge(base, override):
+    """``override`` merged into ``base`` (neither is changed).
+
+    Mappings merge key by key; a tagged override replaces a value with another tag and merges
+    into one with the same tag; an untagged mapping merges into a tagged one (keeping its tag);
+    anything else replaces.
+    """
+    if isinstance(override, Tagged):
+        if isinstance(base, Tagged) and base.tag == override.tag:
+            return Tagged(base.tag, merge(base.value, override.value))
+        return override
+    if isinstance(override, dict):
+        if isinstance(base, Tagged):
+            return Tagged(base.tag, merge(base.value, override))
+        if isinstance(base, dict):
+            out = dict(base)
+            for key, value in override.items():
+                out[key] = merge(base[key], value) if key in base else value
+            return out
+    return override
+
+
+# --------------------------------------------------------------------------------------------
+# Conditions
+
+
+@dataclasses.dataclass(frozen=True)
+class Condition:
+    """One row of the matrix."""
+
+    name: str
+    """Its name in the table, the CSV and the figure."""
+    overrides: dict
+    """What it changes in the base scenario (plain YAML data; ``start`` already folded in)."""
+    scenario_yaml: str
+    """The merged scenario file's text: what a worker loads."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RunTask:
+    """One run: picklable plain data (pydrake objects don't pickle)."""
+
+    condition: str
+    scenario_yaml: str
+    seed: int
+
+
+def start_position(centre, distance: float, azimuth_deg: float, height: float) -> list[float]:
+    """The person's start (box centre) ``distance`` from the hand-over zone ``centre``.
+
+    ``height`` is the start's z minus the centre's; ``azimuth_deg`` is measured in the
+    horizontal plane from the robots' front (+x, where the person stands), positive towards +y
+    (the left arm's side).  ``distance`` is the straight-line distance, so the horizontal part
+    is sqrt(distance^2 - height^2).  (The default scenario's start, [1.1, 0.05, 0.35] around
+    [0.55, 0, 0.45], is 0.56 m away at azimuth 5 deg and height -0.10 m.)
+    """
+    if not distance > abs(height):
+        raise ValueError(f"start distance {distance!r} must exceed |height| {abs(height)!r}")
+    horizontal = math.sqrt(distance**2 - height**2)
+    a = math.radians(azimuth_deg)
+    c = np.asarray(centre, dtype=float)
+    return [round(float(v), 6) for v in (c[0] + horizontal * math.cos(a), c[1] + horizontal * math.sin(a), c[2] + height)]
+
+
+def _schema_of(hint, value):
+    """The dataclass that a value of type ``hint`` is read as, or None (not a dataclass)."""
+    if dataclasses.is_dataclass(hint):
+        return hint
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        options = [a for a in typing.get_args(hint) if dataclasses.is_dataclass(a)]
+        if isinstance(value, Tagged):
+            named = [a for a in options if a.__name__ == value.tag[1:]]
+            if not named:
+                raise ValueError(f"unknown component '{value.tag}'; valid: {', '.join(a.__name__ for a in options)}")
+            return named[0]
+        return options[0] if options else None  # Drake reads an untagged value as the first option
+    return None
+
+
+def check_fields(schema, data, path: str = "") -> None:
+    """Raise ValueError naming the first field of ``data`` (YAML data) that ``schema`` lacks."""
+    if isinstance(data, Tagged):
+        data = data.value
+    if not isinstance(data, dict):
+        return
+    hints = typing.get_type_hints(schema)
+    for key, value in data.items():
+        where = f"{path}{key}"
+        if key not in hints:
+            raise ValueError(f"unknown field '{where}'")
+        try:
+            sub = _schema_of(hints[key], value)
+        except ValueError as error:
+            raise ValueError(f"field '{where}': {error}") from None
+        if sub is not None:
+            check_fields(sub, value, where + ".")
+
+
+def load_matrix(path=DEFAULT_MATRIX, base_scenario=None, duration: float | None = None) -> list[Condition]:
+    """The conditions of a matrix file, each with its merged scenario text (checked to load).
+
+    ``base_scenario`` overrides the file's ``scenario:`` entry; ``duration`` [s] sets every
+    run's simulated time (short smoke runs; a condition may still set its own).  Errors are one-line
+    ValueErrors naming the file, the condition and the field.
+    """
+    from handover_drake.handover.scenario import DEFAULT_SCENARIO, HandoverScenario
+    from handover_drake.scenario_file import load_scenario
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"robustness matrix not found: {path}")
+    try:
+        spec = _load_yaml(path.read_text()) or {}
+    except yaml.YAMLError as error:
+        raise ValueError(f"{path}: not valid YAML: {' '.join(str(error).split())}") from None
+    if not isinstance(spec, dict) or set(spec) - {"scenario", "conditions"}:
+        raise ValueError(f"{path}: needs the keys 'scenario' (optional) and 'conditions' only")
+    base_path = Path(base_scenario) if base_scenario else (
+        path.parent / spec["scenario"] if spec.get("scenario") else DEFAULT_SCENARIO)
+    if not base_path.is_file():
+        raise FileNotFoundError(f"{path}: base scenario not found: {base_path}")
+    base = _load_yaml(base_path.read_text()) or {}
+    if duration is not None:
+        base = merge(base, {"duration": float(duration)})
+    base_scenario_object = load_scenario(HandoverScenario, base_path)
+    centre = base_scenario_object.scene.handover_zone_centre
+    entries = spec.get("conditions") or []
+    if not isinstance(entries, list) or not entries:
+        raise ValueError(f"{path}: 'conditions' must be a non-empty list")
+    conditions, names = [], set()
+    for k, entry in enumerate(entries):
+        if not isinstance(entry, dict) or "name" not in entry:
+            raise ValueError(f"{path}: condition {k + 1} needs a 'name'")
+        name = str(entry["name"])
+        where = f"{path}: condition '{name}'"
+        if name in names:
+            raise ValueError(f"{where}: duplicate name")
+        names.add(name)
+        unknown = [key for key in entry if key not in CONDITION_KEYS]
+        if unknown:
+            raise ValueError(f"{where}: unknown key '{unknown[0]}' (valid: {', '.join(CONDITION_KEYS)})")
+        overrides = entry.get("overrides") or {}
+        if not isinstance(overrides, dict):
+            raise ValueError(f"{where}: 'overrides' must be a mapping")
+        if "start" in entry:
+            start = entry["start"] or {}
+            bad = [key for key in start if key not in START_KEYS] if isinstance(start, dict) else ["start"]
+            if bad or set(start) != set(START_KEYS):
+                raise ValueError(f"{where}: 'start' needs exactly {', '.join(START_KEYS)}")
+            try:
+                position = start_position(centre, float(start["distance"]), float(start["azimuth_deg"]),
+                                          float(start["height"]))
+            except ValueError as error:
+                raise ValueError(f"{where}: {error}") from None
+            overrides = merge(overrides, {"carrier": {"start_position": position}})
+        try:
+            check_fields(HandoverScenario, overrides)
+        except ValueError as error:
+            raise ValueError(f"{where}: {error}") from None
+        text = _dump_yaml(merge(base, overrides))
+        try:
+            load_scenario(HandoverScenario, data=text).validate()
+        except ValueError as error:
+            raise ValueError(f"{where}: {str(error).replace('<string>: ', '')}") from None
+        conditions.append(Condition(name, overrides, text))
+    return conditions
+
+
+def scenario_text(path=None, overrides: dict | None = None) -> str:
+    """The YAML text of a scenario file (default: the default hand-over) with ``overrides``
+    merged in, as a worker loads it."""
+    from handover_drake.handover.scenario import DEFAULT_SCENARIO, HandoverScenario
+
+    data = merge(_load_yaml(Path(path or DEFAULT_SCENARIO).read_text()) or {}, overrides or {})
+    check_fields(HandoverScenario, overrides or {})
+    return _dump_yaml(data)
+
+
+# --------------------------------------------------------------------------------------------
+# Runs
+
+
+def failure_reasons(metrics: dict) -> list[str]:
+    """Why a run is not a success (empty: success); see the module docstring."""
+    reasons = []
+    if not metrics["handed_over"]:
+        reasons.append("not handed over")
+    if not metrics["placed_error_m"] < PLACED_TOLERANCE_M:
+        reasons.append("placed off target")
+    if not metrics["tilt_deg"] < TILT_TOLERANCE_DEG:
+        reasons.append("tilted")
+    if metrics["switches_to_contact"] != 1 or metrics["switches_to_free"] != 1:
+        reasons.append("switch count")
+    if metrics["false_contact_s"] > 0.0:
+        reasons.append("false contact")
+    return reasons
+
+
+def run_one(task: RunTask) -> dict:
+    """Simulate one run and return its CSV row (plain numbers; a module-level, picklable function).
+
+    The row: condition, seed, success, failure reasons, then every metric of
+    :func:`~handover_drake.handover.metrics.handover_metrics`, and the wall time (kept out of
+    the CSV, which must not depend on the machine).
+    """
+    from handover_drake.handover.builder import simulate_handover
+    from handover_drake.handover.scenario import HandoverScenario
+    from handover_drake.scenario_file import load_scenario
+
+    scenario = load_scenario(HandoverScenario, data=task.scenario_yaml)
+    scenario.seed = int(task.seed)
+    metrics = dict(simulate_handover(scenario, show_progress=False).metrics)
+    wall = metrics.pop("wall_time_s")
+    metrics.pop("sim_time_s", None)
+    reasons = failure_reasons(metrics)
+    row = {"condition": task.condition, "seed": int(task.seed), "success": not reasons,
+           "failures": "; ".join(reasons)}
+    row.update({key: _plain(value) for key, value in metrics.items()})
+    row["wall_time_s"] = float(wall)
+    return row
+
+
+def _plain(value):
+    """numpy scalars to Python ones (rows travel between processes and into JSON)."""
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    return value
+
+
+def run_matrix(conditions, seeds: int = DEFAULT_SEEDS, first_seed: int = 0, executor=None,
+               workers: int = mc.DEFAULT_WORKERS, quiet: bool = False) -> list[dict]:
+    """Every condition x seed, one row each (condition-major, then seed), on ``executor``
+    (as :func:`~handover_drake.evaluation.montecarlo.map_tasks` takes it)."""
+    if seeds < 1:
+        raise ValueError(f"seeds must be >= 1, got {seeds!r}")
+    tasks = [RunTask(c.name, c.scenario_yaml, first_seed + k) for c in conditions for k in range(seeds)]
+    return mc.map_tasks(run_one, tasks, executor, workers, label="robustness", quiet=quiet)
+
+
+def summarize(rows) -> list[dict]:
+    """One summary per condition, in the order the rows first name them (keys as ``--json``)."""
+    out = []
+    for name in dict.fromkeys(r["condition"] for r in rows):
+        mine = [r for r in rows if r["condition"] == name]
+        detection = [r["detection_delay_s"] for r in mine if r["detection_delay_s"] is not None]
+        release = [r["release_delay_s"] for r in mine if r["release_delay_s"] is not None]
+        out.append({
+            "name": name,
+            "runs": len(mine),
+            "success_rate": sum(bool(r["success"]) for r in mine) / len(mine),
+            "detection_delay_p50_s": _percentile(detection, 50),
+            "detection_delay_p95_s": _percentile(detection, 95),
+            "release_delay_p95_s": _percentile(release, 95),
+            "peak_free_space_force_n": max(float(r["peak_free_space_force_n"]) for r in mine),
+            "false_contact_runs": sum(r["false_contact_s"] > 0.0 for r in mine),
+            "dropped_runs": sum(bool(r["dropped"]) for r in mine),
+        })
+    return out
+
+
+def _percentile(values, q):
+    return float(np.percentile(values, q)) if values else None
+
+
+def failure_counts(rows, name: str) -> dict:
+    """How often each failure reason occurs in a condition's runs."""
+    counts = {}
+    for r in rows:
+        if r["condition"] == name and r["failures"]:
+            for reason in r["failures"].split("; "):
+                counts[reason] = counts.get(reason, 0) + 1
+    return counts
+
+
+# --------------------------------------------------------------------------------------------
+# Output
+
+
+def csv_columns(rows) -> list[str]:
+    """The CSV's columns: every key of the rows, in first-seen order, without the wall time."""
+    columns = {}
+    for r in rows:
+        columns.update(dict.fromkeys(r))
+    columns.pop("wall_time_s", None)
+    return list(columns)
+
+
+def write_csv(rows, path) -> Path:
+    """One line per run; floats at full precision (repr), None as empty, so equal runs give
+    byte-identical files."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=csv_columns(rows), extrasaction="ignore")
+        writer.writeheader()
+        for r in rows:
+            writer.writerow({k: ("" if v is None else repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+    return path
+
+
+def format_table(summary, rows=None) -> str:
+    """A markdown table of the summaries (with the failure reasons when ``rows`` are given)."""
+    def num(value, scale=1.0, digits=2):
+        return "–" if value is None else f"{scale * value:.{digits}f}"
+
+    head = ["condition", "runs", "success", "detection delay p50 / p95 [s]", "release delay p95 [s]",
+            "peak free-space force [N]", "false contact", "dropped"]
+    if rows is not None:
+        head.append("failures")
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for s in summary:
+        cells = [s["name"], str(s["runs"]), f"{100 * s['success_rate']:.0f}%",
+                 f"{num(s['detection_delay_p50_s'])} / {num(s['detection_delay_p95_s'])}",
+                 num(s["release_delay_p95_s"]), num(s["peak_free_space_force_n"], digits=0),
+                 str(s["false_contact_runs"]), str(s["dropped_runs"])]
+        if rows is not None:
+            counts = failure_counts(rows, s["name"])
+            cells.append(", ".join(f"{reason} ×{n}" for reason, n in counts.items()) or "–")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def plot_matrix(rows, summary, path, title: str = "") -> Path:
+    """Success rate per condition (bars) and the detection delays of its runs (points, median
+    and p95 marks, the 0.3 s target line)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = [s["name"] for s in summary]
+    y = np.arange(len(names))
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 0.35 * len(names) + 1.6), sharey=True,
+                                      gridspec_kw={"width_ratios": [1, 2]})
+    rates = [100 * s["success_rate"] for s in summary]
+    left.barh(y, rates, color=["tab:green" if r >= 95 else "tab:red" for r in rates])
+    left.axvline(95, color="0.3", lw=0.8, ls="--")
+    left.set_xlim(0, 100)
+    left.set_xlabel("success [%]")
+    left.set_yticks(y, names, fontsize=8)
+    left.invert_yaxis()
+    for k, name in enumerate(names):
+        delays = [r["detection_delay_s"] for r in rows if r["condition"] == name and r["detection_delay_s"] is not None]
+        if delays:
+            right.plot(delays, np.full(len(delays), k) + np.linspace(-0.2, 0.2, len(delays)), ".", ms=4, color="tab:blue")
+        s = summary[k]
+        for key, marker in (("detection_delay_p50_s", "|"), ("detection_delay_p95_s", "x")):
+            if s[key] is not None:
+                right.plot(s[key], k, marker, color="k", ms=9)
+    right.axvline(0.3, color="tab:red", lw=0.8, ls="--", label="0.3 s")
+    right.set_xscale("symlog", linthresh=0.1)
+    right.set_xlabel("detection delay after both pads touch [s] (| median, x p95)")
+    right.grid(True, alpha=0.3)
+    right.legend(fontsize=8, loc="lower right")
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def run_and_write(conditions, out, seeds: int = DEFAULT_SEEDS, first_seed: int = 0, executor=None,
+                  workers: int = mc.DEFAULT_WORKERS, quiet: bool = False) -> dict:
+    """Run the matrix, write ``robustness.csv`` and ``robustness.png`` into ``out``; returns
+    ``{"rows", "summary", "csv", "figure", "wall_time_s"}``."""
+    start = time.perf_counter()
+    rows = run_matrix(conditions, seeds, first_seed, executor, workers, quiet)
+    wall = time.perf_counter() - start
+    summary = summarize(rows)
+    out = Path(out)
+    csv_path = write_csv(rows, out / "robustness.csv")
+    figure = plot_matrix(rows, summary, out / "robustness.png",
+                         title=f"hand-over robustness: {seeds} seeds per condition")
+    return {"rows": rows, "summary": summary, "csv": str(csv_path), "figure": str(figure), "wall_time_s": wall}
