@@ -224,6 +224,9 @@ def test_unknown_field_fails_with_one_line_naming_condition_and_field(tmp_path, 
     assert "\n" not in err and "'fast'" in err and "carrier.aproach_duration" in err
     with pytest.raises(ValueError, match=r"condition 'odd': field 'selector': unknown component '!Foo'"):
         rb.load_matrix(_matrix(tmp_path, "  - name: odd\n    overrides: {selector: !Foo {}}"))
+    with pytest.raises(ValueError, match=r"condition 'slow': .*carrier.approach_duration"):
+        rb.load_matrix(_matrix(tmp_path, "  - name: slow\n    overrides: {carrier: {sway_amplitude: 0.01, "
+                                         "approach_duration: fast}}"))
     with pytest.raises(ValueError, match=r"condition 'typo': unknown key 'overide'"):
         rb.load_matrix(_matrix(tmp_path, "  - name: typo\n    overide: {duration: 3.0}"))
 

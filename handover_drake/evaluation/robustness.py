@@ -216,6 +216,33 @@ def check_fields(schema, data, path: str = "") -> None:
             check_fields(sub, value, where + ".")
 
 
+def _leaves(data, path=()):
+    """(path, value) of every leaf of YAML data (a tagged component counts as a leaf)."""
+    if isinstance(data, dict) and data:
+        for key, value in data.items():
+            yield from _leaves(value, path + (key,))
+    else:
+        yield path, data
+
+
+def _nest(path, value):
+    return value if not path else {path[0]: _nest(path[1:], value)}
+
+
+def _first_bad_field(base, overrides) -> str | None:
+    """The dotted name of the first override that does not load on its own (Drake's type
+    errors do not name the field), or None."""
+    from handover_drake.handover.scenario import HandoverScenario
+    from handover_drake.scenario_file import load_scenario
+
+    for path, value in _leaves(overrides):
+        try:
+            load_scenario(HandoverScenario, data=_dump_yaml(merge(base, _nest(path, value)))).validate()
+        except ValueError:
+            return ".".join(map(str, path))
+    return None
+
+
 def load_matrix(path=DEFAULT_MATRIX, base_scenario=None, duration: float | None = None) -> list[Condition]:
     """The conditions of a matrix file, each with its merged scenario text (checked to load).
 
@@ -281,7 +308,10 @@ def load_matrix(path=DEFAULT_MATRIX, base_scenario=None, duration: float | None 
         try:
             load_scenario(HandoverScenario, data=text).validate()
         except ValueError as error:
-            raise ValueError(f"{where}: {str(error).replace('<string>: ', '')}") from None
+            message = str(error).replace("<string>: ", "")
+            field = _first_bad_field(base, overrides)
+            named = field is None or field in message  # the loader may name it already
+            raise ValueError(f"{where}: {'' if named else f'field {field!r}: '}{message}") from None
         conditions.append(Condition(name, overrides, text))
     return conditions
 
