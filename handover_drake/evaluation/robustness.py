@@ -489,6 +489,8 @@ def plot_matrix(rows, summary, path, title: str = "") -> Path:
     rates = [100 * s["success_rate"] for s in summary]
     left.barh(y, rates, color=["tab:green" if r >= 95 else "tab:red" for r in rates])
     left.axvline(95, color="0.3", lw=0.8, ls="--")
+    for k, rate in enumerate(rates):
+        left.text(2, k, f"{rate:.0f}%", va="center", fontsize=7)
     left.set_xlim(0, 100)
     left.set_xlabel("success [%]")
     left.set_yticks(y, names, fontsize=8)
@@ -503,6 +505,8 @@ def plot_matrix(rows, summary, path, title: str = "") -> Path:
                 right.plot(s[key], k, marker, color="k", ms=9)
     right.axvline(0.3, color="tab:red", lw=0.8, ls="--", label="0.3 s")
     right.set_xscale("symlog", linthresh=0.1)
+    delays = [r["detection_delay_s"] for r in rows if r["detection_delay_s"] is not None]
+    right.set_xlim(min([0.0] + delays), max([1.0] + delays) * 1.3)
     right.set_xlabel("detection delay after both pads touch [s] (| median, x p95)")
     right.grid(True, alpha=0.3)
     right.legend(fontsize=8, loc="lower right")
