@@ -100,7 +100,7 @@ def test_projection_identities_at_random_configurations():
     assert worst["Mc_cond"] < 1e8
 
 
-@pytest.mark.parametrize("solver", ["clarabel", "osqp"])
+@pytest.mark.parametrize("solver", ["dedicated", "clarabel", "osqp"])
 def test_controller_torque_decomposes_per_eq_25(solver):
     """At 100 seeded states near the grasp: tau = P u^u + (I - P) u^c with P u^u in the
     unconstrained space and (I - P) u^c in range(J_c^T) (eq. 24's J_c, by least squares), the

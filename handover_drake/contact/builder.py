@@ -252,20 +252,35 @@ def build_contact_simulation(
 def bench_controllers_contact(quick: bool = False) -> dict:
     """µs per tick of :class:`ProjectedInverseDynamicsController` (dynamics terms, projections,
     impedance and the contact program), evaluated on its own at a grasp configuration with
-    fresh, slightly perturbed inputs every tick so nothing is served from the cache.  Reports
-    the default (Clarabel SOCP) and the OSQP-pyramid variant."""
+    fresh, slightly perturbed inputs every tick so nothing is served from the cache: with the
+    dedicated program solver (the default, ``projected_id``), Clarabel and the OSQP pyramid.
+
+    ``contact_program_us`` / ``contact_program_clarabel_us``: the median µs of eq. (27)'s
+    program solve alone, the dedicated solver and Clarabel on the same recorded program data
+    (the Clarabel controller's ticks, in order, each solver warm-started by its previous
+    tick as in the controller), and their ratio."""
     ticks = 200 if quick else 2000
     scene_config = SceneConfig()
     scene_config.box_pose = PoseConfig(xyz=list(scene_config.handover_zone_centre))
     q = grasp_configuration(scene_config, 0.0015)
     arms = make_arms_plant(scene_config)
     box = pose_to_vector(scene_config.box_pose.to_rigid_transform())
-    rng = np.random.default_rng(0)
     figures = {}
-    for solver, key in (("clarabel", "projected_id"), ("osqp", "projected_id_osqp")):
+    programs = []  # (A, w0) of every Clarabel tick
+    for solver, key in (("dedicated", "projected_id"), ("clarabel", "projected_id_clarabel"),
+                        ("osqp", "projected_id_osqp")):
+        rng = np.random.default_rng(0)  # the same inputs for each solver
         controller = ProjectedInverseDynamicsController(
             ContactControllerConfig(solver=solver), scene_config, arms
         )
+        if solver == "clarabel":
+            record = controller._solve_contact_program
+
+            def recording(a, B, A, w0, record=record):
+                programs.append((A.copy(), w0.copy()))
+                return record(a, B, A, w0)
+
+            controller._solve_contact_program = recording
         context = controller.CreateDefaultContext()
         controller.GetInputPort("box_pose_desired").FixValue(context, box)
         pose_port = controller.GetInputPort("box_pose_measured")
@@ -285,4 +300,21 @@ def bench_controllers_contact(quick: bool = False) -> dict:
         samples.sort()
         figures[f"{key}_us_median"] = statistics.median(samples)
         figures[f"{key}_us_p95"] = samples[int(0.95 * (len(samples) - 1))]
+    # The program alone, both solvers on the same data, interleaved tick by tick.
+    config = ContactControllerConfig()
+    dedicated = ProjectedInverseDynamicsController(config, scene_config, arms).program_solver
+    clarabel = ProjectedInverseDynamicsController(
+        ContactControllerConfig(solver="clarabel"), scene_config, arms
+    ).program_solver
+    times = {"dedicated": [], "clarabel": []}
+    for k, (A, w0) in enumerate(programs):
+        for name, solver in (("dedicated", dedicated), ("clarabel", clarabel)):
+            start = time.perf_counter()
+            solver.solve(None, None, A, w0)
+            if k >= 20:
+                times[name].append((time.perf_counter() - start) * 1e6)
+    figures["contact_program_us"] = statistics.median(times["dedicated"])
+    figures["contact_program_clarabel_us"] = statistics.median(times["clarabel"])
+    figures["contact_program_speedup"] = (figures["contact_program_clarabel_us"]
+                                          / figures["contact_program_us"])
     return figures

@@ -58,14 +58,15 @@ Reading of the paper (what it leaves open, and the choices made here):
 
 Contact-frame limits (per paddle, wrench on the box at the paddle_contact origin, axes of the
 paddle_contact frame, z = normal into the box): ``f_min <= f_z <= f_max``;
-``|f_xy| <= (mu / safety) f_z - reserve / 2`` (a second-order cone for Clarabel, an inscribed pyramid for
-OSQP); ``|m_z| <= gamma f_z``; ``|m_x| <= d_y f_z``, ``|m_y| <= d_x f_z`` (centre of pressure
+``|f_xy| <= (mu / safety) f_z - reserve / 2`` (a second-order cone for the dedicated solver and
+Clarabel, an inscribed pyramid for OSQP); ``|m_z| <= gamma f_z``; ``|m_x| <= d_y f_z``, ``|m_y| <= d_x f_z`` (centre of pressure
 inside the ``d_x x d_y`` half-size rectangle).
 
 Cost per tick: one arms-plant evaluation in a reused Context (M, bias, gravity, two Jacobians,
 two bias accelerations), one 14 x 14 LU solve with 8 right-hand sides, two 6 x 6 Cholesky solves
-and one 6 x 6 LU solve (straight to LAPACK), and one solve of a 6-variable program built once in
-``__init__`` whose coefficients are updated in place.  The Python side is kept to about a hundred
+and one 6 x 6 LU solve (straight to LAPACK), and one solve of the 6-variable program: by default the dedicated solver of
+``internal_wrench_solver`` (warm-started active set, Newton in floats), or Drake's Clarabel/OSQP
+on a program built once in ``__init__`` whose coefficients are updated in place.  The Python side is kept to about a hundred
 numpy calls (preallocated templates, float arithmetic on 3-vectors); the conic solve dominates.
 """
 
@@ -78,16 +79,14 @@ from typing import NamedTuple
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.solvers import (
-    ClarabelSolver,
-    MathematicalProgram,
-    MathematicalProgramResult,
-    OsqpSolver,
-    SolverOptions,
-)
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from handover_drake.contact import grasp
+from handover_drake.contact.internal_wrench_solver import (
+    ContactLimits,
+    DedicatedContactSolver,
+    MathematicalProgramContactSolver,
+)
 from handover_drake.scene.controller_plant import ArmsPlant, make_arms_plant
 from handover_drake.scene.plant import SceneConfig
 
@@ -102,7 +101,7 @@ BOX_INERTIA_DIAG = [0.0407760, 0.0276510, 0.0423854]
 """Principal inertia of models/box.sdf about its centre, box axes [kg m^2]."""
 
 NUM_JOINTS = 14
-SOLVERS = ("clarabel", "osqp")
+SOLVERS = ("dedicated", "clarabel", "osqp")
 COSTS = ("internal_wrench", "squeeze_torque", "constrained_torque")
 
 
@@ -142,8 +141,11 @@ class ContactControllerConfig:
     """(d_x, d_y) [m]: the centre of pressure stays inside +-d_x, +-d_y of the paddle_contact
     origin.  The paddle plate is 0.15 x 0.15 m but it touches only through its pad spheres at
     +-0.065 m, so the support polygon is 0.13 x 0.13 m."""
-    solver: str = "clarabel"
-    """"clarabel": second-order friction cones (SOCP); "osqp": inscribed friction pyramid (QP)."""
+    solver: str = "dedicated"
+    """How eq. (27)'s program is solved.  "dedicated": its own active-set/Newton solver
+    (``contact/internal_wrench_solver.py``; the same second-order-cone program as "clarabel",
+    ~10x faster); "clarabel": Drake's ClarabelSolver on the SOCP; "osqp": an inscribed friction
+    pyramid (a QP) for OSQP."""
     pyramid_facets: int = 8
     """Facets of the inscribed friction pyramid used with "osqp" (>= 3)."""
     cost: str = "internal_wrench"
@@ -327,7 +329,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
     @staticmethod
     def _check(c: ContactControllerConfig) -> None:
         if c.solver not in SOLVERS:
-            raise ValueError(f"solver must be one of {SOLVERS}, got {c.solver!r}")
+            raise ValueError(f"contact solver must be one of {', '.join(SOLVERS)}; got {c.solver!r}")
         if c.cost not in COSTS:
             raise ValueError(f"cost must be one of {COSTS}, got {c.cost!r}")
         if not c.mu > 0 or not c.friction_safety_factor >= 1.0:
@@ -356,73 +358,33 @@ class ProjectedInverseDynamicsController(LeafSystem):
 
     # ------------------------------------------------------------------------------------------
     def _build_program(self) -> None:
-        """The contact program in xi (6), built once; each tick only its coefficients change."""
+        """The contact program's solver (internal_wrench_solver), built once; each tick only
+        passes it the new coefficients."""
         c = self._config
-        self._mu_eff = c.mu / c.friction_safety_factor
-        self._reserve = 0.5 * c.disturbance_reserve
         d_x, d_y = c.cop_half_sizes
-        gamma = c.torsional_coefficient
-        # Rows S (in the contact-frame wrench w = [m; f]) with S w >= 0, or >= f_min / <= f_max.
-        # Order per contact: f_z >= f_min, -f_z >= -f_max, then the moment limits.
-        rows = [
-            [0, 0, 0, 0, 0, 1.0],
-            [0, 0, 0, 0, 0, -1.0],
-            [0, 0, -1.0, 0, 0, gamma],
-            [0, 0, 1.0, 0, 0, gamma],
-            [-1.0, 0, 0, 0, 0, d_y],  # |m_x| <= d_y f_z: CoP y-offset within d_y
-            [1.0, 0, 0, 0, 0, d_y],
-            [0, -1.0, 0, 0, 0, d_x],  # |m_y| <= d_x f_z: CoP x-offset within d_x
-            [0, 1.0, 0, 0, 0, d_x],
-        ]
-        offsets = [c.min_normal_force, -c.max_normal_force] + [0.0] * 6
-        if c.solver == "osqp":
-            # Inscribed pyramid: every facet lies inside the cone of mu_eff.
-            n = c.pyramid_facets
-            mu_in = self._mu_eff * math.cos(math.pi / n)
-            for k in range(n):
-                th = 2 * math.pi * k / n
-                rows.append([0, 0, 0, -math.cos(th), -math.sin(th), mu_in])
-                offsets.append(self._reserve * math.cos(math.pi / n))
-        self._S = np.array(rows)
-        self._S_offset = np.array(offsets * 2)
-        n_rows = 2 * len(rows)
-        self._S_blk = np.zeros((n_rows, 12))  # blkdiag(S, S): both contacts' rows in one product
-        self._S_blk[: len(rows), :6] = self._S_blk[len(rows) :, 6:] = self._S
-        self._inf_rows = np.full(n_rows, np.inf)
-        # Cone k reads [f_z, f_x, f_y] of contact k, scaled by [mu_eff, 1, 1].
-        self._cone_rows = [np.array([6 * k + 5, 6 * k + 3, 6 * k + 4]) for k in range(2)]
-        self._cone_scale = np.array([self._mu_eff, 1.0, 1.0])
-
-        # |xi_f|^2 + |xi_m / l|^2 (constant; the per-tick update is then a copy).
+        limits = ContactLimits(
+            mu_eff=c.mu / c.friction_safety_factor, reserve=0.5 * c.disturbance_reserve,
+            f_min=c.min_normal_force, f_max=c.max_normal_force, gamma=c.torsional_coefficient,
+            d_x=d_x, d_y=d_y,
+        )
+        if c.solver == "dedicated":
+            self._program_solver = DedicatedContactSolver(limits)
+        else:
+            self._program_solver = MathematicalProgramContactSolver(limits, c.solver,
+                                                                    c.pyramid_facets)
+        # |xi_f|^2 + |xi_m / l|^2 (constant: set once, not per tick).
         length = max(max(c.cop_half_sizes), 1e-3)
         self._Q_internal = 2.0 * np.diag([1.0 / length**2] * 3 + [1.0] * 3)
         self._zeros6 = np.zeros(6)
-        prog = MathematicalProgram()
-        xi = prog.NewContinuousVariables(6, "xi")
-        self._cost = prog.AddQuadraticCost(np.eye(6), np.zeros(6), xi, is_convex=True).evaluator()
-        if c.cost == "internal_wrench":  # constant: set once, not per tick
-            self._cost.UpdateCoefficients(self._Q_internal, self._zeros6, 0.0, True)
-        self._linear = prog.AddLinearConstraint(
-            np.zeros((n_rows, 6)), np.zeros(n_rows), np.full(n_rows, np.inf), xi
-        ).evaluator()
-        self._cones = []
-        if c.solver == "clarabel":
-            for _ in range(2):
-                # z = A xi + b in the Lorentz cone: z_0 >= |z_1..2|, z = [mu_eff f_z; f_x; f_y].
-                binding = prog.AddLorentzConeConstraint(np.zeros((3, 6)), np.zeros(3), xi)
-                self._cones.append(binding.evaluator())
-            self._solver = ClarabelSolver()
-        else:
-            self._solver = OsqpSolver()
-        self._options = SolverOptions()
-        if c.solver == "osqp":
-            # Tight enough that the squeeze lands on the pyramid (defaults stop at ~1e-3 N).
-            self._options.SetOption(self._solver.id(), "eps_abs", 1e-6)
-            self._options.SetOption(self._solver.id(), "eps_rel", 1e-6)
-            self._options.SetOption(self._solver.id(), "polishing", 1)
-        self._prog = prog
-        self._xi_vars = xi
-        self._result = MathematicalProgramResult()
+        if c.cost == "internal_wrench":
+            self._program_solver.set_cost(self._Q_internal, self._zeros6)
+
+    @property
+    def program_solver(self):
+        """The solver of eq. (27)'s program (DedicatedContactSolver or
+        MathematicalProgramContactSolver); ``solve(Q, b, A, w0)``, Q None for the constant
+        internal-wrench cost."""
+        return self._program_solver
 
     # ------------------------------------------------------------------------------------------
     def _calc_solution(self, context, abstract_value) -> None:
@@ -588,25 +550,16 @@ class ProjectedInverseDynamicsController(LeafSystem):
         return port.Eval(context) if port.HasValue(context) else np.zeros(6)
 
     def _solve_contact_program(self, a, B, A, w0) -> bool:
-        """Update the program's coefficients for this tick and solve for xi; keeps the last
-        good xi (and returns False) if the solver fails.  The contact-frame wrenches (12, both
-        contacts) are ``A xi + w0``."""
+        """Solve this tick's program for xi; keeps the last good xi (and returns False) if it
+        is infeasible or the solver fails.  The contact-frame wrenches (12, both contacts) are
+        ``A xi + w0``."""
         c = self._config
-        # Linear rows S w_k >= offset of both contacts at once (S_blk = blkdiag(S, S)).
-        S_blk = self._S_blk
-        self._linear.UpdateCoefficients(S_blk @ A, self._S_offset - S_blk @ w0, self._inf_rows)
-        # Cones on [mu_eff f_z - reserve; f_x; f_y] of each contact.
-        for cone, rows in zip(self._cones, self._cone_rows):
-            b_c = self._cone_scale * w0[rows]
-            b_c[0] -= self._reserve
-            cone.UpdateCoefficients(self._cone_scale[:, None] * A[rows], b_c)
-        if c.cost != "internal_wrench":  # the internal-wrench cost is constant (set once)
+        Q = b = None  # the internal-wrench cost is constant (set once)
+        if c.cost != "internal_wrench":
             BtB = B.T @ B
             Q = 2.0 * (BtB + 1e-9 * np.trace(BtB) * np.eye(6))
             b = 2.0 * (B.T @ a) if c.cost == "constrained_torque" else self._zeros6
-            self._cost.UpdateCoefficients(Q, b, 0.0, True)
-        self._solver.Solve(self._prog, self._xi, self._options, self._result)
-        if not self._result.is_success():
-            return False
-        self._xi = self._result.GetSolution()  # xi is the program's only variable
-        return True
+        ok = self._program_solver.solve(Q, b, A, w0)
+        if ok:
+            self._xi = self._program_solver.xi
+        return ok

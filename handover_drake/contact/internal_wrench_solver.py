@@ -1,0 +1,745 @@
+"""A dedicated solver for eq. (27)'s contact program: 6 variables, 16 linear rows, 2 friction cones.
+
+The program (as :class:`~handover_drake.contact.projected_inverse_dynamics_controller.
+ProjectedInverseDynamicsController` poses it each tick)::
+
+    minimise    1/2 xi^T Q xi + b^T xi                       (Q symmetric positive definite)
+    subject to  w = A xi + w0                                 (12: [m; f] of contact 1, then 2,
+                                                               each in its contact-frame axes)
+                f_min <= f_z <= f_max                         (unilateral, bounded normal force)
+                |m_z| <= gamma f_z                            (torsion)
+                |m_x| <= d_y f_z,  |m_y| <= d_x f_z           (centre of pressure in the pad)
+                |(f_x, f_y)| <= mu_eff f_z - reserve          (second-order friction cone)
+
+for both contacts.  The 8 linear rows per contact are ``S w_k >= s_0`` (``linear_rows``); the cone
+of contact k is ``u_k = (mu_eff f_z - reserve, f_x, f_y)`` in the Lorentz cone ``u_0 >= |u_1..2|``.
+Q strictly convex makes the solution unique when the program is feasible.
+
+Method: an active-set method whose subproblem is solved exactly by Newton's method.
+For an *active set* (the linear rows held at equality, and per cone: inactive, on its boundary,
+or at its apex) the optimum is the root of that set's KKT system::
+
+    Q xi + b = sum_i lambda_i c_i + sum_bd beta_k grad(phi_k) + sum_apex U_k^T z_k
+    c_i^T xi = d_i (active rows),  phi_k = u_k0 - |u_k12| = 0 (boundary),  u_k = 0 (apex)
+
+(phi_k is concave and smooth off the cone's axis, so the Lagrangian's Hessian
+``Q + sum beta_k |u_k12|^-1 c_k c_k^T`` stays positive definite).  Newton converges
+quadratically; the point is accepted only when it is *certified* optimal: every row and cone
+feasible, lambda >= 0, beta >= 0, z_k in the (self-dual) Lorentz cone.  For a strictly convex
+program these KKT conditions are sufficient, so a certified point is *the* optimum to rounding
+(residuals ~1e-12), not an approximation with a solver tolerance.
+
+Which active set?  Each tick first tries the previous tick's (warm start: one or two Newton
+steps, the common case in a steady grasp).  When that does not certify, a primal log-barrier
+interior-point method (phase I: minimise the uniform constraint violation sigma, which either
+finds a strictly feasible point or certifies ``sigma* > 0``, i.e. infeasibility; phase II: the
+barrier path to a duality gap of ~1e-9) locates the optimum, its active set is read off the
+complementarity pairs (slack^2 < 1/t), and Newton polishes and certifies it.  If the
+polish cannot certify (a degenerate, weakly active constraint), the barrier point is returned
+(``method == "barrier"``, accurate to its gap).
+
+Infeasible programs return ``ok = False`` (the controller's ``solver_ok`` = 0), as Clarabel's
+unsuccessful result does.
+
+Pure numpy: no Drake import.  :class:`MathematicalProgramContactSolver` (below) poses the same
+program to Clarabel (or the OSQP inscribed-pyramid variant) through Drake's MathematicalProgram;
+the tests use it as the oracle and the controller keeps it selectable.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from handover_drake.contact.grasp import solve as _lu_solve, solve_spd as _spd_solve
+
+__all__ = [
+    "ContactLimits",
+    "InternalWrenchSolution",
+    "linear_rows",
+    "solve_internal_wrench",
+    "DedicatedContactSolver",
+    "MathematicalProgramContactSolver",
+]
+
+NUM_ROWS = 16
+"""Linear rows of both contacts (8 each)."""
+CONE_ROWS = np.array([5, 3, 4, 11, 9, 10])
+"""Rows of w read by the two cones, [f_z, f_x, f_y] of contact 1 then 2."""
+INACTIVE, BOUNDARY, APEX = 0, 1, 2
+"""A cone's state in an active set."""
+
+
+class ContactLimits(NamedTuple):
+    """The per-contact limits of the program (module docstring)."""
+
+    mu_eff: float
+    """Friction coefficient of the cone (mu / safety factor)."""
+    reserve: float
+    """Tangential force kept in reserve per contact [N]."""
+    f_min: float
+    """Least normal force [N]."""
+    f_max: float
+    """Largest normal force [N]."""
+    gamma: float
+    """Torsional coefficient [m]."""
+    d_x: float
+    """Centre-of-pressure half-size along x [m]."""
+    d_y: float
+    """Centre-of-pressure half-size along y [m]."""
+
+
+def linear_rows(limits: ContactLimits) -> tuple[np.ndarray, np.ndarray]:
+    """(S, s_0): the 8 linear rows ``S w >= s_0`` of one contact, w = [m; f] (8 x 6, 8).
+
+    Order: f_z >= f_min, -f_z >= -f_max, torsion (2), CoP y-offset |m_x| <= d_y f_z (2),
+    CoP x-offset |m_y| <= d_x f_z (2)."""
+    g, d_x, d_y = limits.gamma, limits.d_x, limits.d_y
+    S = np.array([
+        [0, 0, 0, 0, 0, 1.0],
+        [0, 0, 0, 0, 0, -1.0],
+        [0, 0, -1.0, 0, 0, g],
+        [0, 0, 1.0, 0, 0, g],
+        [-1.0, 0, 0, 0, 0, d_y],
+        [1.0, 0, 0, 0, 0, d_y],
+        [0, -1.0, 0, 0, 0, d_x],
+        [0, 1.0, 0, 0, 0, d_x],
+    ])
+    s_0 = np.array([limits.f_min, -limits.f_max] + [0.0] * 6)
+    return S, s_0
+
+
+class InternalWrenchSolution(NamedTuple):
+    """What :func:`solve_internal_wrench` found."""
+
+    ok: bool
+    """True if the program is feasible and xi is its optimum."""
+    xi: np.ndarray | None
+    """The optimal internal wrench (6), None if infeasible."""
+    objective: float
+    """1/2 xi^T Q xi + b^T xi (nan if infeasible)."""
+    active_rows: tuple
+    """Indices (0..15) of the linear rows held at equality."""
+    cone_states: tuple
+    """Per cone: INACTIVE (0), BOUNDARY (1) or APEX (2)."""
+    multipliers: np.ndarray | None
+    """[lambda (active rows), beta (boundary cones), z (3 per apex cone)], in that order."""
+    method: str
+    """"warm" (the given active set certified), "barrier+newton" (certified after the
+    interior-point search), "barrier" (not certifiable; the barrier point), "infeasible"."""
+
+
+# ----------------------------------------------------------------------------------------------
+# Program data
+
+
+class _Program(NamedTuple):
+    """The program in solver form: linear rows C xi >= d, cones U_k xi + v_k in L^3."""
+
+    Q: np.ndarray
+    b: np.ndarray
+    C: np.ndarray  # 16 x 6
+    d: np.ndarray  # 16
+    U: np.ndarray  # 6 x 6: cone 1 rows 0..2, cone 2 rows 3..5
+    v: np.ndarray  # 6
+    scale: float   # force scale of the data [N], for tolerances
+
+
+def _program(Q, b, A, w0, S_blk, s0_blk, cone_scale, reserve) -> _Program:
+    C = S_blk @ A
+    d = s0_blk - S_blk @ w0
+    U = cone_scale[:, None] * A[CONE_ROWS]
+    v = cone_scale * w0[CONE_ROWS]
+    v[0] -= reserve
+    v[3] -= reserve
+    scale = 1.0 + float(np.abs(d).max())
+    return _Program(Q, b, C, d, U, v, scale)
+
+
+# ----------------------------------------------------------------------------------------------
+# Newton on one active set's KKT system, and its certificate
+
+
+def _newton(p: _Program, rows, cones, x, mult, max_steps=15):
+    """Root of the KKT system of the active set (rows, cones) from (x, mult).  Returns
+    (x, mult) or None if Newton fails (singular system, cone axis, no convergence)."""
+    n_rows = len(rows)
+    bd = [k for k in (0, 1) if cones[k] == BOUNDARY]
+    ap = [k for k in (0, 1) if cones[k] == APEX]
+    m = n_rows + len(bd) + 3 * len(ap)
+    K = np.zeros((6 + m, 6 + m))
+    C_act = p.C[list(rows)] if n_rows else None
+    tol = 1e-13 * p.scale
+    for _ in range(max_steps):
+        E = np.empty((m, 6))
+        e = np.empty(m)
+        L = p.Q.copy()
+        if n_rows:
+            E[:n_rows] = C_act
+            e[:n_rows] = C_act @ x - p.d[list(rows)]
+        i = n_rows
+        for k in bd:
+            Uk = p.U[3 * k : 3 * k + 3]
+            u = Uk @ x + p.v[3 * k : 3 * k + 3]
+            nt = math.hypot(u[1], u[2])
+            if nt < 1e-12 * p.scale:
+                return None  # on the cone's axis: phi is not smooth there
+            t1, t2 = u[1] / nt, u[2] / nt
+            E[i] = Uk[0] - t1 * Uk[1] - t2 * Uk[2]
+            e[i] = u[0] - nt
+            c = t1 * Uk[2] - t2 * Uk[1]  # U_t^T t_perp: the cone's curvature direction
+            L += (mult[i] / nt) * np.outer(c, c)
+            i += 1
+        for k in ap:
+            E[i : i + 3] = p.U[3 * k : 3 * k + 3]
+            e[i : i + 3] = p.U[3 * k : 3 * k + 3] @ x + p.v[3 * k : 3 * k + 3]
+            i += 3
+        r = p.Q @ x + p.b - E.T @ mult
+        K[:6, :6] = L
+        K[:6, 6:] = -E.T
+        K[6:, :6] = E
+        try:
+            step = _lu_solve(K, -np.concatenate((r, e)))
+        except np.linalg.LinAlgError:
+            return None
+        if not np.all(np.isfinite(step)):
+            return None
+        x = x + step[:6]
+        mult = mult + step[6:]
+        if np.abs(step[:6]).max() < tol and (m == 0 or np.abs(e).max() < 1e-9 * p.scale):
+            return x, mult
+    return None
+
+
+def _certified(p: _Program, rows, cones, x, mult) -> bool:
+    """KKT certificate: primal feasibility of every row and cone, dual feasibility of the
+    active set's multipliers.  Stationarity holds by construction (Newton's root)."""
+    tol = 1e-9 * p.scale
+    if (p.C @ x - p.d).min() < -tol:
+        return False
+    u = p.U @ x + p.v
+    for k in (0, 1):
+        if u[3 * k] - math.hypot(u[3 * k + 1], u[3 * k + 2]) < -tol:
+            return False
+    n_rows = len(rows)
+    dual_tol = 1e-9 * (1.0 + float(np.abs(mult).max())) if len(mult) else 0.0
+    if n_rows and mult[:n_rows].min() < -dual_tol:
+        return False
+    i = n_rows
+    for k in (0, 1):
+        if cones[k] == BOUNDARY:
+            if mult[i] < -dual_tol:
+                return False
+            i += 1
+    for k in (0, 1):
+        if cones[k] == APEX:
+            z = mult[i : i + 3]
+            if z[0] - math.hypot(z[1], z[2]) < -dual_tol:
+                return False
+            i += 3
+    return True
+
+
+# ----------------------------------------------------------------------------------------------
+# Interior-point search (primal log barrier), used when the warm active set does not certify
+
+_DEGREE = NUM_ROWS + 2 * 2  # barrier parameter: 1 per row, 2 per Lorentz cone
+
+
+def _barrier_terms(C, d, U, v, x):
+    """Slacks and cone vectors at x, or None if x is not strictly inside."""
+    s = C @ x - d
+    if s.min() <= 0.0:
+        return None
+    u = U @ x + v
+    q = (u[0] * u[0] - u[1] * u[1] - u[2] * u[2], u[3] * u[3] - u[4] * u[4] - u[5] * u[5])
+    if u[0] <= 0.0 or u[3] <= 0.0 or q[0] <= 0.0 or q[1] <= 0.0:
+        return None
+    return s, u, q
+
+
+def _max_step(C, U, dx, terms):
+    """The largest alpha with x + alpha dx still inside every row and cone (inf if none)."""
+    s, u, _ = terms
+    alpha = math.inf
+    ds = C @ dx
+    shrinking = ds < 0.0
+    if shrinking.any():
+        alpha = float((-s[shrinking] / ds[shrinking]).min())
+    du = U @ dx
+    for k in (0, 1):
+        u0, u1, u2 = u[3 * k : 3 * k + 3]
+        d0, d1, d2 = du[3 * k : 3 * k + 3]
+        # q(a) = u0(a)^2 - |u12(a)|^2 = q0 + 2 b1 a + a2 a^2 > 0 and u0(a) > 0.
+        q0 = u0 * u0 - u1 * u1 - u2 * u2
+        b1 = u0 * d0 - u1 * d1 - u2 * d2
+        a2 = d0 * d0 - d1 * d1 - d2 * d2
+        if d0 < 0.0:
+            alpha = min(alpha, -u0 / d0)
+        if abs(a2) < 1e-300:
+            if b1 < 0.0:
+                alpha = min(alpha, -q0 / (2.0 * b1))
+            continue
+        disc = b1 * b1 - a2 * q0
+        if disc < 0.0:
+            continue  # q never reaches 0 (a2 > 0 here)
+        root = math.sqrt(disc)
+        for r in ((-b1 - root) / a2, (-b1 + root) / a2):
+            if r > 0.0:
+                alpha = min(alpha, r)
+    return alpha
+
+
+def _barrier_value(Q, b, t, x, terms):
+    s, _, q = terms
+    f = 0.5 * x @ Q @ x + b @ x if Q is not None else b @ x
+    return t * f - np.log(s).sum() - math.log(q[0]) - math.log(q[1])
+
+
+def _center(Q, b, C, d, U, v, t, x, stop=None, max_steps=60):
+    """Minimise t f(x) - sum log(slacks) - sum log(cone determinants) by damped Newton from a
+    strictly feasible x.  ``stop(x)`` may end it early.  Returns x (strictly feasible)."""
+    n = len(x)
+    Jsign = np.array([1.0, -1.0, -1.0, 1.0, -1.0, -1.0])
+    terms = _barrier_terms(C, d, U, v, x)
+    value = _barrier_value(Q, b, t, x, terms)
+    for _ in range(max_steps):
+        s, u, q = terms
+        inv_s = 1.0 / s
+        grad = t * (Q @ x + b if Q is not None else b) - C.T @ inv_s
+        H = (C.T * inv_s**2) @ C
+        if Q is not None:
+            H += t * Q
+        # Cones: -log(u^T J u) has gradient -2 U^T J u / q, Hessian U^T (4 Ju Ju^T / q^2 -
+        # 2 J / q) U; both cones at once (g_u rows are U_k^T J u_k).
+        inv_q = np.array([1.0 / q[0], 1.0 / q[0], 1.0 / q[0], 1.0 / q[1], 1.0 / q[1], 1.0 / q[1]])
+        Ju = Jsign * u
+        g_u = np.stack((Ju[:3] @ U[:3], Ju[3:] @ U[3:]))
+        grad -= 2.0 * (inv_q[::3] @ g_u)
+        H += 4.0 * (g_u.T * inv_q[::3] ** 2) @ g_u - 2.0 * (U.T * (Jsign * inv_q)) @ U
+        H.flat[:: n + 1] += 1e-14 * H.trace() / n
+        try:
+            dx = -_spd_solve(H, grad)
+        except np.linalg.LinAlgError:
+            break
+        decrement = -grad @ dx
+        if decrement < 1e-10:
+            break
+        step = min(1.0, 0.99 * _max_step(C, U, dx, terms))
+        while True:  # backtracking: stay strictly inside, Armijo decrease
+            x_new = x + step * dx
+            new_terms = _barrier_terms(C, d, U, v, x_new)
+            if new_terms is not None:
+                new_value = _barrier_value(Q, b, t, x_new, new_terms)
+                if new_value <= value - 0.25 * step * decrement:
+                    break
+            step *= 0.5
+            if step < 1e-12:
+                return x
+        x, terms, value = x_new, new_terms, new_value
+        if stop is not None and stop(x):
+            return x
+    return x
+
+
+def _phase_one(p: _Program, x0):
+    """A strictly feasible xi, or None when the program is infeasible (certified: the least
+    uniform violation sigma* is > 0).  Variables (xi, sigma): rows C xi - d + sigma >= 0,
+    cones (u_0 + sigma, u_1, u_2) in L^3; minimise sigma."""
+    C = np.hstack((p.C, np.ones((NUM_ROWS, 1))))
+    U = np.hstack((p.U, np.array([[1.0], [0], [0], [1.0], [0], [0]])))
+    b = np.zeros(7)
+    b[6] = 1.0
+    s = p.C @ x0 - p.d
+    u = p.U @ x0 + p.v
+    worst = max(-s.min(), math.hypot(u[1], u[2]) - u[0], math.hypot(u[4], u[5]) - u[3])
+    y = np.append(x0, worst + p.scale)
+    margin = 1e-7 * p.scale
+    t = 1.0 / p.scale
+    while True:
+        y = _center(None, b, C, p.d, U, p.v, t, y, stop=lambda y: y[6] < -margin)
+        if y[6] < -margin:
+            return y[:6]
+        if y[6] - (_DEGREE + 1) / t > 0.0:  # sigma* >= sigma(t) - degree / t > 0
+            return None
+        if (_DEGREE + 1) / t < 1e-12 * p.scale:
+            return y[:6] if y[6] < 0.0 else None
+        t *= 50.0
+
+
+def _phase_two(p: _Program, x):
+    """Follow the barrier path from a strictly feasible x; after each centering (once the gap
+    is below 0.1 (1 + |f|)) read the active set and try to polish and certify it by Newton.
+    Returns (x, rows, cones, mult, certified)."""
+    f = abs(0.5 * x @ p.Q @ x + p.b @ x)
+    t = _DEGREE / (1.0 + f)
+    while True:
+        x = _center(p.Q, p.b, p.C, p.d, p.U, p.v, t, x)
+        f = abs(0.5 * x @ p.Q @ x + p.b @ x)
+        gap = _DEGREE / t
+        if gap < 1e-1 * (1.0 + f):
+            rows, cones, mult = _active_set_from_barrier(p, x, t)
+            out = _newton(p, rows, cones, x, mult)
+            if out is not None and _certified(p, rows, cones, *out):
+                return out[0], rows, cones, out[1], True
+            if gap < 1e-10 * (1.0 + f):
+                return x, rows, cones, mult, False
+        t *= 100.0
+
+
+def _active_set_from_barrier(p: _Program, x, t):
+    """Active set and multiplier estimates at a barrier point: a row is active when its slack
+    is below its multiplier 1/(t s) (s^2 < 1/t); a cone by its two eigenvalues u_0 -+ |u_12|
+    against its dual's 2/(t (u_0 +- |u_12|))."""
+    s = p.C @ x - p.d
+    rows = tuple(int(i) for i in np.nonzero(s * s < 1.0 / t)[0])
+    mult = [1.0 / (t * s[i]) for i in rows]
+    u = p.U @ x + p.v
+    cones, betas, zs = [], [], []
+    for k in (0, 1):
+        uk = u[3 * k : 3 * k + 3]
+        nt = math.hypot(uk[1], uk[2])
+        low, high = uk[0] - nt, uk[0] + nt
+        qk = low * high
+        z = (2.0 / (t * qk)) * np.array([uk[0], -uk[1], -uk[2]])
+        if high * high < 2.0 / t:
+            cones.append(APEX)
+            zs.extend(z.tolist())
+        elif low * low < 2.0 / t:
+            cones.append(BOUNDARY)
+            betas.append(z[0])
+        else:
+            cones.append(INACTIVE)
+    return rows, tuple(cones), np.array(mult + betas + zs)
+
+
+def _solve(p: _Program, warm):
+    """The optimum of p (module docstring): (ok, x, rows, cones, mult, method)."""
+    if warm is not None:
+        rows, cones, x, mult = warm
+        out = _newton(p, rows, cones, x, mult)
+        if out is not None and _certified(p, rows, cones, *out):
+            return True, out[0], rows, cones, out[1], "warm"
+    x0 = warm[2] if warm is not None else np.zeros(6)
+    x = _phase_one(p, x0)
+    if x is None:
+        return False, None, (), (INACTIVE, INACTIVE), None, "infeasible"
+    x, rows, cones, mult, certified = _phase_two(p, x)
+    return True, x, rows, cones, mult, "barrier+newton" if certified else "barrier"
+
+# ----------------------------------------------------------------------------------------------
+# Fast path: no linear row active, cones inactive or on their boundary.  The cones read the
+# internal force xi_f only (the controller's A has zero moment columns in the cone rows), so the
+# moment part is eliminated, xi_m = -Q_mm^-1 (Q_mf xi_f + b_m), and Newton runs on the 3 force
+# variables and <= 2 multipliers in Python floats (a 5 x 5 solve by Schur complement): a few
+# microseconds, where a numpy call costs about one.
+
+
+def _inverse_3x3_symmetric(a, b, c, d, e, f):
+    """Inverse of [[a, b, c], [b, d, e], [c, e, f]] as its 6 entries (or None if singular)."""
+    A, B, C = d * f - e * e, c * e - b * f, b * e - c * d
+    det = a * A + b * B + c * C
+    if not abs(det) > 1e-300:
+        return None
+    s = 1.0 / det
+    return A * s, B * s, C * s, (a * f - c * c) * s, (b * c - a * e) * s, (a * d - b * b) * s
+
+
+def _fast_newton(Hs, gs, Uf, v, cones, y, beta, scale, max_steps=12):
+    """Newton on the reduced KKT system; Hs (3x3, 6 entries), gs (3), Uf cone rows (6 x 3 as
+    lists), v (6), cones (states, INACTIVE or BOUNDARY), y (3), beta (per cone).  Returns
+    (y, beta) or None."""
+    h11, h12, h13, h22, h23, h33 = Hs
+    g1, g2, g3 = gs
+    y1, y2, y3 = y
+    b = list(beta)
+    tol = 1e-13 * scale
+    for _ in range(max_steps):
+        L11, L12, L13, L22, L23, L33 = h11, h12, h13, h22, h23, h33
+        r1 = h11 * y1 + h12 * y2 + h13 * y3 + g1
+        r2 = h12 * y1 + h22 * y2 + h23 * y3 + g2
+        r3 = h13 * y1 + h23 * y2 + h33 * y3 + g3
+        grads, phis = [], []
+        for k in (0, 1):
+            if cones[k] != BOUNDARY:
+                continue
+            (a1, a2, a3), (p1, p2, p3), (q1, q2, q3) = Uf[3 * k], Uf[3 * k + 1], Uf[3 * k + 2]
+            u0 = a1 * y1 + a2 * y2 + a3 * y3 + v[3 * k]
+            u1 = p1 * y1 + p2 * y2 + p3 * y3 + v[3 * k + 1]
+            u2 = q1 * y1 + q2 * y2 + q3 * y3 + v[3 * k + 2]
+            nt = math.hypot(u1, u2)
+            if nt < 1e-12 * scale:
+                return None
+            t1, t2 = u1 / nt, u2 / nt
+            e1, e2, e3 = a1 - t1 * p1 - t2 * q1, a2 - t1 * p2 - t2 * q2, a3 - t1 * p3 - t2 * q3
+            c1, c2, c3 = t1 * q1 - t2 * p1, t1 * q2 - t2 * p2, t1 * q3 - t2 * p3
+            w = b[k] / nt
+            L11 += w * c1 * c1
+            L12 += w * c1 * c2
+            L13 += w * c1 * c3
+            L22 += w * c2 * c2
+            L23 += w * c2 * c3
+            L33 += w * c3 * c3
+            r1 -= b[k] * e1
+            r2 -= b[k] * e2
+            r3 -= b[k] * e3
+            grads.append((k, e1, e2, e3))
+            phis.append(u0 - nt)
+        inv = _inverse_3x3_symmetric(L11, L12, L13, L22, L23, L33)
+        if inv is None:
+            return None
+        i11, i12, i13, i22, i23, i33 = inv
+        # dy = Li (-r + G db), G^T dy = -phi  =>  (G^T Li G) db = G^T Li r - phi.
+        z1 = i11 * r1 + i12 * r2 + i13 * r3
+        z2 = i12 * r1 + i22 * r2 + i23 * r3
+        z3 = i13 * r1 + i23 * r2 + i33 * r3
+        dy1, dy2, dy3 = -z1, -z2, -z3
+        if grads:
+            LG = []
+            for _, e1, e2, e3 in grads:
+                LG.append((i11 * e1 + i12 * e2 + i13 * e3, i12 * e1 + i22 * e2 + i23 * e3,
+                           i13 * e1 + i23 * e2 + i33 * e3))
+            rhs = [e1 * z1 + e2 * z2 + e3 * z3 - phi
+                   for (_, e1, e2, e3), phi in zip(grads, phis)]
+            if len(grads) == 1:
+                (_, e1, e2, e3), (l1, l2, l3) = grads[0], LG[0]
+                s11 = e1 * l1 + e2 * l2 + e3 * l3
+                if not s11 > 0.0:
+                    return None
+                db = [rhs[0] / s11]
+            else:
+                (_, e1, e2, e3), (_, f1, f2, f3) = grads
+                (l1, l2, l3), (m1, m2, m3) = LG
+                s11 = e1 * l1 + e2 * l2 + e3 * l3
+                s12 = e1 * m1 + e2 * m2 + e3 * m3
+                s22 = f1 * m1 + f2 * m2 + f3 * m3
+                det = s11 * s22 - s12 * s12
+                if not det > 1e-14 * (s11 * s22):
+                    return None
+                db = [(s22 * rhs[0] - s12 * rhs[1]) / det, (s11 * rhs[1] - s12 * rhs[0]) / det]
+            for (k, *_), (l1, l2, l3), dbk in zip(grads, LG, db):
+                dy1 += l1 * dbk
+                dy2 += l2 * dbk
+                dy3 += l3 * dbk
+                b[k] += dbk
+        y1 += dy1
+        y2 += dy2
+        y3 += dy3
+        if max(abs(dy1), abs(dy2), abs(dy3)) < tol and all(abs(p) < 1e-9 * scale for p in phis):
+            return (y1, y2, y3), b
+    return None
+
+
+def solve_internal_wrench(Q, b, A, w0, limits: ContactLimits, warm=None) -> InternalWrenchSolution:
+    """Solve the program of the module docstring for one grasp state.
+
+    Args:
+        Q, b: the cost 1/2 xi^T Q xi + b^T xi (Q 6 x 6 positive definite, b 6).
+        A, w0: the contact-frame wrenches w = A xi + w0 (12 x 6, 12).
+        limits: the contact limits.
+        warm: optional (active_rows, cone_states, xi, multipliers) of a previous solution, tried
+            first.
+    """
+    S, s_0 = linear_rows(limits)
+    S_blk = np.zeros((NUM_ROWS, 12))
+    S_blk[:8, :6] = S_blk[8:, 6:] = S
+    cone_scale = np.array([limits.mu_eff, 1.0, 1.0] * 2)
+    p = _program(np.asarray(Q, float), np.asarray(b, float), np.asarray(A, float),
+                 np.asarray(w0, float), S_blk, np.concatenate((s_0, s_0)), cone_scale,
+                 limits.reserve)
+    ok, x, rows, cones, mult, method = _solve(p, warm)
+    objective = float(0.5 * x @ p.Q @ x + p.b @ x) if ok else math.nan
+    return InternalWrenchSolution(ok, x, objective, rows, cones, mult, method)
+
+
+class DedicatedContactSolver:
+    """The per-tick interface the controller uses: the limits fixed, the last solution kept as
+    the next tick's warm start.  ``solve(Q, b, A, w0)`` returns ok and leaves the optimum in
+    :attr:`xi` (unchanged when infeasible: the controller keeps the last good internal wrench).
+
+    The warm active set is first tried on the fast path (no linear row active, cones free or on
+    their boundary: the steady grasp), then on the general Newton, then the interior-point
+    search runs (module docstring)."""
+
+    def __init__(self, limits: ContactLimits):
+        self._limits = limits
+        S, s_0 = linear_rows(limits)
+        self._S_blk = np.zeros((NUM_ROWS, 12))
+        self._S_blk[:8, :6] = self._S_blk[8:, 6:] = S
+        self._s0_blk = np.concatenate((s_0, s_0))
+        self._cone_scale = np.array([limits.mu_eff, 1.0, 1.0] * 2)
+        self._cone_offset = np.array([limits.reserve, 0.0, 0.0] * 2)
+        self._warm = None
+        self._Q = self._b = None
+        self._reduction = None
+        self.xi = np.zeros(6)
+        self.last_method = ""
+
+    def set_cost(self, Q, b) -> None:
+        """Set a constant cost once (then pass ``Q=None`` to :meth:`solve`)."""
+        self._Q, self._b = np.asarray(Q, float), np.asarray(b, float)
+        self._reduction = self._reduce(self._Q, self._b)
+
+    @staticmethod
+    def _reduce(Q, b):
+        """Eliminate xi_m: xi_m = -(K xi_f + k); the reduced cost's Hs (6 entries), gs (3)."""
+        K = np.linalg.solve(Q[:3, :3], np.column_stack((Q[:3, 3:], b[:3])))
+        Hs = Q[3:, 3:] - Q[3:, :3] @ K[:, :3]
+        gs = b[3:] - Q[3:, :3] @ K[:, 3]
+        Hs = 0.5 * (Hs + Hs.T)
+        entries = (Hs[0, 0], Hs[0, 1], Hs[0, 2], Hs[1, 1], Hs[1, 2], Hs[2, 2])
+        return [float(h) for h in entries], gs.tolist(), K[:, :3], K[:, 3]
+
+    def _fast(self, Q, b, A, w0, reduction):
+        """The warm active set on the fast path: xi, or None if it does not apply or certify."""
+        rows, cones, x, mult = self._warm
+        if rows or APEX in cones:
+            return None
+        cone_rows = A[CONE_ROWS]
+        if cone_rows[:, :3].any():
+            return None  # the cones read xi_m: not this program's structure
+        Hs, gs, K, k = reduction
+        Uf = (self._cone_scale[:, None] * cone_rows[:, 3:]).tolist()
+        v = (self._cone_scale * w0[CONE_ROWS] - self._cone_offset).tolist()
+        scale = 1.0 + self._limits.f_max
+        beta = [0.0, 0.0]
+        i = 0
+        for c in (0, 1):
+            if cones[c] == BOUNDARY:
+                beta[c] = float(mult[i])
+                i += 1
+        out = _fast_newton(Hs, gs, Uf, v, cones, x[3:].tolist(), beta, scale)
+        if out is None:
+            return None
+        y, beta = out
+        tol = 1e-9 * scale
+        for c in (0, 1):
+            if cones[c] == BOUNDARY:
+                if beta[c] < -1e-9 * (1.0 + abs(beta[c])):
+                    return None
+            else:
+                (a1, a2, a3), (p1, p2, p3), (q1, q2, q3) = Uf[3 * c : 3 * c + 3]
+                u0 = a1 * y[0] + a2 * y[1] + a3 * y[2] + v[3 * c]
+                u1 = p1 * y[0] + p2 * y[1] + p3 * y[2] + v[3 * c + 1]
+                u2 = q1 * y[0] + q2 * y[1] + q3 * y[2] + v[3 * c + 2]
+                if u0 - math.hypot(u1, u2) < -tol:
+                    return None
+        xi = np.empty(6)
+        xi[3:] = y
+        xi[:3] = -(K @ xi[3:] + k)
+        slack = self._S_blk @ (A @ xi + w0) - self._s0_blk
+        if slack.min() < -tol:
+            return None
+        self._warm = (rows, cones, xi, np.array([beta[c] for c in (0, 1) if cones[c] == BOUNDARY]))
+        return xi
+
+    def solve(self, Q, b, A, w0) -> bool:
+        """Solve for this tick's data (the constant cost of :meth:`set_cost` if ``Q`` is None);
+        returns ok."""
+        if Q is None:
+            Q, b, reduction = self._Q, self._b, self._reduction
+        else:
+            reduction = None
+        if self._warm is not None:
+            if reduction is None:
+                reduction = self._reduce(Q, b)
+            xi = self._fast(Q, b, A, w0, reduction)
+            if xi is not None:
+                self.xi = xi
+                self.last_method = "fast"
+                return True
+        p = _program(Q, b, A, w0, self._S_blk, self._s0_blk, self._cone_scale,
+                     self._limits.reserve)
+        ok, x, rows, cones, mult, method = _solve(p, self._warm)
+        self.last_method = method
+        if not ok:
+            return False
+        self.xi = x
+        self._warm = (rows, cones, x, mult) if method != "barrier" else None
+        return True
+
+
+class MathematicalProgramContactSolver:
+    """The same program posed to Drake's MathematicalProgram, built once; each ``solve`` updates
+    its coefficients in place.  ``"clarabel"``: the second-order cones (the oracle of the tests);
+    ``"osqp"``: each cone replaced by an inscribed pyramid of ``pyramid_facets`` facets (a QP).
+    Same interface as :class:`DedicatedContactSolver`."""
+
+    def __init__(self, limits: ContactLimits, solver: str = "clarabel", pyramid_facets: int = 8):
+        from pydrake.solvers import (
+            ClarabelSolver,
+            MathematicalProgram,
+            MathematicalProgramResult,
+            OsqpSolver,
+            SolverOptions,
+        )
+
+        self._limits = limits
+        S, s_0 = linear_rows(limits)
+        rows, offsets = [list(r) for r in S], list(s_0)
+        if solver == "osqp":
+            # Inscribed pyramid: every facet lies inside the cone of mu_eff.
+            mu_in = limits.mu_eff * math.cos(math.pi / pyramid_facets)
+            for k in range(pyramid_facets):
+                th = 2 * math.pi * k / pyramid_facets
+                rows.append([0, 0, 0, -math.cos(th), -math.sin(th), mu_in])
+                offsets.append(limits.reserve * math.cos(math.pi / pyramid_facets))
+        S = np.array(rows)
+        self._S_offset = np.array(offsets * 2)
+        n_rows = 2 * len(rows)
+        self._S_blk = np.zeros((n_rows, 12))  # blkdiag(S, S): both contacts' rows in one product
+        self._S_blk[: len(rows), :6] = self._S_blk[len(rows) :, 6:] = S
+        self._inf_rows = np.full(n_rows, np.inf)
+        # Cone k reads [f_z, f_x, f_y] of contact k, scaled by [mu_eff, 1, 1].
+        self._cone_rows = [CONE_ROWS[:3], CONE_ROWS[3:]]
+        self._cone_scale = np.array([limits.mu_eff, 1.0, 1.0])
+        prog = MathematicalProgram()
+        xi = prog.NewContinuousVariables(6, "xi")
+        self._cost = prog.AddQuadraticCost(np.eye(6), np.zeros(6), xi, is_convex=True).evaluator()
+        self._cost_set = None
+        self._linear = prog.AddLinearConstraint(
+            np.zeros((n_rows, 6)), np.zeros(n_rows), np.full(n_rows, np.inf), xi
+        ).evaluator()
+        self._cones = []
+        if solver == "clarabel":
+            for _ in range(2):
+                # z = A xi + b in the Lorentz cone: z_0 >= |z_1..2|, z = [mu_eff f_z; f_x; f_y].
+                binding = prog.AddLorentzConeConstraint(np.zeros((3, 6)), np.zeros(3), xi)
+                self._cones.append(binding.evaluator())
+            self._solver = ClarabelSolver()
+        else:
+            self._solver = OsqpSolver()
+        self._options = SolverOptions()
+        if solver == "osqp":
+            # Tight enough that the squeeze lands on the pyramid (defaults stop at ~1e-3 N).
+            self._options.SetOption(self._solver.id(), "eps_abs", 1e-6)
+            self._options.SetOption(self._solver.id(), "eps_rel", 1e-6)
+            self._options.SetOption(self._solver.id(), "polishing", 1)
+        self._prog = prog
+        self._result = MathematicalProgramResult()
+        self.xi = np.zeros(6)
+
+    def set_cost(self, Q, b) -> None:
+        """Set a constant cost once (then pass ``Q=None`` to :meth:`solve`)."""
+        self._cost.UpdateCoefficients(Q, b, 0.0, True)
+
+    def solve(self, Q, b, A, w0) -> bool:
+        """Update the coefficients (the cost too unless ``Q`` is None) and solve; the solution
+        is left in :attr:`xi` (the last good one stays when the solve fails, which returns
+        False).  The last good xi also seeds the solver."""
+        S_blk = self._S_blk
+        self._linear.UpdateCoefficients(S_blk @ A, self._S_offset - S_blk @ w0, self._inf_rows)
+        reserve = self._limits.reserve
+        for cone, rows in zip(self._cones, self._cone_rows):
+            b_c = self._cone_scale * w0[rows]
+            b_c[0] -= reserve
+            cone.UpdateCoefficients(self._cone_scale[:, None] * A[rows], b_c)
+        if Q is not None:
+            self._cost.UpdateCoefficients(Q, b, 0.0, True)
+        self._solver.Solve(self._prog, self.xi, self._options, self._result)
+        if not self._result.is_success():
+            return False
+        self.xi = self._result.GetSolution()  # xi is the program's only variable
+        return True
