@@ -1,27 +1,28 @@
 """Where a hand-over's time goes: the cost of every system in the diagram, each measured alone.
 
-``handover-drake bench handover --breakdown`` runs the hand-over once and, every
-``sample_interval`` seconds, takes a snapshot of every leaf system: a Context of that system
-alone, with the time, state and parameters it has in the diagram and its input ports fixed to
-copies of the values they receive there (:func:`snapshot`).  Each snapshot is that system at that
-instant, with its logged inputs frozen.  After the run, each snapshot is stepped alone for one control tick
-(``tick`` seconds, the plant's step) by a Simulator of that system only, and then every output
-port is evaluated once, as the diagram's consumers would.  The wall time of that is the system's
-cost per tick; the median and p95 over the samples go in the table, next to the whole diagram's
-wall time per tick and the plant stepped alone.
+``handover-drake bench handover --breakdown`` runs the hand-over once and, at seeded random
+ticks, takes a snapshot of every leaf system: a Context of that system alone, with the time,
+state and parameters it has in the diagram and its input ports fixed to copies of the values
+they receive there (:func:`snapshot`).  Each snapshot is that system at that instant, with its
+logged inputs frozen.  After the run, each snapshot is stepped alone for one tick (the plant's
+step) by a Simulator of that system only, and then every output port is evaluated once, as the
+diagram's consumers would.  The wall time of that is the system's cost in that tick; the mean
+and p95 over the samples go in the table, next to the whole diagram's wall time per tick and
+the plant stepped alone.
 
 What a row means: "µs per tick" is events + outputs of one system over one tick of the plant.
-A system whose output feeds only the inactive branch of a ``ModeSwitch`` is not computed in the
-diagram (Drake evaluates outputs on demand), so its row over-states what it costs there; the
-``active`` column gives the fraction of samples in which the diagram actually needed it, when
-that is known (the two branches of the hand-over).  Every row includes the same overhead of a
-Simulator step and of Python's call into Drake, measured on a system that does nothing
-(``idle_system_us``).
+Drake evaluates outputs on demand, so some systems are computed in fewer ticks than the plant
+takes: the contact branch only while the outer switch reads it, and the systems that only the
+240 Hz samplers and loggers read (paddle positions, the contact monitor) only in ticks with a
+motion-capture sample.  The ``computed in`` column gives that share, and ``average`` = cost x
+share.  Every row includes the same overhead of a Simulator step and of Python's call into
+Drake, measured on a system that does nothing (``idle_system_us``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import statistics
 import time
 
@@ -179,9 +180,18 @@ def bench_handover_breakdown(quick: bool = False) -> dict:
         return mode.Eval(mode.get_system().GetMyContextFromRoot(root))[0] >= 0.5 and \
             release.Eval(release.get_system().GetMyContextFromRoot(root))[0] < 0.5
 
-    contact_path = built.systems["contact"].GetSystemPathname()
-    rows, diagram_us, extra = breakdown(built.diagram, duration, 100 if quick else 400, tick,
-                                        active={contact_path: contact_branch_used})
+    rate = scenario.mocap.rate
+
+    def mocap_tick(root) -> bool:
+        # Systems read only by the 240 Hz samplers and loggers are computed in the ticks that
+        # hold a motion-capture sample, not every tick.
+        t = root.get_time()
+        return math.floor((t + tick) * rate - 1e-9) >= math.ceil(t * rate - 1e-9)
+
+    active = {built.systems["contact"].GetSystemPathname(): contact_branch_used,
+              built.systems["paddles"].GetSystemPathname(): mocap_tick,
+              built.systems["monitor"].GetSystemPathname(): mocap_tick}
+    rows, diagram_us, extra = breakdown(built.diagram, duration, 100 if quick else 400, tick, active=active)
     plant_us = plant_only_wall_per_sim_s(scenario, duration) * tick * 1e6
     figures = {
         "diagram_us_per_tick": diagram_us,
