@@ -46,6 +46,7 @@ from handover_drake.free_space.builder import add_free_space_branch
 from handover_drake.handover.grasp_release_planner import GraspReleasePlanner
 from handover_drake.handover.handover_supervisor import HandoverSupervisor
 from handover_drake.handover.human_carrier import HumanCarrier
+from handover_drake.handover.meshcat_view import MeshcatPause, add_meshcat_view
 from handover_drake.handover.metrics import handover_metrics
 from handover_drake.handover.scenario import HandoverScenario
 from handover_drake.progress import Progress
@@ -74,12 +75,16 @@ class HandoverDiagram:
     scenario: HandoverScenario
 
 
-def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, meshcat: Optional[Meshcat] = None) -> HandoverDiagram:
+def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, meshcat: Optional[Meshcat] = None,
+                   meshcat_controls: bool = False) -> HandoverDiagram:
     """Build the hand-over Diagram (see the module docstring).
 
     ``replace`` maps slot names of :data:`SLOTS` to systems used instead of the configured ones;
     each is checked for the ports it is wired through.  With ``meshcat`` the scene is drawn there
-    (illustration geometry).
+    (illustration geometry), framed by the work-cell camera, with the overlay of
+    :mod:`~handover_drake.handover.meshcat_view` (the person, the measured markers, the mode as
+    the pads' colour, P(contact) as a bar); ``meshcat_controls`` adds the push button (for a
+    live run: a click changes the run).
     """
     check_slot_names(replace, SLOTS)
     scenario.validate()
@@ -153,6 +158,13 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
         visualizer = MeshcatVisualizer.AddToBuilder(
             builder, scene.scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration)
         )
+        view = add_meshcat_view(
+            builder, scene, meshcat, markers=signals["markers_measured"], mode=mode,
+            contact_probability=signals["contact_probability"], carrier=carrier,
+            confidence=getattr(s.selector, "confidence", None), controls=meshcat_controls)
+        systems["meshcat_overlay"] = view.overlay
+        if view.push_button is not None:
+            systems["meshcat_push_button"] = view.push_button
     diagram = builder.Build()
     diagram.set_name("handover")
     return HandoverDiagram(diagram, scene, systems, loggers, visualizer, scenario)
@@ -241,11 +253,14 @@ def simulate_handover(
     """Build and simulate ``scenario.duration`` seconds; optionally record a Meshcat replay.
 
     ``record`` is a path for a self-contained HTML replay (needs ``meshcat``, made here if
-    None).  ``realtime`` paces the simulation at the wall clock (for watching live).
+    None).  ``realtime`` paces the simulation at the wall clock (for watching live); with a
+    ``meshcat`` it also adds the live controls: the push button and a pause button.
     """
     if record and meshcat is None:
         meshcat = Meshcat()
-    built = build_handover(scenario, replace, meshcat)
+    live = realtime and meshcat is not None
+    built = build_handover(scenario, replace, meshcat, meshcat_controls=live)
+    pause = MeshcatPause(meshcat) if live else None
     simulator = Simulator(built.diagram)
     if realtime:
         simulator.set_target_realtime_rate(1.0)
@@ -257,6 +272,8 @@ def simulate_handover(
     simulator.Initialize()
     t = 0.0
     while t < scenario.duration - 1e-9:
+        if pause is not None:
+            pause.wait(simulator)
         t = min(t + 0.1, scenario.duration)
         simulator.AdvanceTo(t)
         bar.update(t)
