@@ -14,7 +14,8 @@ def register(subparsers):
     )
     parser.add_argument("scenario", nargs="?", default=str(handover.DEFAULT_SCENARIO),
                         help="scenario YAML (default: %(default)s)")
-    parser.add_argument("--meshcat", action="store_true", help="draw in Meshcat (prints the URL) at real time")
+    parser.add_argument("--meshcat", action="store_true",
+                        help="draw in Meshcat (prints the URL) at real time, with buttons to push the box and to pause")
     parser.add_argument("--record", metavar="OUT.html", help="save a self-contained Meshcat replay")
     parser.add_argument("--plot", metavar="OUT.png", help="save a figure like the paper's Fig. 5")
     parser.add_argument("--seed", type=int, help="random seed (motion-capture noise, start offset)")
@@ -38,7 +39,7 @@ def run(args) -> int:
 
         meshcat = Meshcat()
         if args.meshcat:
-            print(f"Meshcat: {meshcat.web_url()}", flush=True)
+            print(f"Meshcat: {meshcat.web_url()} (buttons: push the box, pause / resume)", flush=True)
     result = handover.simulate_handover(
         scenario, meshcat=meshcat, record=args.record, realtime=args.meshcat, show_progress=not args.quiet
     )
