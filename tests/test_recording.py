@@ -11,6 +11,7 @@ import pytest
 from handover_drake.evaluation import recording_evaluation as rec
 from handover_drake.sensing import recording
 from handover_drake.cli import evaluate_recording as command
+from handover_drake.errors import InputError
 
 DATA = Path(__file__).parent / "data" / "kth-handover-sample"
 OBJECT = DATA / "baton_pose_saved.csv"
@@ -129,4 +130,5 @@ def test_command_json(capsys):
     assert out["ground_truth"]["intervals"]
     bad = parser.parse_args(["evaluate-recording", "--object", str(OBJECT), "--hand", str(RIGHT),
                              "--criterion", "nonsense"])
-    assert bad.func(bad) == 2
+    with pytest.raises(InputError, match="unknown criterion"):  # cli.main prints it as one line
+        bad.func(bad)

@@ -1,10 +1,12 @@
 """``handover-drake draw SCENARIO.yaml``: the diagram's block picture (Graphviz)."""
 
+import dataclasses
 import shutil
 import subprocess
 from pathlib import Path
 
 from handover_drake import example_1d, handover
+from handover_drake.scenario_file import parse_yaml
 
 
 def register(subparsers):
@@ -15,15 +17,25 @@ def register(subparsers):
     parser.set_defaults(func=run)
 
 
+def is_example_1d(path) -> bool:
+    """Whether a scenario file is the 1-D example's: it names a field only that schema has.
+
+    Deciding up front (rather than trying one loader, then the other) lets an error in the file
+    be reported against the schema it was written for.
+    """
+    document = parse_yaml(Path(path).read_text(encoding="utf-8", errors="replace"), str(path))
+    only_1d = {f.name for f in dataclasses.fields(example_1d.Example1dScenario)} - {
+        f.name for f in dataclasses.fields(handover.HandoverScenario)}
+    return isinstance(document, dict) and bool(only_1d & set(document))
+
+
 def build_any(path):
-    """The Diagram of a scenario file, whichever kind it is."""
-    try:
-        return handover.build_handover(handover.load_handover(path)).diagram
-    except ValueError as handover_error:
-        try:
-            return example_1d.build_example_1d(example_1d.load_example_1d(path)).diagram
-        except ValueError:
-            raise handover_error from None
+    """The Diagram of a scenario file, whichever kind it is (bad input: InputError / OSError)."""
+    if not Path(path).exists():
+        return handover.load_handover(path)  # raises the FileNotFoundError with its hint
+    if is_example_1d(path):
+        return example_1d.build_example_1d(example_1d.load_example_1d(path)).diagram
+    return handover.build_handover(handover.load_handover(path)).diagram
 
 
 def run(args) -> int:

@@ -1,8 +1,8 @@
 """``handover-drake evaluate-recording``: the criteria on recorded motion capture vs grip force."""
 
 import json
-import sys
 
+from handover_drake.errors import InputError
 from handover_drake.evaluation import recording_evaluation as rec
 from handover_drake.sensing import recording
 
@@ -28,7 +28,7 @@ def register(subparsers):
                         help="threshold, hysteresis, debounce, dwell, cusum, confidence[-normal|-chi|-exact] "
                         "(repeatable; default: all)")
     parser.add_argument("--noise-std", type=float, metavar="M", help="sigma~ [m] (default: estimated, see --still)")
-    parser.add_argument("--still", default="0:1", metavar="T0:T1",
+    parser.add_argument("--still", default="0:1", type=_still, metavar="T0:T1",
                         help="still segment for the noise estimate [s] (default %(default)s)")
     parser.add_argument("--window-size", type=int, default=rec.DEFAULT_WINDOW, help="T_k (default %(default)s)")
     parser.add_argument("--mode", default=rec.DEFAULT_MODE, choices=("normal", "chi", "exact"),
@@ -41,20 +41,34 @@ def register(subparsers):
     parser.set_defaults(func=run)
 
 
+def _still(text: str) -> tuple[float, float]:
+    """``T0:T1`` -> (T0, T1), for argparse (a ValueError is its one-line error)."""
+    t0, t1 = (float(v) for v in text.split(":"))
+    if not 0 <= t0 < t1:
+        raise ValueError(text)
+    return t0, t1
+
+
+_still.__name__ = "T0:T1 segment"  # argparse's message: "invalid T0:T1 segment value: ..."
+
+
 def run(args) -> int:
+    # A ValueError here is bad input: the CSVs' columns and numbers, the criterion names, a
+    # still segment without data, parameters out of range.  OSErrors (a missing or unreadable
+    # file) go to cli.main as they are.
     try:
-        t0, t1 = (float(v) for v in args.still.split(":"))
         obj = recording.load_pose_csv(args.object, args.rate)
         hands = [recording.load_pose_csv(path, args.rate) for path in args.hand]
         wrench = recording.load_wrench_csv(args.wrench, args.rate) if args.wrench else None
         report = rec.evaluate_recording(
             obj, hands, wrench, criteria=args.criterion, offset=args.offset, tolerance=args.tolerance,
-            noise_std=args.noise_std, still=(t0, t1), window_size=args.window_size, mode=args.mode,
+            noise_std=args.noise_std, still=args.still, window_size=args.window_size, mode=args.mode,
             confidence=args.confidence, release=args.release, force_threshold=args.force_threshold,
         )
-    except (OSError, ValueError) as error:
-        print(f"evaluate-recording: {error}", file=sys.stderr)
-        return 2
+    except InputError:
+        raise
+    except ValueError as error:
+        raise InputError(str(error)) from error
     if args.json:
         print(json.dumps(report, indent=1))
     else:

@@ -1,9 +1,9 @@
 """``handover-drake sweep``: Monte Carlo comparison of the criteria and the baselines."""
 
 import json
-import sys
 from pathlib import Path
 
+from handover_drake.errors import InputError
 from handover_drake.evaluation import montecarlo as mc
 
 
@@ -13,6 +13,11 @@ def _floats(text):
 
 def _ints(text):
     return tuple(int(v) for v in text.split(",") if v.strip())
+
+
+# argparse names the type in its error: "invalid comma list of numbers value: 'a,b'".
+_floats.__name__ = "comma list of numbers"
+_ints.__name__ = "comma list of integers"
 
 
 def register(subparsers):
@@ -70,9 +75,8 @@ def run(args) -> int:
     try:
         with mc.open_executor(args.executor, args.workers, args.scheduler) as executor:
             rows = mc.sweep(config, executor=executor, workers=args.workers, quiet=args.quiet)
-    except ValueError as error:
-        print(f"sweep: {error}", file=sys.stderr)
-        return 2
+    except ValueError as error:  # the sweep's settings (trials, modes, executor): cli.main prints one line
+        raise InputError(str(error)) from error
     out = Path(args.out)
     csv_path = mc.write_csv(rows, out / f"sweep_{args.scenario}.csv")
     figures = []

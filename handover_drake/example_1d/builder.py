@@ -29,6 +29,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import AffineSystem, LogVectorOutput, Multiplexer
 
 from handover_drake.criterion import config as sc
+from handover_drake import scenario_file
 from handover_drake.scenario_file import load_scenario
 from handover_drake.paths import DIAGRAMS_DIR
 from handover_drake.slots import check_slot_names, connect_inputs_by_name, pick, ports, require_ports
@@ -68,14 +69,17 @@ class Example1dScenario:
         self.validate()
 
     def validate(self) -> None:
-        """Raise ValueError naming the first bad field (YAML loading bypasses __init__)."""
-        if not self.duration > 0:
-            raise ValueError(f"duration must be > 0, got {self.duration!r}")
-        if not self.period > 0:
-            raise ValueError(f"period must be > 0, got {self.period!r}")
-        for name in ("system_noise_std", "agent_noise_std"):
-            if not getattr(self, name) >= 0:
-                raise ValueError(f"{name} (sigma) must be >= 0, got {getattr(self, name)!r}")
+        """Raise InputError (a ValueError) naming the first bad field by its path, e.g.
+        ``estimator.window_size (T_k) must be an integer >= 2, got 1`` (YAML loading bypasses
+        __init__)."""
+        scenario_file.check_limits(self, {
+            "duration": scenario_file.above(0),
+            "period": scenario_file.above(0),
+            "system_noise_std (sigma)": scenario_file.at_least(0),
+            "agent_noise_std (sigma^e)": scenario_file.at_least(0),
+            "seed": scenario_file.integer_at_least(0),
+        })
+        scenario_file.check_criterion(self.estimator, self.selector)
 
     @property
     def difference_noise_std(self) -> float:

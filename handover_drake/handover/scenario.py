@@ -5,10 +5,11 @@ fills it in (:func:`load_handover`).
 import math
 from dataclasses import dataclass, field
 
-from handover_drake.contact.projected_inverse_dynamics_controller import ContactControllerConfig
+from handover_drake.contact.projected_inverse_dynamics_controller import COSTS, SOLVERS, ContactControllerConfig
 from handover_drake.criterion import config as sc
 from handover_drake.free_space.builder import FreeSpaceConfig
 from handover_drake.paths import DIAGRAMS_DIR
+from handover_drake import scenario_file as sf
 from handover_drake.scenario_file import load_scenario
 from handover_drake.scene.plant import SceneConfig
 from handover_drake.sensing.builder import MocapConfig
@@ -120,11 +121,62 @@ class HandoverScenario:
     """Carry, place and release."""
 
     def validate(self) -> None:
-        """Raise ValueError naming a bad field (YAML loading bypasses __init__)."""
-        if not self.duration > 0:
-            raise ValueError(f"duration must be > 0, got {self.duration!r}")
-        if len(self.carrier.start_position) != 3 or len(self.task.place_position) != 3:
-            raise ValueError("carrier.start_position and task.place_position need 3 values")
+        """Raise InputError (a ValueError) naming the first bad field by its path, e.g.
+        ``mocap.rate must be > 0, got 0.0`` (YAML loading bypasses __init__; see LIMITS)."""
+        sf.check_limits(self, LIMITS)
+        sf.check_criterion(self.estimator, self.selector)
+        c = self.contact
+        if not c.max_normal_force > c.min_normal_force:
+            raise sf.InputError(f"contact.max_normal_force must exceed contact.min_normal_force "
+                                f"({c.min_normal_force!r}), got {c.max_normal_force!r}")
+
+
+LIMITS = {
+    # What a user may set in a hand-over scenario, and what each accepts (the estimator and the
+    # selector: scenario_file.check_criterion).  tests/test_cli_errors.py checks every path exists.
+    "duration": sf.above(0), "seed": sf.integer_at_least(0),
+    "scene.time_step": sf.at_least(0),
+    "scene.discrete_contact_approximation": sf.one_of("sap", "tamsi", "similar", "lagged"),
+    "scene.contact_model": sf.one_of("point", "hydroelastic", "hydroelastic_with_fallback"),
+    **{f"scene.{pose}.{part}": sf.vector(3) for pose in ("left_arm_base", "right_arm_base", "table_pose", "box_pose")
+       for part in ("xyz", "rpy")},
+    "scene.handover_zone_centre": sf.vector(3),
+    "scene.left_arm_q0": sf.vector(7), "scene.right_arm_q0": sf.vector(7),
+    "mocap.rate": sf.above(0), "mocap.noise_std": sf.at_least(0), "mocap.rotation_noise_std": sf.at_least(0),
+    "mocap.dropout_probability": sf.probability(), "mocap.occluded_dropout_probability": sf.probability(),
+    "mocap.occlusion_distance": sf.above(0), "mocap.outlier_probability": sf.probability(),
+    "mocap.outlier_magnitude": sf.at_least(0), "mocap.forced_dropouts": sf.time_windows(),
+    "carrier.start_position": sf.vector(3), "carrier.start_jitter": sf.at_least(0),
+    "carrier.start_time": sf.at_least(0), "carrier.approach_duration": sf.above(0),
+    "carrier.sway_amplitude": sf.at_least(0), "carrier.sway_frequency": sf.at_least(0),
+    "carrier.stiffness": sf.above(0), "carrier.rotational_stiffness": sf.at_least(0),
+    "carrier.release_delay": sf.at_least(0), "carrier.release_duration": sf.above(0),
+    "carrier.push_force": sf.vector(3), "carrier.push_delay": sf.at_least(0), "carrier.push_duration": sf.at_least(0),
+    "free_space.planner_period": sf.above(0), "free_space.ik_period": sf.above(0),
+    "free_space.measurement_period": sf.above(0), "free_space.filter_bandwidth": sf.above(0),
+    "free_space.object_gain": sf.above(0), "free_space.end_effector_gain": sf.above(0),
+    "free_space.intercept_point": sf.vector(3), "free_space.coordination_radius": sf.at_least(0),
+    "free_space.coordination_sharpness": sf.at_least(0), "free_space.standoff": sf.finite(),
+    "free_space.pregrasp_opening": sf.finite(), "free_space.ik_damping": sf.at_least(0),
+    "free_space.ik_orientation_gains": sf.vector(2, sf.at_least(0)),
+    "free_space.ik_position_gains": sf.vector(2, sf.at_least(0)),
+    "free_space.ik_rotation_weight": sf.at_least(0), "free_space.ik_null_gains": sf.vector(2, sf.at_least(0)),
+    "free_space.ik_accel_limit": sf.above(0), "free_space.ik_velocity_scale": sf.between(0, 1, low_open=True),
+    "free_space.ik_position_margin": sf.at_least(0),
+    "free_space.joint_stiffness": sf.vector(7, sf.above(0)), "free_space.joint_damping": sf.vector(7, sf.above(0)),
+    **{f"contact.{name}": sf.at_least(0) for name in (
+        "translational_stiffness", "rotational_stiffness", "translational_damping", "rotational_damping",
+        "null_space_damping", "disturbance_reserve", "min_normal_force", "torsional_coefficient")},
+    "contact.mu": sf.above(0), "contact.friction_safety_factor": sf.at_least(1),
+    "contact.max_normal_force": sf.above(0), "contact.cop_half_sizes": sf.vector(2, sf.at_least(0)),
+    "contact.solver": sf.one_of(*SOLVERS), "contact.pyramid_facets": sf.integer_at_least(3),
+    "contact.cost": sf.one_of(*COSTS), "contact.box_mass": sf.above(0),
+    "contact.box_inertia": sf.vector(3, sf.above(0)),
+    "task.place_position": sf.vector(3), "task.lift_clearance": sf.at_least(0), "task.load_delay": sf.at_least(0),
+    "task.carry_duration": sf.above(0), "task.lower_duration": sf.above(0), "task.settle_duration": sf.at_least(0),
+    "task.press_depth": sf.at_least(0), "task.opening": sf.above(0), "task.opening_duration": sf.above(0),
+    "task.retreat_duration": sf.above(0),
+}
 
 
 def load_handover(path=DEFAULT_SCENARIO) -> HandoverScenario:
