@@ -1,9 +1,14 @@
-"""A tiny progress indicator on stderr (no dependency).
+"""Progress bars on stderr: a thin wrapper over tqdm, quiet unless stderr is a terminal.
 
-On a terminal it redraws one line (``label [#####.....] 12/40 30% 0:05``) at most ten times a
-second; elsewhere (CI logs, pipes) it prints a compact line at every 25% and at the end, so logs
-stay short.  ``quiet=True`` silences it.  Use the generator :func:`progress` around an iterable,
-or :class:`Progress` directly for something that is not an iteration, e.g. simulated time::
+Every long loop (``run``, ``sweep``, ``robustness``, ``bench``) shows its progress through
+:class:`Progress` or :func:`progress`, so they all look and behave the same:
+
+- drawn by tqdm, on stderr (``stream``), redrawn at most ten times a second;
+- silent when that stream is not a terminal (CI logs, pipes, ``2> file``: nothing is written), or
+  with ``quiet=True`` (the commands' ``--quiet``).
+
+:class:`Progress` keeps the interface its callers use: an absolute :meth:`Progress.update`,
+suited to a quantity such as simulated time, and :meth:`Progress.advance` for counts::
 
     bar = Progress(total=duration, label="simulate", unit="s")
     while t < duration:
@@ -15,73 +20,51 @@ or :class:`Progress` directly for something that is not an iteration, e.g. simul
 from __future__ import annotations
 
 import sys
-import time
+
+from tqdm import tqdm
+
+
+def is_terminal(stream) -> bool:
+    """Whether ``stream`` is an interactive terminal (False for files, pipes, StringIO)."""
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):  # no isatty, or a closed stream
+        return False
 
 
 class Progress:
     """Progress towards ``total`` (a count, or any quantity such as simulated seconds)."""
 
     def __init__(self, total: float | None, label: str = "", *, stream=None, quiet: bool = False,
-                 unit: str = "", width: int = 24, interval: float = 0.1):
+                 unit: str = "", interval: float = 0.1):
         self.total = total
         self.label = label
         self.stream = sys.stderr if stream is None else stream
-        self.quiet = quiet
-        self.unit = unit
-        self.width = width
-        self.interval = interval
-        self.value = 0.0
-        self._start = time.monotonic()
-        self._last_draw = -1.0
-        self._last_quarter = -1
-        try:
-            self.tty = bool(self.stream.isatty())
-        except (AttributeError, ValueError):
-            self.tty = False
-        self._closed = False
-
-    def _text(self) -> str:
-        elapsed = time.monotonic() - self._start
-        clock = f"{int(elapsed // 60)}:{int(elapsed % 60):02d}"
-        value = f"{self.value:g}{self.unit}"
-        if not self.total:
-            return f"{self.label} {value} {clock}"
-        fraction = min(max(self.value / self.total, 0.0), 1.0)
-        filled = int(round(fraction * self.width))
-        bar = "#" * filled + "." * (self.width - filled)
-        return f"{self.label} [{bar}] {value}/{self.total:g}{self.unit} {fraction:4.0%} {clock}"
+        self.value = 0  # stays an int for counts, so tqdm prints 8/8, not 8.0/8
+        self.enabled = not quiet and is_terminal(self.stream)
+        """False: nothing is ever written (quiet, or the stream is not a terminal)."""
+        options = {}
+        if isinstance(total, float):
+            # A quantity, not a count: tqdm would print the raw float sums (0.30000000000000004).
+            options["bar_format"] = "{l_bar}{bar}| {n:.2f}/{total:.2f}" + unit + " [{elapsed}<{remaining}]"
+        self._bar = tqdm(total=total, desc=label or None, unit=unit or "it", file=self.stream,
+                         disable=not self.enabled, mininterval=interval, dynamic_ncols=True, leave=True,
+                         **options)
 
     def update(self, value: float) -> None:
-        """Set the progress to ``value`` (absolute) and redraw if due."""
-        self.value = float(value)
-        if self.quiet or self._closed:
-            return
-        now = time.monotonic()
-        if self.tty:
-            if now - self._last_draw >= self.interval:
-                self._last_draw = now
-                self.stream.write("\r" + self._text())
-                self.stream.flush()
-        elif self.total:
-            quarter = int(4 * min(self.value / self.total, 1.0))
-            if quarter > self._last_quarter and quarter < 4:
-                self._last_quarter = quarter
-                self.stream.write(self._text() + "\n")
-                self.stream.flush()
+        """Set the progress to ``value`` (absolute); tqdm redraws when due."""
+        value = value if isinstance(value, int) else float(value)
+        step, self.value = value - self.value, value
+        if self.enabled and step:
+            self._bar.update(step)
 
     def advance(self, step: float = 1.0) -> None:
         """Add ``step`` to the progress."""
         self.update(self.value + step)
 
     def close(self) -> None:
-        """Draw the final state and end the line."""
-        if self._closed:
-            return
-        self._closed = True
-        if self.quiet:
-            return
-        self.stream.write(("\r" if self.tty else "") + self._text() + "\n")
-        self.stream.flush()
+        """Draw the final state and end the line (only once)."""
+        self._bar.close()
 
     def __enter__(self):
         return self
@@ -91,17 +74,16 @@ class Progress:
 
 
 def progress(iterable, total: int | None = None, label: str = "", **kwargs):
-    """Yield from ``iterable`` while showing progress (``total`` defaults to ``len(iterable)``)."""
+    """Yield from ``iterable`` while showing progress (``total`` defaults to ``len(iterable)``).
+
+    ``kwargs`` go to :class:`Progress` (``stream``, ``quiet``, ``unit``).
+    """
     if total is None:
         try:
             total = len(iterable)
         except TypeError:
             total = None
-    bar = Progress(total, label, **kwargs)
-    try:
-        bar.update(0)
-        for count, item in enumerate(iterable, start=1):
+    with Progress(total, label, **kwargs) as bar:
+        for item in iterable:
             yield item
-            bar.update(count)
-    finally:
-        bar.close()
+            bar.advance(1)

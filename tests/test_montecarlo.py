@@ -1,13 +1,11 @@
 """Monte Carlo harness: metric definitions, the paper's 6-D setting, seeds under parallelism."""
 
-import io
 import math
 
 import numpy as np
 import pytest
 
 from handover_drake.evaluation import montecarlo as mc
-from handover_drake.progress import Progress, progress
 
 
 def test_trial_metrics_hand_case():
@@ -100,19 +98,6 @@ def test_closed_loop_1d_parallel_equals_serial():
     parallel = mc.run_1d_closed_loop(4, base_seed=11, workers=2)
     assert serial == parallel
     assert len({m["first_contact_time"] for m in serial}) > 1  # the seeds differ per trial
-
-
-def test_progress_compact_when_not_a_tty():
-    out = io.StringIO()
-    assert list(progress(range(8), label="x", stream=out)) == list(range(8))
-    lines = out.getvalue().splitlines()
-    assert lines[-1].startswith("x [") and "8/8" in lines[-1]
-    assert 2 <= len(lines) <= 5
-    quiet = io.StringIO()
-    bar = Progress(2.0, "sim", stream=quiet, quiet=True, unit="s")
-    bar.update(1.0)
-    bar.close()
-    assert quiet.getvalue() == ""
 
 
 def test_bench_evaluation_keys():

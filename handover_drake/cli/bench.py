@@ -4,6 +4,9 @@ import importlib
 import inspect
 import json
 
+from handover_drake.errors import InputError
+from handover_drake.progress import Progress
+
 # name -> ["module:function", ...]; each function takes quick: bool and returns a flat dict of
 # figures; a benchmark's figures are the union of its functions' dicts.
 BENCHES = {
@@ -22,6 +25,7 @@ def register(subparsers):
     parser.add_argument("name", choices=sorted(BENCHES) + ["all"], help="which benchmark")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--breakdown", action="store_true",
                         help="with 'handover': µs per tick of every system, each alone on logged inputs")
     parser.add_argument("--executor", choices=("processes", "dask"), default=None,
@@ -37,6 +41,8 @@ def run(args) -> int:
         return _run_breakdown(args)
     names = sorted(BENCHES) if args.name == "all" else [args.name]
     figures = {}
+    # One step per benchmark function (each runs for seconds to minutes); stderr only, quiet off a terminal.
+    bar = Progress(sum(len(BENCHES[name]) for name in names), "bench", quiet=args.quiet)
     for name in names:
         result = {}
         for target in BENCHES[name]:
@@ -46,7 +52,9 @@ def run(args) -> int:
             options = {key: getattr(args, key) for key in ("executor", "scheduler")
                        if key in inspect.signature(bench).parameters}
             result.update(bench(quick=args.quick, **options))
+            bar.advance()
         figures.update(result if len(names) == 1 else {f"{name}.{k}": v for k, v in result.items()})
+    bar.close()
     if args.json:
         print(json.dumps(figures))
     else:
@@ -58,7 +66,7 @@ def run(args) -> int:
 
 def _run_breakdown(args) -> int:
     if args.name != "handover":
-        raise ValueError(f"--breakdown applies to 'handover', not {args.name!r}")
+        raise InputError(f"--breakdown applies to 'handover', not {args.name!r}")
     from handover_drake.evaluation.breakdown import bench_handover_breakdown, format_breakdown
 
     figures = bench_handover_breakdown(quick=args.quick)
