@@ -107,6 +107,7 @@ def test_two_animation_times_look_different(browser, times):
     again = browser.screenshot()
     assert free.shape == (800, 1280, 3)
     share = _changed(free, contact).mean()
+    print(f"free (t = {times['free']} s) and contact (t = {times['contact']:.2f} s) frames differ in {share:.1%} of the pixels")
     assert share > 0.02, f"free and contact frames differ in only {share:.1%} of the pixels"
     # ... while the same time renders the same picture (the difference is the animation's).
     assert _changed(free, again).mean() < 0.001

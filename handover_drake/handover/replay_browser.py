@@ -1,7 +1,8 @@
-"""A saved Meshcat replay in headless Chromium: seek the animation, hide paths, take screenshots.
+"""Meshcat in headless Chromium: seek a saved replay's animation, hide paths, take screenshots,
+or click a live Meshcat's buttons.
 
 Used by the real-browser test (``tests/test_meshcat_browser.py``) and to regenerate the replay
-figure::
+figure (``examples/figures/handover_replay_contact.png``: a 3.5 s default run, at t = 3.0 s)::
 
     python -m handover_drake.handover.replay_browser out/handover_replay.html 2.9 frame.png
 
@@ -9,7 +10,8 @@ Chromium (Debian's ``chromium``) is driven through the DevTools protocol over
 ``--remote-debugging-pipe``: JSON messages on the child's file descriptors 3 and 4.  So the
 control channel is two pipes, not a socket, and nothing but the standard library is needed; the
 page itself is a local file (Meshcat's static HTML is self-contained), so the browser needs no
-network at all (it is also started with its background networking off).
+network at all (it is also started with its background networking off); a live Meshcat page
+comes from its server on localhost.
 
 Meshcat's viewer exposes ``viewer`` globally; its ``animator`` has ``pause()`` and ``seek(t)``
 (seconds of animation time, i.e. simulated time for a recording made by
