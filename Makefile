@@ -1,5 +1,6 @@
 # `make demo` / `make test` / `make bench` create .venv on first use and install the package
-# (editable, so models/ and diagrams/ are found next to the sources).
+# editable, with the test extra.  pyproject.toml maps models/ and diagrams/ into the package
+# (handover_drake.models, handover_drake.diagrams), so an editable install and a wheel find them alike.
 PYTHON ?= python3
 VENV   ?= .venv
 BIN     = $(VENV)/bin
