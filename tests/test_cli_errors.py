@@ -15,6 +15,7 @@ import pytest
 
 from handover_drake import cli, handover, scenario_file
 from handover_drake.cli import run as run_command
+from handover_drake.contact.projected_inverse_dynamics_controller import SOLVERS
 from handover_drake.errors import InputError
 from handover_drake.handover.scenario import LIMITS
 
@@ -54,7 +55,7 @@ def _write(tmp_path, text, name="bad.yaml") -> str:
     ("duration: -2\n", "duration must be > 0, got -2"),
     ("estimator: {window_size: 1}\n", "estimator.window_size (T_k) must be an integer >= 2, got 1"),
     ("selector: !ConfidenceSelector {confidence: 1.0}\n", "selector.confidence (delta_p) must be in (0, 1), got 1.0"),
-    ("contact: {solver: magic}\n", "contact.solver must be one of 'clarabel', 'osqp', got 'magic'"),
+    ("contact: {solver: magic}\n", f"contact.solver must be one of {', '.join(map(repr, SOLVERS))}, got 'magic'"),
     ("mocap: {bogus: 1}\n", "unknown field 'mocap.bogus'"),
     ("mocap: {rat: 240}\n", "unknown field 'mocap.rat'; did you mean 'rate'?"),
     ("mocap: {rate: fast}\n", "mocap.rate: expected a number, got 'fast'"),
