@@ -274,6 +274,12 @@ def each(limit: Limit) -> Limit:
                  f"must be a list whose values each {limit.text.removeprefix('must ')}")
 
 
+def positive_range() -> Limit:
+    """``[low, high]`` with 0 < low <= high (e.g. the shortest and longest burst)."""
+    return Limit(lambda v: isinstance(v, list) and len(v) == 2 and all(map(_number, v)) and 0 < v[0] <= v[1],
+                 "must be [low, high] with 0 < low <= high")
+
+
 def time_windows() -> Limit:
     """A list of ``[start, end]`` windows with 0 <= start <= end."""
     def test(v):

@@ -146,6 +146,7 @@ LIMITS = {
     "mocap.dropout_probability": sf.probability(), "mocap.occluded_dropout_probability": sf.probability(),
     "mocap.occlusion_distance": sf.above(0), "mocap.outlier_probability": sf.probability(),
     "mocap.outlier_magnitude": sf.at_least(0), "mocap.forced_dropouts": sf.time_windows(),
+    "mocap.burst_dropout_fraction": sf.probability(), "mocap.burst_duration": sf.positive_range(),
     "carrier.start_position": sf.vector(3), "carrier.start_jitter": sf.at_least(0),
     "carrier.start_time": sf.at_least(0), "carrier.approach_duration": sf.above(0),
     "carrier.sway_amplitude": sf.at_least(0), "carrier.sway_frequency": sf.at_least(0),
