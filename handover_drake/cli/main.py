@@ -31,6 +31,7 @@ from handover_drake.errors import InputError
 # Modules providing ``register(subparsers)``.  Keep alphabetical.
 COMMAND_MODULES = [
     "handover_drake.cli.bench",
+    "handover_drake.cli.control",
     "handover_drake.cli.demo",
     "handover_drake.cli.draw",
     "handover_drake.cli.evaluate_recording",
@@ -38,6 +39,7 @@ COMMAND_MODULES = [
     "handover_drake.cli.robustness",
     "handover_drake.cli.run",
     "handover_drake.cli.show_scene",
+    "handover_drake.cli.station",
     "handover_drake.cli.sweep",
 ]
 

@@ -4,6 +4,7 @@ import dataclasses
 
 from handover_drake import handover
 from handover_drake.cli.output import print_metrics
+from handover_drake.errors import InputError
 
 
 def register(subparsers):
@@ -22,6 +23,9 @@ def register(subparsers):
     parser.add_argument("--duration", type=float, metavar="S", help="simulated time [s]")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--lcm-loopback", action="store_true",
+                        help="run the controller and the station as two diagrams over one in-process LCM bus")
+    parser.add_argument("--lcm-config", metavar="FILE", help="LCM boundary settings (YAML of LcmBoundaryConfig)")
     parser.set_defaults(func=run)
 
 
@@ -33,6 +37,8 @@ def run(args) -> int:
     if args.duration is not None:
         changes["duration"] = args.duration
     scenario = dataclasses.replace(scenario, **changes)
+    if args.lcm_loopback:
+        return _run_lcm_loopback(args, scenario)
     meshcat = None
     if args.meshcat or args.record:
         from pydrake.geometry import Meshcat
@@ -51,5 +57,22 @@ def run(args) -> int:
         metrics["plot"] = args.plot
     if args.record:
         metrics["record"] = args.record
+    print_metrics(metrics, args.json)
+    return 0
+
+
+def _run_lcm_loopback(args, scenario) -> int:
+    if args.meshcat or args.record:
+        raise InputError("--meshcat and --record are not available with --lcm-loopback")
+    from handover_drake.hardware.cli_support import load_boundary_config
+    from handover_drake.hardware.loopback import simulate_lcm_loopback
+
+    result = simulate_lcm_loopback(scenario, load_boundary_config(args.lcm_config), show_progress=not args.quiet)
+    metrics = dict(result.metrics, scenario=args.scenario, seed=scenario.seed)
+    if args.plot:
+        from handover_drake.evaluation.plotting import plot_handover
+
+        plot_handover(result, args.plot)
+        metrics["plot"] = args.plot
     print_metrics(metrics, args.json)
     return 0

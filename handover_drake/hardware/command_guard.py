@@ -1,0 +1,113 @@
+"""CommandGuard: the last line before the robots; finite, clamped commands, and a hold on lost data."""
+
+import logging
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from handover_drake.scene import iiwa_facts
+
+LOG = logging.getLogger(__name__)
+
+
+class CommandGuard(LeafSystem):
+    """Pass the controller's torque command through while its inputs are fresh; hold otherwise.
+
+    The command is in the iiwa's torque-mode convention (gravity compensation left out: the robot
+    adds it).  It is passed through, clamped to the joints' effort limits, while the status of
+    both arms and the box's motion capture are fresh and the command is finite.  Otherwise the
+    guard *holds*, and logs it once per episode:
+
+    - in contact mode it keeps sending the last good command, i.e. the last squeeze and pose;
+    - in free space it holds the arms where they were when the hold began, by joint impedance
+      ``M(q) (k (q_hold - q) - 2 sqrt(k) v)`` on the last accepted status (eq. 18's form, gravity
+      left to the robot; scaling by the mass matrix keeps the light wrist joints as stable as the
+      heavy shoulder ones at 1 kHz); for an arm with no status at all that is zero torque, the
+      robot's own gravity compensation holding it.
+
+    The hold ends at the first tick with everything fresh again.  Every output is finite and
+    within the effort limits, whatever the inputs.
+
+    Input ports:
+        ``tau`` (14): the controller's command, left 1..7 then right 1..7 [N m].
+        ``mode`` (1): the selector's mode (0 free, 1 contact).
+        ``status_ok`` (2): per arm, 1 while its status is fresh.
+        ``mocap_ok`` (1): 1 while the box's motion capture is fresh.
+        ``arm_state`` (28): [q_left, q_right, v_left, v_right] of the last accepted status.
+    Output ports:
+        ``tau`` (14): the command to send [N m].
+        ``holding`` (1): 1 while holding.
+    """
+
+    def __init__(self, arms_plant, period: float, hold_stiffness: float = 100.0):
+        super().__init__()
+        if not (period > 0 and hold_stiffness > 0):
+            raise ValueError(f"CommandGuard: period and hold_stiffness must be > 0, got {period!r}, {hold_stiffness!r}")
+        self._limit = np.tile(np.asarray(iiwa_facts.effort_limits(), dtype=float), 2)
+        self._plant = arms_plant
+        self._plant_context = arms_plant.CreateDefaultContext()
+        self._k = float(hold_stiffness)
+        self._d = 2.0 * np.sqrt(self._k)
+        self._tau = self.DeclareVectorInputPort("tau", 14)
+        self._mode = self.DeclareVectorInputPort("mode", 1)
+        self._status_ok = self.DeclareVectorInputPort("status_ok", 2)
+        self._mocap_ok = self.DeclareVectorInputPort("mocap_ok", 1)
+        self._arm_state = self.DeclareVectorInputPort("arm_state", 28)
+        # [holding, last good command (14), hold position (14), hold episodes]
+        self._state = self.DeclareDiscreteState(np.zeros(30))
+        self.DeclareVectorOutputPort("tau", 14, self._calc_tau)
+        self.DeclareVectorOutputPort(
+            "holding", 1, lambda c, o: o.SetAtIndex(0, c.get_discrete_state(self._state).GetAtIndex(0)),
+            {self.discrete_state_ticket(self._state)})
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+
+    def hold_torque(self, q_hold, q, v) -> np.ndarray:
+        """M(q) (k (q_hold - q) - d v): the free-space position hold, gravity excluded [N m]."""
+        q = np.nan_to_num(q)
+        self._plant.SetPositions(self._plant_context, q)
+        mass = self._plant.CalcMassMatrix(self._plant_context)
+        return mass @ (self._k * (np.asarray(q_hold) - q) - self._d * np.nan_to_num(v))
+
+    def _fresh(self, context):
+        """(everything fresh, the command if finite else None, why not fresh)."""
+        tau = self._tau.Eval(context)
+        status = self._status_ok.Eval(context)
+        reasons = []
+        if not np.all(status >= 0.5):
+            reasons.append("status lost")
+        if self._mocap_ok.Eval(context)[0] < 0.5:
+            reasons.append("motion capture lost")
+        finite = bool(np.all(np.isfinite(tau)))
+        if not finite:
+            reasons.append("non-finite command")
+        return not reasons, (tau if finite else None), ", ".join(reasons)
+
+    def _update(self, context, discrete_state):
+        s = discrete_state.get_mutable_value(self._state)
+        fresh, tau, why = self._fresh(context)
+        if fresh:
+            if s[0]:
+                LOG.warning("boundary: hold ends at t = %.3f s", context.get_time())
+            s[0] = 0.0
+            s[1:15] = np.clip(tau, -self._limit, self._limit)
+            return
+        if not s[0]:
+            s[0], s[29] = 1.0, s[29] + 1.0
+            s[15:29] = self._arm_state.Eval(context)[:14]
+            LOG.warning("boundary: holding at t = %.3f s (%s)", context.get_time(), why)
+
+    def _calc_tau(self, context, output):
+        s = context.get_discrete_state(self._state).get_value()
+        fresh, tau, _ = self._fresh(context)
+        if fresh and not s[0]:
+            output.SetFromVector(np.clip(tau, -self._limit, self._limit))
+            return
+        if self._mode.Eval(context)[0] >= 0.5:
+            held = s[1:15]  # the last squeeze and pose
+        else:
+            # Hold where the arms were; before the periodic update records that, where they are.
+            x = self._arm_state.Eval(context)
+            q_hold = s[15:29] if s[0] else x[:14]
+            status = np.repeat(self._status_ok.Eval(context) >= 0.5, 7)
+            held = np.where(status, self.hold_torque(q_hold, x[:14], x[14:]), 0.0)
+        output.SetFromVector(np.clip(np.nan_to_num(held), -self._limit, self._limit))

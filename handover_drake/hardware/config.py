@@ -1,0 +1,65 @@
+"""Settings of the LCM boundary between the hand-over controller and a robot station."""
+
+from dataclasses import dataclass, field
+
+from handover_drake.errors import InputError
+
+
+@dataclass
+class LcmBoundaryConfig:
+    """Channels, ids, rates and safety limits of the LCM boundary (the scenario's ``hardware:``).
+
+    Channel names follow Drake's hardware stations: ``IIWA_STATUS_<SUFFIX>`` and
+    ``IIWA_COMMAND_<SUFFIX>`` per arm, ``OPTITRACK_FRAMES`` for the motion capture.
+    """
+
+    arm_suffixes: list[str] = field(default_factory=lambda: ["LEFT", "RIGHT"])
+    """Channel suffixes of the (left, right) arm."""
+    optitrack_channel: str = "OPTITRACK_FRAMES"
+    """Channel of ``optitrack_frame_t`` messages."""
+    box_rigid_body_id: int = 1
+    """OptiTrack rigid-body id of the box; its first two markers are the grasp markers (left, right)."""
+    mode_channel: str = "HANDOVER_MODE"
+    """``lcmt_scope`` with the controller's mode (0 free, 1 contact): what the robots signal to the
+    person, who lets go once they hold."""
+    command_period: float = 1e-3
+    """Period of IIWA_COMMAND (the iiwa's FRI runs at 1 kHz) [s]."""
+    status_period: float = 1e-3
+    """Period of the station's IIWA_STATUS [s] (Drake's simulated driver uses 5 ms; the paper's
+    robots ran at 1 kHz, and so does our controller)."""
+    status_timeout: float = 0.05
+    """The controller holds when no valid status has arrived for this long [s]."""
+    mocap_timeout: float = 0.05
+    """The controller holds when no valid box frame has arrived for this long [s]."""
+    position_margin: float = 0.1
+    """A status more than this beyond a joint's position limit is rejected [rad]."""
+    velocity_factor: float = 1.5
+    """A status faster than this times a joint's velocity limit is rejected."""
+    torque_factor: float = 1.5
+    """A status whose measured torque exceeds this times a joint's effort limit is rejected."""
+    hold_stiffness: float = 100.0
+    """k of the free-space position hold M(q) (k e - 2 sqrt(k) v) [1/s^2] (eq. 18's form)."""
+    station_status_blackouts: list[list[float]] = field(default_factory=list)
+    """Test hook of the simulated station: [start, end] windows [s] in which no new status goes out."""
+    station_status_nan_windows: list[list[float]] = field(default_factory=list)
+    """Test hook of the simulated station: [start, end] windows [s] in which the status is NaN."""
+
+    def suffixes(self) -> tuple[str, str]:
+        suffixes = self.arm_suffixes
+        if len(suffixes) != 2 or not all(isinstance(s, str) and s for s in suffixes):
+            raise InputError(f"LcmBoundaryConfig.arm_suffixes needs two non-empty names, got {suffixes!r}")
+        return suffixes[0], suffixes[1]
+
+    def validate(self) -> None:
+        """Raise InputError naming a bad field."""
+        self.suffixes()
+        for name in ("command_period", "status_period", "status_timeout", "mocap_timeout", "velocity_factor",
+                     "torque_factor", "hold_stiffness"):
+            if not getattr(self, name) > 0:
+                raise InputError(f"LcmBoundaryConfig.{name} must be > 0, got {getattr(self, name)!r}")
+        for name in ("station_status_blackouts", "station_status_nan_windows"):
+            for window in getattr(self, name):
+                if len(window) != 2 or not window[0] < window[1]:
+                    raise InputError(f"LcmBoundaryConfig.{name}: each window is [start, end] with start < end, got {window!r}")
+        if not self.position_margin >= 0:
+            raise InputError(f"LcmBoundaryConfig.position_margin must be >= 0, got {self.position_margin!r}")

@@ -1,0 +1,91 @@
+"""IiwaStatusMonitor: accept only fresh, finite, in-range iiwa status, and say when it is stale."""
+
+import logging
+import math
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from handover_drake.scene import iiwa_facts
+
+LOG = logging.getLogger(__name__)
+
+
+class IiwaStatusMonitor(LeafSystem):
+    """The last valid status of one arm, from an ``IiwaStatusReceiver``'s outputs.
+
+    Every ``period`` it looks at the decoded status.  A status is *new* when ``time_measured``
+    (the message's utime) differs from the last one seen; Drake's receiver reads zero until the
+    first message arrives, so a message stamped exactly 0 is taken for "nothing yet" (a real
+    driver stamps wall-clock microseconds).  A new status is accepted when every number is
+    finite and within the arm's limits (position within ``position_margin`` of the limits,
+    velocity within ``velocity_factor`` and torque within ``torque_factor`` times the limits);
+    otherwise it is rejected and logged.  ``status_ok`` is 1 while the last accepted status is at
+    most ``timeout`` old (by the Context's clock).
+
+    Input ports:
+        ``time_measured`` (1), ``position_measured`` (7), ``velocity_estimated`` (7),
+        ``torque_measured`` (7): an ``IiwaStatusReceiver``'s outputs of the same names.
+    Output ports:
+        ``state`` (14): [q, v] of the last accepted status [rad, rad/s]; before the first,
+        ``initial_position`` at rest (the controller's branches initialise from it, so the arms
+        must start there, as in the simulated station; ``status_ok`` stays 0 meanwhile).
+        ``status_ok`` (1): 1 while the accepted status is fresh, else 0.
+        ``rejected`` (1): number of status messages rejected so far.
+    """
+
+    def __init__(self, name: str, period: float, timeout: float, initial_position, position_margin: float = 0.1,
+                 velocity_factor: float = 1.5, torque_factor: float = 1.5):
+        super().__init__()
+        if not (period > 0 and timeout > 0):
+            raise ValueError(f"IiwaStatusMonitor: period and timeout must be > 0, got {period!r}, {timeout!r}")
+        self._name = name
+        self._timeout = float(timeout)
+        lower, upper = iiwa_facts.position_limits()
+        self._q_max = np.asarray(upper) + position_margin
+        self._q_min = np.asarray(lower) - position_margin
+        self._v_max = np.asarray(iiwa_facts.velocity_limits()) * velocity_factor
+        self._tau_max = np.asarray(iiwa_facts.effort_limits()) * torque_factor
+        self._stamp = self.DeclareVectorInputPort("time_measured", 1)
+        self._q = self.DeclareVectorInputPort("position_measured", 7)
+        self._v = self.DeclareVectorInputPort("velocity_estimated", 7)
+        self._tau = self.DeclareVectorInputPort("torque_measured", 7)
+        # [q (7), v (7), last stamp seen, context time of the last accepted status (-inf), rejected]
+        initial = np.concatenate([np.asarray(initial_position, dtype=float), np.zeros(7)])
+        self._state = self.DeclareDiscreteState(np.concatenate([initial, [0.0, -math.inf, 0.0]]))
+        deps = {self.time_ticket(), self.discrete_state_ticket(self._state)}
+        self.DeclareVectorOutputPort("state", 14, lambda c, o: o.SetFromVector(self._s(c)[:14]), deps)
+        self.DeclareVectorOutputPort(
+            "status_ok", 1, lambda c, o: o.SetAtIndex(0, float(c.get_time() - self._s(c)[15] <= self._timeout)), deps)
+        self.DeclareVectorOutputPort("rejected", 1, lambda c, o: o.SetAtIndex(0, self._s(c)[16]), deps)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+
+    def _s(self, context):
+        return context.get_discrete_state(self._state).get_value()
+
+    def problem(self, q, v, tau) -> str:
+        """Why a status is rejected ('' when it is valid)."""
+        values = np.concatenate([q, v, tau])
+        if not np.all(np.isfinite(values)):
+            return "non-finite values"
+        if np.any(q > self._q_max) or np.any(q < self._q_min):
+            return f"position out of range: {np.round(q, 3).tolist()}"
+        if np.any(np.abs(v) > self._v_max):
+            return f"velocity out of range: {np.round(v, 3).tolist()}"
+        if np.any(np.abs(tau) > self._tau_max):
+            return f"torque out of range: {np.round(tau, 1).tolist()}"
+        return ""
+
+    def _update(self, context, discrete_state):
+        s = discrete_state.get_mutable_value(self._state)
+        stamp = self._stamp.Eval(context)[0]
+        if stamp == s[14] or stamp == 0.0:
+            return  # nothing new
+        s[14] = stamp
+        q, v, tau = self._q.Eval(context), self._v.Eval(context), self._tau.Eval(context)
+        problem = self.problem(q, v, tau)
+        if problem:
+            s[16] += 1.0
+            LOG.warning("%s: status rejected at t = %.3f s (%s)", self._name, context.get_time(), problem)
+            return
+        s[:7], s[7:14], s[15] = q, v, context.get_time()

@@ -1,0 +1,1 @@
+"""LCM message definitions of the hardware boundary (``*.lcm``); Python bindings come from lcm-gen."""

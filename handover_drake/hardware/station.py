@@ -1,0 +1,157 @@
+"""The simulated robot station over LCM: plant, person and motion capture, as a real cell would be.
+
+It stands in for the hardware: it publishes each arm's status (``IIWA_STATUS_<SUFFIX>``:
+measured position, velocity and torque) and OptiTrack frames of the box (``OPTITRACK_FRAMES``),
+and applies the torque commands it receives (``IIWA_COMMAND_<SUFFIX>``) as the iiwa's torque
+mode does, adding the arm's gravity compensation (:class:`GravityTorques`).  Before the first
+command arrives an arm gets zero torque on top of its gravity compensation.  The person
+(:class:`~handover_drake.handover.human_carrier.HumanCarrier`) reads the mode the robots signal
+on ``HANDOVER_MODE``.  The station also holds the ground truth for the metrics: Drake's contact
+results (:class:`PaddleContactMonitor`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_scope
+from pydrake.manipulation import IiwaCommandReceiver, IiwaControlMode, IiwaStatusSender
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
+from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, MatrixGain, Multiplexer
+
+from handover_drake.hardware.config import LcmBoundaryConfig
+from handover_drake.hardware.gravity_torques import GravityTorques
+from handover_drake.hardware.lcm_messages import optitrack
+from handover_drake.hardware.message_age import MessageAge
+from handover_drake.hardware.optitrack_frame_sender import OptitrackFrameSender
+from handover_drake.hardware.scope_receiver import ScopeReceiver
+from handover_drake.hardware.status_faults import StatusFaults
+from handover_drake.handover.human_carrier import HumanCarrier
+from handover_drake.handover.scenario import HandoverScenario
+from handover_drake.scene.controller_plant import make_arms_plant
+from handover_drake.scene.paddle_contact_monitor import PaddleContactMonitor
+from handover_drake.scene.paddle_positions import PaddlePositions
+from handover_drake.scene.plant import PoseConfig, arm_actuation_matrix, arm_state_selector, build_scene
+from handover_drake.sensing.builder import add_motion_capture
+
+
+@dataclass
+class StationDiagram:
+    """The station and what a caller may want to read."""
+
+    diagram: Diagram
+    start: np.ndarray
+    """Where the person picked the box up (the seeded start), world [m]."""
+
+
+def build_station(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig | None = None,
+                  add_lcm_interface: bool = True) -> StationDiagram:
+    """The station diagram on the LCM service ``lcm`` (see :func:`build_controller` for
+    ``add_lcm_interface``).  Exported outputs, for logging: ``box_state`` (13),
+    ``paddle_positions`` (6), ``markers_measured`` (6), ``paddle_in_contact`` (2),
+    ``paddle_normal_force`` (2), ``box_on_support`` (1), ``carrier_released`` (1),
+    ``command_latency`` (1: how old the latest left-arm command is when applied [s])."""
+    config = config or LcmBoundaryConfig()
+    config.validate()
+    scenario.validate()
+    s = scenario
+    left_suffix, right_suffix = config.suffixes()
+    # The same seeded start as the in-process hand-over (handover.builder.build_handover).
+    rng = np.random.default_rng(s.seed)
+    start = np.asarray(s.carrier.start_position, dtype=float) + rng.uniform(-1, 1, 3) * s.carrier.start_jitter
+    scene_config = dataclasses.replace(s.scene, box_pose=PoseConfig(xyz=[float(v) for v in start], rpy=[0.0, 0.0, 0.0]))
+    builder = DiagramBuilder()
+    if add_lcm_interface:
+        builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
+    scene = build_scene(builder, scene_config)
+    plant = scene.plant
+    arms = make_arms_plant(scene_config)
+    box_state = plant.get_state_output_port(scene.box)
+    arm_state = builder.AddNamedSystem("arm_state", MatrixGain(arm_state_selector(plant, scene.arm_instances)))
+    builder.Connect(plant.get_state_output_port(), arm_state.get_input_port())
+    arm_state = arm_state.get_output_port()
+    per_arm = builder.AddNamedSystem("arm_state_split", Demultiplexer([7, 7, 7, 7]))
+    builder.Connect(arm_state, per_arm.get_input_port())
+
+    # --- commands in (torque mode: the robot adds gravity compensation), status out.
+    commands = builder.AddNamedSystem("command_stack", Multiplexer([7, 7]))
+    latency = None
+    for index, (side, suffix) in enumerate((("left", left_suffix), ("right", right_suffix))):
+        subscriber = builder.AddNamedSystem(f"command_subscriber_{side}", LcmSubscriberSystem.Make(
+            f"IIWA_COMMAND_{suffix}", lcmt_iiwa_command, lcm, use_cpp_serializer=True))
+        receiver = builder.AddNamedSystem(f"command_receiver_{side}", IiwaCommandReceiver(7, IiwaControlMode.kTorqueOnly))
+        builder.Connect(subscriber.get_output_port(), receiver.GetInputPort("lcmt_iiwa_command"))
+        builder.Connect(per_arm.get_output_port(index), receiver.GetInputPort("position_measured"))
+        builder.Connect(receiver.GetOutputPort("torque"), commands.get_input_port(index))
+        if latency is None:
+            latency = builder.AddNamedSystem("command_latency", MessageAge())
+            builder.Connect(receiver.GetOutputPort("time"), latency.get_input_port())
+        faults = builder.AddNamedSystem(f"status_faults_{side}", StatusFaults(
+            config.station_status_blackouts, config.station_status_nan_windows))
+        builder.Connect(per_arm.get_output_port(index), faults.GetInputPort("position"))
+        builder.Connect(per_arm.get_output_port(2 + index), faults.GetInputPort("velocity"))
+        sender = builder.AddNamedSystem(f"status_sender_{side}", IiwaStatusSender(7))
+        builder.Connect(faults.GetOutputPort("position"), sender.GetInputPort("position_commanded"))
+        builder.Connect(faults.GetOutputPort("position"), sender.GetInputPort("position_measured"))
+        builder.Connect(faults.GetOutputPort("velocity"), sender.GetInputPort("velocity_estimated"))
+        builder.Connect(faults.GetOutputPort("time_measured"), sender.GetInputPort("time_measured"))
+        builder.Connect(receiver.GetOutputPort("torque"), sender.GetInputPort("torque_commanded"))
+        builder.Connect(receiver.GetOutputPort("torque"), sender.GetInputPort("torque_measured"))
+        zero = builder.AddNamedSystem(f"torque_external_{side}", ConstantVectorSource(np.zeros(7)))
+        builder.Connect(zero.get_output_port(), sender.GetInputPort("torque_external"))
+        publisher = builder.AddNamedSystem(f"status_publisher_{side}", LcmPublisherSystem.Make(
+            f"IIWA_STATUS_{suffix}", lcmt_iiwa_status, lcm, publish_period=config.status_period,
+            use_cpp_serializer=True))
+        builder.Connect(sender.get_output_port(), publisher.get_input_port())
+    with_gravity = builder.AddNamedSystem("add_gravity", GravityTorques(arms.plant, +1.0))
+    builder.Connect(commands.get_output_port(), with_gravity.GetInputPort("tau"))
+    builder.Connect(arm_state, with_gravity.GetInputPort("arm_state"))
+    actuation = builder.AddNamedSystem("actuation", MatrixGain(arm_actuation_matrix(plant, scene.arm_instances)))
+    builder.Connect(with_gravity.get_output_port(), actuation.get_input_port())
+    builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port())
+
+    # --- motion capture of the box, as OptiTrack frames.
+    paddles = builder.AddNamedSystem("paddle_positions", PaddlePositions(arms.plant, arms.paddle_frames))
+    builder.Connect(arm_state, paddles.GetInputPort("arm_state"))
+    mocap, _ = add_motion_capture(builder, scene, box_state, paddles.GetOutputPort("paddle_positions"),
+                                  s.mocap, s.seed, start)
+    frame = builder.AddNamedSystem("optitrack_sender", OptitrackFrameSender(config.box_rigid_body_id, s.mocap.rate))
+    builder.Connect(mocap.GetOutputPort("box_pose_measured"), frame.GetInputPort("box_pose_measured"))
+    builder.Connect(mocap.GetOutputPort("marker_positions_measured"), frame.GetInputPort("marker_positions_measured"))
+    frames = builder.AddNamedSystem("optitrack_publisher", LcmPublisherSystem.Make(
+        config.optitrack_channel, optitrack().optitrack_frame_t, lcm, publish_period=1.0 / s.mocap.rate))
+    builder.Connect(frame.get_output_port(), frames.get_input_port())
+
+    # --- the person, who lets go once the robots signal that they hold the box.
+    mode_subscriber = builder.AddNamedSystem("mode_subscriber", LcmSubscriberSystem.Make(config.mode_channel, lcmt_scope, lcm))
+    mode = builder.AddNamedSystem("mode_receiver", ScopeReceiver(1))
+    builder.Connect(mode_subscriber.get_output_port(), mode.get_input_port())
+    box_body = plant.GetBodyByName("box", scene.box)
+    c = s.carrier
+    carrier = builder.AddNamedSystem("carrier", HumanCarrier(
+        box_body.index(), box_body.default_mass(), start, scene.handover_zone_centre,
+        start_time=c.start_time, approach_duration=c.approach_duration, sway_amplitude=c.sway_amplitude,
+        sway_frequency=c.sway_frequency, stiffness=c.stiffness, rotational_stiffness=c.rotational_stiffness,
+        release_delay=c.release_delay, release_duration=c.release_duration, push_force=c.push_force,
+        push_delay=c.push_delay, push_duration=c.push_duration))
+    builder.Connect(box_state, carrier.GetInputPort("box_state"))
+    builder.Connect(mode.get_output_port(), carrier.GetInputPort("mode"))
+    builder.Connect(carrier.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
+
+    monitor = builder.AddNamedSystem("contact_monitor", PaddleContactMonitor(
+        box_body.index(), [frame.body().index() for frame in scene.paddle_frames]))
+    builder.Connect(plant.get_contact_results_output_port(), monitor.GetInputPort("contact_results"))
+    builder.ExportOutput(box_state, "box_state")
+    builder.ExportOutput(paddles.GetOutputPort("paddle_positions"), "paddle_positions")
+    builder.ExportOutput(mocap.GetOutputPort("marker_positions_measured"), "markers_measured")
+    for name in ("paddle_in_contact", "paddle_normal_force", "box_on_support"):
+        builder.ExportOutput(monitor.GetOutputPort(name), name)
+    builder.ExportOutput(carrier.GetOutputPort("released"), "carrier_released")
+    builder.ExportOutput(latency.get_output_port(), "command_latency")
+    diagram = builder.Build()
+    diagram.set_name("station")
+    return StationDiagram(diagram, start)
+
