@@ -6,6 +6,7 @@ to a reference measured in the same run, so the ratio is what to compare across 
 """
 
 import dataclasses
+import math
 import statistics
 import time
 
@@ -32,6 +33,17 @@ class PassThroughSampler(LeafSystem):
 
     def _tick(self, context, discrete_state):
         discrete_state.get_mutable_vector(0).SetFromVector(self._input.Eval(context))
+
+
+class EstimatorInputOutputFloor(ContactProbabilityEstimator):
+    """The estimator's tick without its statistics: both input reads, the distance and the one
+    write of its outputs.  What any Python estimator with these ports pays per tick, so the
+    floor under ``estimator_over_passthrough``."""
+
+    def _tick(self, context, discrete_state):
+        r = math.dist(self._system.Eval(context).tolist(), self._agent.Eval(context).tolist())
+        state = discrete_state.get_mutable_value(self._state)
+        state[self._first_output:] = (0.0, 0.0, r, r, 0.0)
 
 
 def _us_per_tick(make_system, inputs: dict, ticks: int, repeats: int) -> float:
@@ -70,6 +82,11 @@ def bench_estimator(quick: bool = False) -> dict:
     figures["estimator_us"] = figures["estimator_normal_us"]
     figures["passthrough_us"] = _us_per_tick(lambda: PassThroughSampler(6, PERIOD), {"value": grasp}, ticks, repeats)
     figures["estimator_over_passthrough"] = figures["estimator_us"] / figures["passthrough_us"]
+    params = stats.CriterionParameters(6, 15, 0.17, 0.004)
+    figures["estimator_io_floor_us"] = _us_per_tick(
+        lambda: EstimatorInputOutputFloor(params, PERIOD), {"system_position": robot, "agent_position": grasp},
+        ticks, repeats)
+    figures["estimator_io_floor_over_passthrough"] = figures["estimator_io_floor_us"] / figures["passthrough_us"]
 
     shape = (20, 20000) if quick else (100, 50000)
     r = np.abs(0.15 + 0.004 * rng.standard_normal(shape))
