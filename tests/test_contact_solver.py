@@ -169,10 +169,13 @@ def test_dedicated_matches_clarabel_on_random_grasp_states():
         # Never worse than Clarabel, and Clarabel's point no farther from the optimum than its
         # suboptimality allows: f strongly convex in the Q-norm gives, for a point x_c violating
         # the limits by v, 1/2 |x_c - x*|_Q^2 <= f(x_c) - f(x*) + |multipliers|_1 v.
-        assert f_mine <= f_oracle + 1e-9 * max(1.0, abs(f_oracle))
+        # (Clarabel's point may violate a limit by up to its feasibility tolerance, which can
+        # buy it an objective below the optimum by at most |multipliers|_1 v.)
+        slack = (np.abs(mine.multipliers).sum() * _violation(A @ oracle.xi + w0)
+                 + 1e-9 * max(1.0, abs(f_oracle)))
+        assert f_mine <= f_oracle + slack
         diff = mine.xi - oracle.xi
-        allowed = (f_oracle - f_mine + np.abs(mine.multipliers).sum() * _violation(A @ oracle.xi + w0)
-                   + 1e-9 * max(1.0, abs(f_oracle)))
+        allowed = f_oracle - f_mine + slack
         worst_bound = max(worst_bound, 0.5 * diff @ Q_INTERNAL @ diff / allowed)
         worst_solution = max(worst_solution, np.abs(diff).max() / max(1.0, np.abs(oracle.xi).max()))
     elapsed = time.perf_counter() - start
