@@ -336,16 +336,22 @@ def _hold_runs():
     """Short runs in free space with a fault at 0.4-0.5 s (the person is still walking)."""
     jobs = [(0, 0.8, {"station_status_blackouts": [[0.4, 0.5]]}, {}),
             (0, 0.8, {"station_status_nan_windows": [[0.4, 0.402]]}, {}),
-            (0, 0.8, {}, {"forced_dropouts": [[0.4, 0.5]]}),
-            # In contact: the robots hold the box from 2.3 s; the person lets go at 2.8-3.3 s.
-            (0, 3.5, {}, {"forced_dropouts": [[3.0, 3.1]]})]
+            (0, 0.8, {}, {"forced_dropouts": [[0.4, 0.5]]})]
     with ProcessPoolExecutor(max_workers=2) as pool:
         return list(pool.map(_loopback, jobs))
 
 
 @pytest.fixture(scope="module")
 def fault_runs():
-    return dict(zip(("status_blackout", "nan_status", "mocap_blackout", "mocap_blackout_in_contact"), _hold_runs()))
+    return dict(zip(("status_blackout", "nan_status", "mocap_blackout"), _hold_runs()))
+
+
+@pytest.fixture(scope="module")
+def contact_blackout_run(full_runs):
+    """A 100 ms mocap blackout 0.7 s after the switch to contact (the person is letting go)."""
+    _, (metrics, _, _) = full_runs
+    start = round(metrics["first_contact_time_s"] + 0.7, 3)
+    return start, _loopback((0, start + 0.5, {}, {"forced_dropouts": [[start, start + 0.1]]}))
 
 
 def _hold_window(t, holding):
@@ -381,17 +387,17 @@ def test_a_mocap_blackout_makes_the_controller_hold_in_free_space(fault_runs):
     assert np.ptp(logs["paddle_positions"][:, inside], axis=1).max() < 0.005  # held in place
 
 
-def test_a_mocap_blackout_in_contact_keeps_the_squeeze_and_the_box(fault_runs, full_runs):
-    metrics, t, logs = fault_runs["mocap_blackout_in_contact"]
+def test_a_mocap_blackout_in_contact_keeps_the_squeeze_and_the_box(contact_blackout_run, full_runs):
+    start, (metrics, t, logs) = contact_blackout_run
     _, (_, t_nominal, nominal) = full_runs
     held = _hold_window(t, logs["holding"])
-    assert held.size and 3.049 <= held[0] <= 3.06 and held[-1] <= 3.11
+    assert held.size and start + 0.049 <= held[0] <= start + 0.06 and held[-1] <= start + 0.11
     mode = logs["mode"][0]
-    assert np.all(mode[(t >= 3.0) & (t <= 3.2)] > 0.5)  # still in contact mode
+    assert np.all(mode[(t >= start) & (t <= start + 0.2)] > 0.5)  # still in contact mode
     assert metrics["switches_to_contact"] == 1 and metrics["switches_to_free"] == 0
     # The box moves as it does without the blackout (it settles into the paddles as the person
     # lets go), and both paddles keep touching it.
-    window = (t >= 2.95) & (t <= 3.5)
+    window = (t >= start - 0.05) & (t <= start + 0.5)
     nominal_z = np.interp(t[window], t_nominal, nominal["box_state"][6])
     assert np.abs(logs["box_state"][6][window] - nominal_z).max() < 0.002
     assert np.all(logs["paddle_in_contact"][:, window] > 0.5)

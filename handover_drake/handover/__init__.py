@@ -2,8 +2,9 @@
 the task, the release planner, the scenario, the diagram builder and its metrics.
 
 Exports ``HandoverScenario`` (and ``load_handover``, ``DEFAULT_SCENARIO``), ``build_handover``,
-``simulate_handover``, ``handover_metrics``, ``HumanCarrier``, ``HandoverSupervisor``, ``Phase`` and
-``GraspReleasePlanner``.
+``simulate_handover``, ``handover_metrics``, ``HumanCarrier``, ``HandoverSupervisor``, ``Phase``,
+``GraspReleasePlanner``, and the Meshcat view (``add_meshcat_view``, ``MeshcatHandoverOverlay``,
+``MeshcatPushButton``, ``MeshcatPause``).
 """
 
 from handover_drake._exports import lazy_exports
@@ -23,5 +24,12 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "build_handover": "builder",
     "HandoverResult": "builder",
     "simulate_handover": "builder",
+    "add_carrier": "builder",
+    "add_supervisor": "builder",
+    "add_mode_switches": "builder",
+    "add_meshcat_view": "meshcat_view",
+    "MeshcatPause": "meshcat_view",
+    "MeshcatHandoverOverlay": "meshcat_overlay",
+    "MeshcatPushButton": "meshcat_push_button",
     "handover_metrics": "metrics",
 })

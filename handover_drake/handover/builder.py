@@ -48,7 +48,7 @@ from handover_drake.handover.handover_supervisor import HandoverSupervisor
 from handover_drake.handover.human_carrier import HumanCarrier
 from handover_drake.handover.meshcat_view import MeshcatPause, add_meshcat_view
 from handover_drake.handover.metrics import handover_metrics
-from handover_drake.handover.scenario import HandoverScenario
+from handover_drake.handover.scenario import CarrierConfig, HandoverScenario, TaskConfig
 from handover_drake.progress import Progress
 from handover_drake.scene.controller_plant import make_arms_plant
 from handover_drake.scene.paddle_contact_monitor import PaddleContactMonitor
@@ -113,8 +113,9 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
         system_position=paddle_positions, agent_position=mocap.GetOutputPort("marker_positions_measured"),
         replace=replace)
     mode = selector.GetOutputPort("mode")
-    carrier = _add_carrier(builder, scene, s, start, box_state, mode, replace)
-    supervisor = _add_supervisor(builder, s, mode, carrier, held_pose, replace)
+    carrier = add_carrier(builder, scene, s.carrier, start, box_state, mode, replace)
+    supervisor = add_supervisor(builder, s.task, mode, carrier.GetOutputPort("released"),
+                                held_pose.GetOutputPort("held"), replace)
 
     home = np.concatenate([frame.CalcPoseInWorld(plant.CreateDefaultContext()).translation() for frame in scene.paddle_frames])
     t = s.task
@@ -124,7 +125,10 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
                                  mocap.GetOutputPort("box_pose_measured"), supervisor, replace)
     contact = add_contact_branch(builder, scene, arms, s.contact, plant_state, held_pose.GetOutputPort("held"),
                                  supervisor, replace)
-    switch, release_switch = _add_mode_switches(builder, scene, free, contact, supervisor, mode)
+    switch, release_switch = add_mode_switches(builder, free, contact, supervisor, mode)
+    actuation = builder.AddNamedSystem("actuation", MatrixGain(arm_actuation_matrix(plant, scene.arm_instances)))
+    builder.Connect(switch.GetOutputPort("u"), actuation.get_input_port())
+    builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port())
 
     box_body = plant.GetBodyByName("box", scene.box)
     paddle_bodies = [frame.body().index() for frame in scene.paddle_frames]
@@ -170,11 +174,12 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     return HandoverDiagram(diagram, scene, systems, loggers, visualizer, scenario)
 
 
-def _add_carrier(builder, scene, s: HandoverScenario, start, box_state, mode, replace):
-    """The ``carrier`` slot: the person's hand, pushing the box through the plant's applied forces."""
+def add_carrier(builder, scene, c: CarrierConfig, start, box_state, mode, replace=None):
+    """Add the ``carrier`` slot: the person's hand (a :class:`HumanCarrier` unless replaced),
+    pushing the box through the plant's applied forces.  ``start`` is where the person picks the
+    box up; ``box_state`` (13) and ``mode`` (1) are the output ports it reads."""
     plant = scene.plant
     box_body = plant.GetBodyByName("box", scene.box)
-    c = s.carrier
     carrier = pick("carrier", replace, lambda: HumanCarrier(
         box_body.index(), box_body.default_mass(), start, scene.handover_zone_centre,
         start_time=c.start_time, approach_duration=c.approach_duration, sway_amplitude=c.sway_amplitude,
@@ -193,9 +198,10 @@ def _add_carrier(builder, scene, s: HandoverScenario, start, box_state, mode, re
     return carrier
 
 
-def _add_supervisor(builder, s: HandoverScenario, mode, carrier, held_pose, replace):
-    """The ``supervisor`` slot: the task's phases and the box pose the robots should hold."""
-    t = s.task
+def add_supervisor(builder, t: TaskConfig, mode, carrier_released, box_pose_held, replace=None):
+    """Add the ``supervisor`` slot: the task's phases and the box pose the robots should hold (a
+    :class:`HandoverSupervisor` unless replaced), reading the output ports ``mode`` (1),
+    ``carrier_released`` (1) and ``box_pose_held`` (7)."""
     supervisor = pick("supervisor", replace, lambda: HandoverSupervisor(
         t.place_position, lift_clearance=t.lift_clearance, load_delay=t.load_delay,
         carry_duration=t.carry_duration, lower_duration=t.lower_duration,
@@ -206,17 +212,17 @@ def _add_supervisor(builder, s: HandoverScenario, mode, carrier, held_pose, repl
                   outputs={"box_pose_desired": 7, "box_velocity_desired": 6, "box_acceleration_desired": 6,
                            "release_command": 1, "retreat_command": 1})
     builder.Connect(mode, supervisor.GetInputPort("mode"))
-    builder.Connect(carrier.GetOutputPort("released"), supervisor.GetInputPort("carrier_released"))
-    builder.Connect(held_pose.GetOutputPort("held"), supervisor.GetInputPort("box_pose_measured"))
+    builder.Connect(carrier_released, supervisor.GetInputPort("carrier_released"))
+    builder.Connect(box_pose_held, supervisor.GetInputPort("box_pose_measured"))
     return supervisor
 
 
-def _add_mode_switches(builder, scene, free, contact, supervisor, mode):
-    """u1 or u2 by the selector's mode, into the plant's actuation; returns ``(switch, release_switch)``."""
+def add_mode_switches(builder, free, contact, supervisor, mode):
+    """u1 or u2 by the selector's mode; returns ``(switch, release_switch)``, the command at
+    ``switch``'s output ``u`` (14)."""
     # Once the box is down, the contact-mode command is the opening motion, which the free-space
     # machinery (planner -> release planner -> IK -> joint impedance) produces; the selector
     # still decides when contact is over.
-    plant = scene.plant
     release_switch = builder.AddNamedSystem("release_switch", ModeSwitch(14, input_names=("u_release", "u_hold")))
     builder.Connect(free.GetOutputPort("tau"), release_switch.GetInputPort("u_release"))
     builder.Connect(contact.GetOutputPort("tau"), release_switch.GetInputPort("u_hold"))
@@ -225,9 +231,6 @@ def _add_mode_switches(builder, scene, free, contact, supervisor, mode):
     builder.Connect(release_switch.GetOutputPort("u"), switch.GetInputPort("u_contact"))
     builder.Connect(free.GetOutputPort("tau"), switch.GetInputPort("u_free"))
     builder.Connect(mode, switch.GetInputPort("mode"))
-    actuation = builder.AddNamedSystem("actuation", MatrixGain(arm_actuation_matrix(plant, scene.arm_instances)))
-    builder.Connect(switch.GetOutputPort("u"), actuation.get_input_port())
-    builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port())
     return switch, release_switch
 
 

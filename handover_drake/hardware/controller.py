@@ -43,10 +43,9 @@ from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 
 from handover_drake.contact.builder import add_contact_branch
 from handover_drake.criterion.builder import add_criterion
-from handover_drake.criterion.mode_switch import ModeSwitch
 from handover_drake.free_space.builder import add_free_space_branch
 from handover_drake.handover.grasp_release_planner import GraspReleasePlanner
-from handover_drake.handover.handover_supervisor import HandoverSupervisor
+from handover_drake.handover.builder import add_mode_switches, add_supervisor
 from handover_drake.handover.scenario import HandoverScenario
 from handover_drake.hardware.assumed_release import AssumedRelease
 from handover_drake.hardware.command_guard import CommandGuard
@@ -150,13 +149,8 @@ def build_controller(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig 
     c, t = s.carrier, s.task
     release = builder.AddNamedSystem("assumed_release", AssumedRelease(c.release_delay, c.release_duration))
     builder.Connect(mode, release.GetInputPort("mode"))
-    supervisor = builder.AddNamedSystem("supervisor", HandoverSupervisor(
-        t.place_position, lift_clearance=t.lift_clearance, load_delay=t.load_delay,
-        carry_duration=t.carry_duration, lower_duration=t.lower_duration,
-        settle_duration=t.settle_duration, press_depth=t.press_depth))
-    builder.Connect(mode, supervisor.GetInputPort("mode"))
-    builder.Connect(release.GetOutputPort("carrier_released"), supervisor.GetInputPort("carrier_released"))
-    builder.Connect(held_pose.GetOutputPort("held"), supervisor.GetInputPort("box_pose_measured"))
+    supervisor = add_supervisor(builder, t, mode, release.GetOutputPort("carrier_released"),
+                                held_pose.GetOutputPort("held"))
     home = np.concatenate([frame.CalcPoseInWorld(scene.plant.CreateDefaultContext()).translation()
                            for frame in scene.paddle_frames])
     free = add_free_space_branch(
@@ -166,14 +160,7 @@ def build_controller(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig 
         plant_state, mocap.GetOutputPort("box_pose_measured"), supervisor)
     contact = add_contact_branch(builder, scene, arms, s.contact, plant_state, held_pose.GetOutputPort("held"),
                                  supervisor)
-    release_switch = builder.AddNamedSystem("release_switch", ModeSwitch(14, input_names=("u_release", "u_hold")))
-    builder.Connect(free.GetOutputPort("tau"), release_switch.GetInputPort("u_release"))
-    builder.Connect(contact.GetOutputPort("tau"), release_switch.GetInputPort("u_hold"))
-    builder.Connect(supervisor.GetOutputPort("release_command"), release_switch.GetInputPort("mode"))
-    switch = builder.AddNamedSystem("switch", ModeSwitch(14))
-    builder.Connect(release_switch.GetOutputPort("u"), switch.GetInputPort("u_contact"))
-    builder.Connect(free.GetOutputPort("tau"), switch.GetInputPort("u_free"))
-    builder.Connect(mode, switch.GetInputPort("mode"))
+    switch, _ = add_mode_switches(builder, free, contact, supervisor, mode)
 
     # --- commands: torque mode (gravity left to the robot), guarded, one sender per arm.
     without_gravity = builder.AddNamedSystem("remove_gravity", GravityTorques(arms.plant, -1.0))

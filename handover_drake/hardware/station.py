@@ -29,7 +29,7 @@ from handover_drake.hardware.message_age import MessageAge
 from handover_drake.hardware.optitrack_frame_sender import OptitrackFrameSender
 from handover_drake.hardware.scope_receiver import ScopeReceiver
 from handover_drake.hardware.status_faults import StatusFaults
-from handover_drake.handover.human_carrier import HumanCarrier
+from handover_drake.handover.builder import add_carrier
 from handover_drake.handover.scenario import HandoverScenario
 from handover_drake.scene.controller_plant import make_arms_plant
 from handover_drake.scene.paddle_contact_monitor import PaddleContactMonitor
@@ -129,17 +129,8 @@ def build_station(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig | N
     mode_subscriber = builder.AddNamedSystem("mode_subscriber", LcmSubscriberSystem.Make(config.mode_channel, lcmt_scope, lcm))
     mode = builder.AddNamedSystem("mode_receiver", ScopeReceiver(1))
     builder.Connect(mode_subscriber.get_output_port(), mode.get_input_port())
+    carrier = add_carrier(builder, scene, s.carrier, start, box_state, mode.get_output_port())
     box_body = plant.GetBodyByName("box", scene.box)
-    c = s.carrier
-    carrier = builder.AddNamedSystem("carrier", HumanCarrier(
-        box_body.index(), box_body.default_mass(), start, scene.handover_zone_centre,
-        start_time=c.start_time, approach_duration=c.approach_duration, sway_amplitude=c.sway_amplitude,
-        sway_frequency=c.sway_frequency, stiffness=c.stiffness, rotational_stiffness=c.rotational_stiffness,
-        release_delay=c.release_delay, release_duration=c.release_duration, push_force=c.push_force,
-        push_delay=c.push_delay, push_duration=c.push_duration))
-    builder.Connect(box_state, carrier.GetInputPort("box_state"))
-    builder.Connect(mode.get_output_port(), carrier.GetInputPort("mode"))
-    builder.Connect(carrier.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
 
     monitor = builder.AddNamedSystem("contact_monitor", PaddleContactMonitor(
         box_body.index(), [frame.body().index() for frame in scene.paddle_frames]))
