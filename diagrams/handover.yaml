@@ -28,4 +28,11 @@ task:
 free_space:
   coordination_radius: 0.08     # gamma = 1 within 8 cm of the hand-over point
   coordination_sharpness: 30.0
-  standoff: -0.01               # aim 1 cm inside the faces: arrive moving and pressing
+  standoff: -0.004              # close to 4 mm inside the faces (a light press)
+  approach:                     # along the grasp normals (free_space/normal_approach.py)
+    pregrasp_standoff: 0.06     # hover 6 cm outside the faces until aligned
+    lateral_tolerance: 0.01     # close only within 1 cm of the face centres,
+    speed_tolerance: 0.05       # moving with the box within 5 cm/s,
+    orientation_tolerance: 0.087  # and within 5 degrees of its orientation
+    closing_speed: 0.1          # m/s, slowing to
+    touch_speed: 0.05           # m/s over the last touch_zone (8 mm) and into the face

@@ -1,7 +1,7 @@
 """Free-space control u2 (paper Appendix A): the virtual-object planner, a centralized
 differential IK over both arms, and joint impedance (eq. 18).
 
-Exports ``VirtualObjectPlanner``, ``CentralizedIK``, ``JointImpedanceController``, the branch
+Exports ``VirtualObjectPlanner`` (with the along-the-normal approach, ``NormalApproach``), ``CentralizedIK``, ``JointImpedanceController``, the branch
 (``FreeSpaceConfig``, ``make_free_space_controller``, ``add_free_space_branch``) and the reach test
 bench (``simulate_free_space_reach``, ``ScriptedBoxPath``).
 """
@@ -10,6 +10,8 @@ from handover_drake._exports import lazy_exports
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "PlannerParameters": "virtual_object_planner",
+    "NormalApproach": "normal_approach",
+    "NormalApproachParameters": "normal_approach",
     "VirtualObjectPlanner": "virtual_object_planner",
     "CentralizedIK": "centralized_ik",
     "JointImpedanceController": "joint_impedance_controller",

@@ -37,6 +37,7 @@ from handover_drake.free_space.box_path_follower import BoxPathFollower, Scripte
 from handover_drake.free_space.centralized_ik import CentralizedIK
 from handover_drake.free_space.joint_impedance_controller import JointImpedanceController
 from handover_drake.sensing.noisy_sensor import NoisySensor
+from handover_drake.free_space.normal_approach import NormalApproachParameters
 from handover_drake.free_space.virtual_object_planner import PlannerParameters, VirtualObjectPlanner
 from handover_drake.slots import pick, ports, require_ports
 
@@ -83,6 +84,11 @@ class FreeSpaceConfig:
     pregrasp_opening: float = -1.0
     """Extra paddle opening along the face normals at gamma = 0 [m]; negative: the arms' initial
     opening (so the paddles start where they are)."""
+    approach: Optional[NormalApproachParameters] = None
+    """None: the paper's approach (the paddles close with gamma, straight at their grasp points).
+    Given (YAML: ``approach: {pregrasp_standoff: 0.06, ...}``): each paddle hovers at a pre-grasp
+    ``pregrasp_standoff`` outside its face and closes to ``standoff`` along the normal only once
+    both are aligned; see :mod:`~handover_drake.free_space.normal_approach`."""
     ik_damping: float = 0.01
     """lambda of the IK's damped least squares (see CentralizedIK)."""
     ik_orientation_gains: list[float] = field(default_factory=lambda: [100.0, 20.0])
@@ -117,6 +123,7 @@ class FreeSpaceConfig:
             coordination_sharpness=self.coordination_sharpness,
             standoff=self.standoff,
             pregrasp_opening=self.pregrasp_opening,
+            approach=self.approach,
         )
 
 

@@ -8,15 +8,25 @@ sit next to the LeafSystem so they can be tested and reused without a Diagram.
 # yaml_load_typed may read, which needs real (not string) annotations.
 import math
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
+from handover_drake.free_space.normal_approach import (
+    CLOSE,
+    NormalApproach,
+    NormalApproachParameters,
+    face_errors,
+    keep_out_offset,
+)
+
 __all__ = [
     "AlphaBetaGammaFilter",
     "coordination",
     "PlannerParameters",
+    "NormalApproachParameters",
     "VirtualObjectPlanner",
     "quat_multiply",
     "quat_to_matrix",
@@ -240,6 +250,12 @@ class PlannerParameters:
     """Extra opening of each paddle along the face normal at gamma = 0, closing linearly in gamma
     [m].  Negative: taken at the first tick from the end-effectors' actual gap, so the paddles
     start where they are."""
+    approach: Optional[NormalApproachParameters] = None
+    """None: the paper's approach, the offset along the normal is ``standoff + opening (1 -
+    gamma)``, the same for both paddles.  Given: the along-the-normal approach of
+    :mod:`~handover_drake.free_space.normal_approach` (pre-grasp ``pregrasp_standoff + opening
+    (1 - gamma)`` outside the faces, close to ``standoff`` only once aligned, back off when the
+    box moves away)."""
 
 
 class VirtualObjectPlanner(LeafSystem):
@@ -281,6 +297,13 @@ class VirtualObjectPlanner(LeafSystem):
       arms wait at the intercept point).  A NaN measurement is a lost sample (prediction only).
     - The virtual object starts (first tick) at the midpoint of the end-effectors, at their mean
       velocity.
+    - With ``parameters.approach`` set, each grasp point's offset along the normal is not
+      ``standoff + opening (1 - gamma)`` but the state of a
+      :class:`~handover_drake.free_space.normal_approach.NormalApproach` (pre-grasp, close once
+      aligned with the measured box face, back off), fed every tick with the commanded paddle
+      points against the *measured* box's faces (x_e, the last measured orientation); while not
+      closing, each target is also shifted (smoothly) to keep its paddle out of the inflated
+      measured box, so paddles slide around a box that arrives from the side.
 
     Input ports:
         ``box_pose_measured`` (7): orientation quaternion (w, x, y, z) then box centre position
@@ -298,6 +321,11 @@ class VirtualObjectPlanner(LeafSystem):
         ``coordination`` (3): [gamma, gammadot, gammaddot].
         ``box_state_estimated`` (9): filtered [x_e, xdot_e, xddot_e] world (NaN before the first
             valid sample) [m, m/s, m/s^2].
+        ``approach_state`` (12): [phase (0 pre-grasp, 1 closing; -1 without ``approach``),
+            c_L, c_R (offsets along the normals, positive outside) [m], their rates [m/s],
+            normal gap L, R, lateral offset L, R of the commanded paddle points from the
+            measured faces [m], relative speed L, R [m/s], orientation error [rad]]: the
+            approach's state and the measures it decided on at the last tick (zeros before).
 
     Parameters:
         parameters: :class:`PlannerParameters`.
@@ -327,6 +355,20 @@ class VirtualObjectPlanner(LeafSystem):
             (tuple(p_bg.tolist()), tuple(z_bg.tolist()), tuple(q_bg.tolist()))
             for p_bg, z_bg, q_bg in zip(self._p_bg, self._z_bg, self._q_bg)
         ]
+        # The grasp frames' in-plane axes in the box frame (the approach's lateral offsets).
+        self._xy_bg_f = [
+            (tuple(X.rotation().matrix()[:, 0].tolist()), tuple(X.rotation().matrix()[:, 1].tolist()))
+            for X in grasp_offsets
+        ]
+        self._approach = None if p.approach is None else NormalApproach(p.approach, p.standoff)
+        if self._approach is not None:
+            # The inflated box the pre-grasping paddles keep out of (box frame): clearance_normal
+            # along the grasp axis (the one the grasp normals point along), clearance across it.
+            a = p.approach
+            grasp_axis = int(np.argmax(np.abs(self._z_bg[0])))
+            self._keep_out_half = tuple(
+                h + (a.clearance_normal if k == grasp_axis else a.clearance) for k, h in enumerate(a.box_half_size)
+            )
 
         self._pose_in = self.DeclareVectorInputPort("box_pose_measured", 7)
         self._ee_p = self.DeclareVectorInputPort("end_effector_position", 6)
@@ -349,6 +391,11 @@ class VirtualObjectPlanner(LeafSystem):
         self._out_v = self.DeclareDiscreteState(12)
         self._out_a = self.DeclareDiscreteState(12)
         self._out_gamma = self.DeclareDiscreteState(3)
+        # The approach: the NormalApproach state, then its diagnostics (see approach_state).
+        self._approach_idx = self.DeclareDiscreteState(np.zeros(NormalApproach.STATE_SIZE))
+        # Keep-out shifts of the two targets and their rates (world): [s_L, s_R, sdot_L, sdot_R].
+        self._keep_out_idx = self.DeclareDiscreteState(np.zeros(12))
+        self._approach_out = self.DeclareDiscreteState(np.concatenate([[-1.0], np.zeros(11)]))
         self.DeclareStateOutputPort("grasp_position_desired", self._out_p)
         self.DeclareStateOutputPort("grasp_orientation_desired", self._out_q)
         self.DeclareStateOutputPort("grasp_velocity_desired", self._out_v)
@@ -356,6 +403,7 @@ class VirtualObjectPlanner(LeafSystem):
         self.DeclareStateOutputPort("virtual_object_state", self._vo_idx)
         self.DeclareStateOutputPort("coordination", self._out_gamma)
         self.DeclareStateOutputPort("box_state_estimated", self._filt_idx)
+        self.DeclareStateOutputPort("approach_state", self._approach_out)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize_outputs)
         self.DeclarePeriodicDiscreteUpdateEvent(p.measurement_period, 0.0, self._measure)
         self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._tick)
@@ -414,23 +462,27 @@ class VirtualObjectPlanner(LeafSystem):
 
     def _grasp_kinematics(self, q_v, w_v, alpha_v, gamma, gamma_dot, gamma_ddot, opening):
         """Per grasp point: offset r_i (world), its velocity and acceleration relative to the
-        reference point, and the desired paddle quaternion."""
+        reference point, and the desired paddle quaternion (the paper's offsets along the
+        normals, ``standoff + opening (1 - gamma)``)."""
         as_floats = lambda a: tuple(np.asarray(a, dtype=float).tolist())  # noqa: E731
-        out = self._grasp_kinematics_floats(
-            as_floats(q_v), as_floats(w_v), as_floats(alpha_v), gamma, gamma_dot, gamma_ddot, opening
-        )
+        offsets = self._paper_offsets(gamma, gamma_dot, gamma_ddot, opening)
+        out = self._grasp_kinematics_floats(as_floats(q_v), as_floats(w_v), as_floats(alpha_v), offsets)
         return [tuple(np.array(x) for x in grasp) for grasp in out]
 
-    def _grasp_kinematics_floats(self, q_v, w_v, alpha_v, gamma, gamma_dot, gamma_ddot, opening):
-        """:meth:`_grasp_kinematics` on tuples of floats (written out: this runs 4 x a tick)."""
-        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = _fmatrix(q_v)
+    def _paper_offsets(self, gamma, gamma_dot, gamma_ddot, opening):
+        """Both grasp points' (c, c_dot, c_ddot) along the normals: ``standoff + opening (1 - gamma)``."""
         c = self._params.standoff + opening * (1.0 - gamma)
-        c_dot = -opening * gamma_dot
-        c_ddot = -opening * gamma_ddot
+        offset = (c, -opening * gamma_dot, -opening * gamma_ddot)
+        return (offset, offset)
+
+    def _grasp_kinematics_floats(self, q_v, w_v, alpha_v, offsets):
+        """:meth:`_grasp_kinematics` on tuples of floats (written out: this runs 4 x a tick);
+        ``offsets``: per grasp point (c, c_dot, c_ddot), its offset out along the face normal."""
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = _fmatrix(q_v)
         wx, wy, wz = w_v
         ax, ay, az = alpha_v
         out = []
-        for (px, py, pz), (zx, zy, zz), q_bg in self._grasps_f:
+        for ((px, py, pz), (zx, zy, zz), q_bg), (c, c_dot, c_ddot) in zip(self._grasps_f, offsets):
             bx, by, bz = px - c * zx, py - c * zy, pz - c * zz
             rx, ry, rz = r00 * bx + r01 * by + r02 * bz, r10 * bx + r11 * by + r12 * bz, r20 * bx + r21 * by + r22 * bz
             nx, ny, nz = r00 * zx + r01 * zy + r02 * zz, r10 * zx + r11 * zy + r12 * zz, r20 * zx + r21 * zy + r22 * zz
@@ -451,6 +503,81 @@ class VirtualObjectPlanner(LeafSystem):
         if self._ee_p.HasValue(context):
             discrete_state.get_mutable_value(self._out_p)[:] = self._ee_p.Eval(context)
 
+    def _approach_tick(self, context, discrete_state, x_e, v_e, q_e, seen, phi, gamma, gamma_dot, opening, ee_p, ee_v):
+        """Advance the :class:`NormalApproach` by one tick; returns the grasp points' offsets
+        (c, c_dot, c_ddot) at t and at t + h.  ``x_e`` is relative to x_I."""
+        approach = self._approach
+        p = approach.parameters
+        state = discrete_state.get_mutable_value(self._approach_idx)
+        s = state.tolist()
+        before = [(s[2], s[3]), (s[4], s[5])]
+        x_i = self._x_i_f
+        R_e = _fmatrix(q_e)
+        rotate = lambda R, b: tuple(R[r][0] * b[0] + R[r][1] * b[1] + R[r][2] * b[2] for r in range(3))  # noqa: E731
+        errors = []
+        for i, ((p_bg, z_bg, _), (x_bg, y_bg)) in enumerate(zip(self._grasps_f, self._xy_bg_f)):
+            r_e, n_e = rotate(R_e, p_bg), rotate(R_e, z_bg)
+            face = tuple(x_i[k] + x_e[k] + r_e[k] for k in range(3))
+            err = face_errors(ee_p[3 * i : 3 * i + 3], ee_v[3 * i : 3 * i + 3], face, n_e,
+                              rotate(R_e, x_bg), rotate(R_e, y_bg), v_e)
+            if not seen:  # no box yet: nothing to align with, nothing to clear
+                err = (math.inf, math.inf, math.inf, math.inf, math.inf)
+            errors.append(err)
+        orientation_error = (1.0 - gamma) * math.sqrt(phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2])
+        accelerations = approach.step(s, context.get_time(), self._h, errors, orientation_error, gamma,
+                                      p.pregrasp_standoff + opening * (1.0 - gamma), -opening * gamma_dot)
+        state[:] = s
+        discrete_state.get_mutable_value(self._approach_out)[:] = [
+            s[0], s[2], s[4], s[3], s[5],
+            errors[0][0], errors[1][0], math.hypot(errors[0][1], errors[0][2]), math.hypot(errors[1][1], errors[1][2]),
+            errors[0][3], errors[1][3], orientation_error,
+        ] if seen else [s[0], s[2], s[4], s[3], s[5]] + [math.nan] * 7
+        now = tuple((c, c_dot, a) for (c, c_dot), a in zip(before, accelerations))
+        after = ((s[2], s[3], accelerations[0]), (s[4], s[5], accelerations[1]))
+        return now, after
+
+    def _keep_out_tick(self, discrete_state, x_e, v_e, q_e, seen, x_v, grasps, ee_p):
+        """Advance the keep-out shifts of the two targets (see
+        :func:`~handover_drake.free_space.normal_approach.keep_out_offset`) by one tick, through a
+        critically damped filter; returns per paddle ((shift, rate, acceleration) at t, at t + h),
+        world.  No shift while closing or before the box is seen."""
+        h = self._h
+        k = self._approach.parameters.clearance_gain
+        ahead = self._approach.parameters.clearance_lookahead
+        x_box = [x_e[j] + ahead * v_e[j] for j in range(3)]  # where the box will be
+        kk, k2 = k * k, 2.0 * k
+        state = discrete_state.get_mutable_value(self._keep_out_idx)
+        f = state.tolist()
+        closing = discrete_state.get_value(self._approach_idx)[0] == CLOSE
+        R = _fmatrix(q_e)
+        to_box = lambda w: tuple(R[0][r] * w[0] + R[1][r] * w[1] + R[2][r] * w[2] for r in range(3))  # noqa: E731
+        out = []
+        for i in range(2):
+            desired = (0.0, 0.0, 0.0)
+            if seen and not closing:
+                r = grasps[i][0]
+                paddle = to_box([ee_p[3 * i + j] - self._x_i_f[j] - x_box[j] for j in range(3)])
+                target = to_box([x_v[j] + r[j] - x_box[j] for j in range(3)])
+                shift_box = keep_out_offset(paddle, target, self._keep_out_half)
+                desired = tuple(R[j][0] * shift_box[0] + R[j][1] * shift_box[1] + R[j][2] * shift_box[2] for j in range(3))
+            pos, rate = f[3 * i : 3 * i + 3], f[6 + 3 * i : 9 + 3 * i]
+            acc = [kk * (desired[j] - pos[j]) - k2 * rate[j] for j in range(3)]
+            rate1 = [rate[j] + h * acc[j] for j in range(3)]
+            pos1 = [pos[j] + h * rate1[j] for j in range(3)]
+            f[3 * i : 3 * i + 3], f[6 + 3 * i : 9 + 3 * i] = pos1, rate1
+            out.append(((pos, rate, acc), (pos1, rate1, acc)))
+        state[:] = f
+        return out
+
+    @staticmethod
+    def _shifted(grasps, shifts):
+        """The grasp kinematics with each target moved by its (shift, rate, acceleration)."""
+        return [
+            (tuple(r[k] + d[k] for k in range(3)), tuple(v[k] + dv[k] for k in range(3)),
+             tuple(a[k] + da[k] for k in range(3)), q)
+            for (r, v, a, q), (d, dv, da) in zip(grasps, shifts)
+        ]
+
     def _tick(self, context, discrete_state):
         # Scalar arithmetic on tuples of floats throughout (the same operations, element by
         # element, as on numpy 3-vectors, at a fraction of the per-call overhead).
@@ -464,10 +591,16 @@ class VirtualObjectPlanner(LeafSystem):
             # Start at the midpoint of the end-effectors (authors' code), at their mean velocity.
             vo[0:3] = 0.5 * (ee_p_arr[0:3] + ee_p_arr[3:6])
             vo[3:6] = 0.5 * (ee_v_arr[0:3] + ee_v_arr[3:6])
+            # The offset the paddles close to with gamma: the paper's standoff, or the approach's
+            # pre-grasp standoff (it closes the rest only once aligned).
+            closed = self._params.standoff if self._approach is None else self._approach.parameters.pregrasp_standoff
             if self._params.pregrasp_opening < 0.0:
                 half_gap = 0.5 * np.linalg.norm(ee_p_arr[0:3] - ee_p_arr[3:6])
-                rest = 0.5 * np.linalg.norm(self._p_bg[0] - self._p_bg[1]) + self._params.standoff
+                rest = 0.5 * np.linalg.norm(self._p_bg[0] - self._p_bg[1]) + closed
                 vo_meta[1] = max(0.0, half_gap - rest)
+            if self._approach is not None:
+                discrete_state.get_mutable_value(self._approach_idx)[:] = self._approach.initial_state(
+                    closed + float(vo_meta[1]))
             vo_meta[0] = 1.0
         opening = float(vo_meta[1])
         ee_p, ee_v, ee_a = ee_p_arr.tolist(), ee_v_arr.tolist(), self._ee_a.Eval(context).tolist()
@@ -490,7 +623,15 @@ class VirtualObjectPlanner(LeafSystem):
         x_v = [vo_now[k] - x_i[k] for k in range(3)]
         v_v = vo_now[3:6]
         q_v, w_v, al_v = orientation(gamma, gd, gdd)
-        grasps = self._grasp_kinematics_floats(q_v, w_v, al_v, gamma, gd, gdd, opening)
+        if self._approach is None:
+            offsets = self._paper_offsets(gamma, gd, gdd, opening)
+        else:
+            offsets, offsets1 = self._approach_tick(context, discrete_state, x_e, v_e, q_e, seen, phi, gamma, gd,
+                                                    opening, ee_p, ee_v)
+        grasps = self._grasp_kinematics_floats(q_v, w_v, al_v, offsets)
+        if self._approach is not None:
+            keep_out = self._keep_out_tick(discrete_state, x_e, v_e, q_e, seen, x_v, grasps, ee_p)
+            grasps = self._shifted(grasps, [now for now, _ in keep_out])
 
         # Eq. (15) at the reference point, eq. (14).
         u_sum = [0.0, 0.0, 0.0]
@@ -531,7 +672,11 @@ class VirtualObjectPlanner(LeafSystem):
         else:
             g1, gd1, gdd1 = 0.0, 0.0, 0.0
         q_v1, w_v1, al_v1 = orientation(g1, gd1, gdd1)
-        grasps1 = self._grasp_kinematics_floats(q_v1, w_v1, al_v1, g1, gd1, gdd1, opening)
+        if self._approach is None:
+            offsets1 = self._paper_offsets(g1, gd1, gdd1, opening)
+        grasps1 = self._grasp_kinematics_floats(q_v1, w_v1, al_v1, offsets1)
+        if self._approach is not None:
+            grasps1 = self._shifted(grasps1, [after for _, after in keep_out])
         ee_p1 = [ee_p[j] + h * ee_v[j] + half_h2 * ee_a[j] for j in range(6)]
         ee_v1 = [ee_v[j] + h * ee_a[j] for j in range(6)]
         out_p, out_q, out_v, out_a = [], [], [], []

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from handover_drake.contact.projected_inverse_dynamics_controller import COSTS, SOLVERS, ContactControllerConfig
 from handover_drake.criterion import config as sc
 from handover_drake.free_space.builder import FreeSpaceConfig
+from handover_drake.free_space.normal_approach import NormalApproachParameters
 from handover_drake.paths import DIAGRAMS_DIR
 from handover_drake import scenario_file as sf
 from handover_drake.scenario_file import load_scenario
@@ -28,10 +29,15 @@ that a paddle a millimetre short of the face is not taken for contact."""
 
 def _default_free_space() -> FreeSpaceConfig:
     # gamma rises over the last ~0.4 m of the person's approach, so the paddles close in only as
-    # the box arrives (not chasing it at the edge of the workspace), and they aim 1 cm inside the
-    # faces, so they arrive moving and pressing: the contact is real and quick, and the window
-    # mean still lags the approach when the paddles touch (no early switch).
-    return FreeSpaceConfig(coordination_radius=0.08, coordination_sharpness=30.0, standoff=-0.01)
+    # the box arrives (not chasing it at the edge of the workspace).  They approach along the
+    # grasp normals (free_space/normal_approach.py): hover 6 cm outside the faces, keeping out of
+    # the box, and close only once aligned with it, at 5 cm/s over the last 8 mm, to 4 mm inside
+    # the faces (a light press; u1 squeezes after the switch).  At 5 cm/s the 62 ms window mean
+    # still lags the approach when the paddles touch (no early switch); slower would switch
+    # before the second paddle touches.  The near-rigid pad contact still gives a 1-2 ms impact
+    # peak of roughly 2 kN per m/s of touch speed at each touch.
+    return FreeSpaceConfig(coordination_radius=0.08, coordination_sharpness=30.0, standoff=-0.004,
+                           approach=NormalApproachParameters())
 
 
 @dataclass
