@@ -260,9 +260,9 @@ def cluster():
 
 
 def test_tiny_robustness_run_on_dask_equals_serial(tmp_path, capsys, cluster):
-    """2 conditions x 2 seeds of a 2.6 s hand-over (through the switch): the CSV of a run on a
+    """2 conditions x 2 seeds of a 4 s hand-over (through the switch, at 3.2 s with the normal approach): the CSV of a run on a
     connected Dask cluster is byte-identical to the serial one."""
-    common = ["--seeds", "2", "--duration", "2.6", "--condition", "nominal", "--condition", "mocap_bursts_1pct",
+    common = ["--seeds", "2", "--duration", "4.0", "--condition", "nominal", "--condition", "mocap_bursts_1pct",
               "--quiet", "--json"]
     assert main(["robustness", *common, "--workers", "1", "--out", str(tmp_path / "serial")]) == 0
     serial = json.loads(capsys.readouterr().out)
@@ -285,6 +285,12 @@ def test_tiny_robustness_run_on_dask_equals_serial(tmp_path, capsys, cluster):
     # seeds differ, and so do their numbers (the comparison above is not of constants)
     assert lines[1].split(",")[4] != lines[2].split(",")[4]
     assert (tmp_path / "serial" / "robustness.png").stat().st_size > 0
+    # The CSV reads back to the same rows: rewritten it is the same file, and --from-csv
+    # summarises it as the run did.
+    assert rb.write_csv(rb.read_csv(tmp_path / "serial" / "robustness.csv"), tmp_path / "again.csv").read_text() == serial_csv
+    assert main(["robustness", "--from-csv", str(tmp_path / "serial" / "robustness.csv"), "--json",
+                 "--out", str(tmp_path / "redrawn")]) == 0
+    assert json.loads(capsys.readouterr().out)["conditions"] == serial["conditions"]
 
 
 def test_sweep_on_a_dask_local_cluster_equals_serial(tmp_path, capsys):

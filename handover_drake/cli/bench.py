@@ -15,7 +15,10 @@ BENCHES = {
         "handover_drake.free_space.builder:bench_controllers_free_space",
         "handover_drake.contact.builder:bench_controllers_contact",
     ],
-    "evaluation": ["handover_drake.evaluation.montecarlo:bench_evaluation"],
+    "evaluation": [
+        "handover_drake.evaluation.montecarlo:bench_evaluation",
+        "handover_drake.evaluation.robustness:bench_handovers",
+    ],
     "handover": ["handover_drake.evaluation.benchmarks:bench_handover"],
 }
 

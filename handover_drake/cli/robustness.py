@@ -28,12 +28,16 @@ def register(subparsers):
                         help="run only this condition (repeatable)")
     parser.add_argument("--duration", type=float, metavar="S", help="simulated time of every run [s] (a smoke run)")
     parser.add_argument("--out", default="out/robustness", help="output directory (default %(default)s)")
+    parser.add_argument("--from-csv", metavar="CSV", help="run nothing: redraw the table and figure of a CSV "
+                        "this command wrote (the figure goes into --out)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--json", action="store_true", help="print the per-condition summary as JSON")
     parser.set_defaults(func=run)
 
 
 def run(args) -> int:
+    if args.from_csv:
+        return _from_csv(args)
     try:
         conditions = rb.load_matrix(args.matrix, duration=args.duration)
         if args.condition:
@@ -55,4 +59,25 @@ def run(args) -> int:
     print(rb.format_table(result["summary"], result["rows"]))
     print(f"\n{len(result['rows'])} runs in {result['wall_time_s']:.0f} s wall time\n"
           f"CSV: {result['csv']}\nfigure: {result['figure']}")
+    return 0
+
+
+def _from_csv(args) -> int:
+    """The table (or --json summary) and figure of an earlier run's CSV."""
+    from pathlib import Path
+
+    try:
+        rows = rb.read_csv(args.from_csv)
+    except (OSError, KeyError) as error:
+        print(f"robustness: cannot read {args.from_csv}: {error}", file=sys.stderr)
+        return 2
+    summary = rb.summarize(rows)
+    seeds = max(s["runs"] for s in summary)
+    figure = rb.plot_matrix(rows, summary, Path(args.out) / "robustness.png",
+                            title=f"hand-over robustness: {seeds} seeds per condition")
+    if args.json:
+        print(json.dumps({"conditions": summary, "csv": args.from_csv, "figure": str(figure)}))
+    else:
+        print(rb.format_table(summary, rows))
+        print(f"\nfigure: {figure}")
     return 0

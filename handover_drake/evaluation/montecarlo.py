@@ -603,60 +603,10 @@ def run_1d_closed_loop(trials: int, selector=None, base_seed: int = 0, executor=
 # Speed
 
 
-def _warm_up_handover() -> None:
-    """Import the hand-over and build a tiny run (done once per process, outside a timing)."""
-    from handover_drake.evaluation import robustness as rb
-
-    rb.run_one(rb.RunTask("warm-up", rb.scenario_text(overrides={"duration": 0.05}), 0))
-
-
-def bench_handovers(quick: bool = False, executor: str | None = None, scheduler: str | None = None) -> dict:
-    """Hand-overs per minute of wall time: runs of the default scenario as the robustness matrix
-    runs them (:func:`handover_drake.evaluation.robustness.run_one`: build from YAML text and a
-    seed, simulate, metrics), serial, on a 2-process pool, and on Dask when ``executor`` is
-    "dask" (a 2-worker LocalCluster, or the cluster at ``scheduler``).
-
-    Each run simulates ``handover_run_s`` seconds: the whole 14 s hand-over, or 3 s with
-    ``quick`` (approach and switch only).  Imports and the first build happen outside the
-    timing in every process.  The Dask figure uses 2 runs per connected worker.
-    """
-    from handover_drake.evaluation import robustness as rb
-
-    duration = 3.0 if quick else 14.0
-    text = rb.scenario_text(overrides={"duration": duration})
-
-    def tasks(count):
-        return [rb.RunTask("bench", text, k) for k in range(count)]
-
-    def per_minute(count, where):
-        start = time.perf_counter()
-        map_tasks(rb.run_one, tasks(count), where, quiet=True)
-        return 60.0 * count / (time.perf_counter() - start)
-
-    _warm_up_handover()
-    figures = {"handover_run_s": duration, "handovers_per_min_serial": per_minute(2, "serial")}
-    pool = make_executor(DEFAULT_WORKERS)  # forked after the warm-up: the workers are warm too
-    try:
-        pool.submit(math.sqrt, 1.0).result()
-        figures["handovers_per_min_parallel"] = per_minute(2 * DEFAULT_WORKERS, pool)
-    finally:
-        pool.shutdown()
-    if executor == "dask" or scheduler is not None:
-        cluster = make_executor(DEFAULT_WORKERS, "dask", scheduler)
-        try:
-            cluster.run_on_workers(_warm_up_handover)
-            workers = cluster.worker_count
-            figures["handovers_per_min_dask"] = per_minute(2 * workers, cluster)
-            figures["dask_workers"] = workers
-        finally:
-            cluster.shutdown()
-    return figures
-
-
-def bench_evaluation(quick: bool = False, executor: str | None = None, scheduler: str | None = None) -> dict:
+def bench_evaluation(quick: bool = False) -> dict:
     """Speed figures of the evaluation (wall clock; machines are noisy, compare ratios).
 
-    - ``handovers_per_min_serial`` / ``_parallel`` / ``_dask``: :func:`bench_handovers`.
+    (Hand-overs per minute: :func:`handover_drake.evaluation.robustness.bench_handovers`.)
 
     - ``mc_1d_trials_per_s_serial`` / ``_parallel``: closed-loop Drake trials of the 1-D example
       (2 s simulated each, the confidence selector) per second, in-process and on a 2-process
@@ -704,5 +654,4 @@ def bench_evaluation(quick: bool = False, executor: str | None = None, scheduler
         "workers": DEFAULT_WORKERS,
         "cpu_count": os.cpu_count(),
     }
-    figures.update(bench_handovers(quick, executor, scheduler))
     return figures

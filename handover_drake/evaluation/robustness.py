@@ -430,6 +430,29 @@ def failure_counts(rows, name: str) -> dict:
 # Output
 
 
+def read_csv(path) -> list[dict]:
+    """The rows of a CSV written by :func:`write_csv`, with their types back (bools, ints,
+    floats, None for empty), e.g. to redraw the table and figure without running again."""
+    def value(text):
+        if text == "":
+            return None
+        if text in ("True", "False"):
+            return text == "True"
+        for kind in (int, float):
+            try:
+                return kind(text)
+            except ValueError:
+                pass
+        return text
+
+    with Path(path).open(newline="") as f:
+        rows = [{k: value(v) for k, v in r.items()} for r in csv.DictReader(f)]
+    for r in rows:  # text columns that can look like numbers
+        r["condition"] = str(r["condition"])
+        r["failures"] = r["failures"] or ""
+    return rows
+
+
 def csv_columns(rows) -> list[str]:
     """The CSV's columns: every key of the rows, in first-seen order, without the wall time."""
     columns = {}
@@ -453,7 +476,8 @@ def write_csv(rows, path) -> Path:
 
 
 def format_table(summary, rows=None) -> str:
-    """A markdown table of the summaries (with the failure reasons when ``rows`` are given)."""
+    """A markdown table of the summaries.  With ``rows``: the failure reasons, and how many runs
+    the delay percentiles cover when some runs never switched (a delay exists only then)."""
     def num(value, scale=1.0, digits=2):
         return "–" if value is None else f"{scale * value:.{digits}f}"
 
@@ -463,8 +487,12 @@ def format_table(summary, rows=None) -> str:
         head.append("failures")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for s in summary:
-        cells = [s["name"], str(s["runs"]), f"{100 * s['success_rate']:.0f}%",
-                 f"{num(s['detection_delay_p50_s'])} / {num(s['detection_delay_p95_s'])}",
+        delay = f"{num(s['detection_delay_p50_s'])} / {num(s['detection_delay_p95_s'])}"
+        if rows is not None:
+            switched = sum(r["condition"] == s["name"] and r["detection_delay_s"] is not None for r in rows)
+            if 0 < switched < s["runs"]:
+                delay += f" ({switched} runs)"
+        cells = [s["name"], str(s["runs"]), f"{100 * s['success_rate']:.0f}%", delay,
                  num(s["release_delay_p95_s"]), num(s["peak_free_space_force_n"], digits=0),
                  str(s["false_contact_runs"]), str(s["dropped_runs"])]
         if rows is not None:
@@ -500,6 +528,10 @@ def plot_matrix(rows, summary, path, title: str = "") -> Path:
         if delays:
             right.plot(delays, np.full(len(delays), k) + np.linspace(-0.2, 0.2, len(delays)), ".", ms=4, color="tab:blue")
         s = summary[k]
+        if len(delays) < s["runs"]:  # runs that never switched have no delay to plot
+            right.annotate(f"no switch: {s['runs'] - len(delays)}", (1.0, k), xycoords=("axes fraction", "data"),
+                           xytext=(-4, 0), textcoords="offset points", ha="right", va="center", fontsize=7,
+                           color="tab:red")
         for key, marker in (("detection_delay_p50_s", "|"), ("detection_delay_p95_s", "x")):
             if s[key] is not None:
                 right.plot(s[key], k, marker, color="k", ms=9)
@@ -533,3 +565,53 @@ def run_and_write(conditions, out, seeds: int = DEFAULT_SEEDS, first_seed: int =
     figure = plot_matrix(rows, summary, out / "robustness.png",
                          title=f"hand-over robustness: {seeds} seeds per condition")
     return {"rows": rows, "summary": summary, "csv": str(csv_path), "figure": str(figure), "wall_time_s": wall}
+
+
+# --------------------------------------------------------------------------------------------
+# Speed
+
+
+def _warm_up_handover() -> None:
+    """Import the hand-over and build a tiny run (done once per process, outside a timing)."""
+    run_one(RunTask("warm-up", scenario_text(overrides={"duration": 0.05}), 0))
+
+
+def bench_handovers(quick: bool = False, executor: str | None = None, scheduler: str | None = None) -> dict:
+    """Hand-overs per minute of wall time (``bench evaluation``): runs of the default scenario
+    as the matrix runs them (:func:`run_one`: build from YAML text and a seed, simulate,
+    metrics), serial, on a 2-process pool, and on Dask when ``executor`` is "dask" or a
+    ``scheduler`` is given (a 2-worker LocalCluster, or the cluster at ``scheduler``).
+
+    Each run simulates ``handover_run_s`` seconds: the whole 14 s hand-over, or 3 s with
+    ``quick`` (approach and switch only).  Imports and the first build happen outside the
+    timing in every process.  The Dask figure uses 2 runs per connected worker.
+    """
+    duration = 3.0 if quick else 14.0
+    text = scenario_text(overrides={"duration": duration})
+
+    def tasks(count):
+        return [RunTask("bench", text, k) for k in range(count)]
+
+    def per_minute(count, where):
+        start = time.perf_counter()
+        mc.map_tasks(run_one, tasks(count), where, quiet=True)
+        return 60.0 * count / (time.perf_counter() - start)
+
+    _warm_up_handover()
+    figures = {"handover_run_s": duration, "handovers_per_min_serial": per_minute(2, "serial")}
+    pool = mc.make_executor(mc.DEFAULT_WORKERS)  # forked after the warm-up: the workers are warm too
+    try:
+        pool.submit(math.sqrt, 1.0).result()
+        figures["handovers_per_min_parallel"] = per_minute(2 * mc.DEFAULT_WORKERS, pool)
+    finally:
+        pool.shutdown()
+    if executor == "dask" or scheduler is not None:
+        cluster = mc.make_executor(mc.DEFAULT_WORKERS, "dask", scheduler)
+        try:
+            cluster.run_on_workers(_warm_up_handover)
+            workers = cluster.worker_count
+            figures["handovers_per_min_dask"] = per_minute(2 * workers, cluster)
+            figures["dask_workers"] = workers
+        finally:
+            cluster.shutdown()
+    return figures
