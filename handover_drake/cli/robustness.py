@@ -1,9 +1,9 @@
 """``handover-drake robustness``: the hand-over's robustness matrix (conditions x seeds)."""
 
 import json
-import sys
 
 from handover_drake.cli.sweep import add_executor_arguments
+from handover_drake.errors import InputError
 from handover_drake.evaluation import montecarlo as mc
 from handover_drake.evaluation import robustness as rb
 
@@ -38,20 +38,18 @@ def register(subparsers):
 def run(args) -> int:
     if args.from_csv:
         return _from_csv(args)
-    try:
-        conditions = rb.load_matrix(args.matrix, duration=args.duration)
-        if args.condition:
-            known = {c.name for c in conditions}
-            unknown = [name for name in args.condition if name not in known]
-            if unknown:
-                raise ValueError(f"unknown condition '{unknown[0]}'; valid: {', '.join(sorted(known))}")
-            conditions = [c for c in conditions if c.name in args.condition]
-        with mc.open_executor(args.executor, args.workers, args.scheduler) as executor:
-            result = rb.run_and_write(conditions, args.out, seeds=args.seeds, first_seed=args.first_seed,
-                                      executor=executor, workers=args.workers, quiet=args.quiet)
-    except (ValueError, FileNotFoundError) as error:
-        print(f"robustness: {error}", file=sys.stderr)
-        return 2
+    # Bad input (the matrix file, a condition name, the executor options) raises InputError or
+    # FileNotFoundError, which the command line prints as one line with exit status 2.
+    conditions = rb.load_matrix(args.matrix, duration=args.duration)
+    if args.condition:
+        known = {c.name for c in conditions}
+        unknown = [name for name in args.condition if name not in known]
+        if unknown:
+            raise InputError(f"unknown condition '{unknown[0]}'; valid: {', '.join(sorted(known))}")
+        conditions = [c for c in conditions if c.name in args.condition]
+    with mc.open_executor(args.executor, args.workers, args.scheduler) as executor:
+        result = rb.run_and_write(conditions, args.out, seeds=args.seeds, first_seed=args.first_seed,
+                                  executor=executor, workers=args.workers, quiet=args.quiet)
     if args.json:
         print(json.dumps({"conditions": result["summary"], "csv": result["csv"], "figure": result["figure"],
                           "wall_time_s": result["wall_time_s"]}))
@@ -68,9 +66,8 @@ def _from_csv(args) -> int:
 
     try:
         rows = rb.read_csv(args.from_csv)
-    except (OSError, KeyError) as error:
-        print(f"robustness: cannot read {args.from_csv}: {error}", file=sys.stderr)
-        return 2
+    except KeyError as error:
+        raise InputError(f"{args.from_csv}: not a robustness CSV (no column {error})") from None
     summary = rb.summarize(rows)
     seeds = max(s["runs"] for s in summary)
     figure = rb.plot_matrix(rows, summary, Path(args.out) / "robustness.png",

@@ -76,6 +76,7 @@ from pathlib import Path
 import numpy as np
 
 from handover_drake.criterion import batch as cr
+from handover_drake.errors import InputError
 from handover_drake.progress import Progress
 
 DEFAULT_WORKERS = 2
@@ -348,7 +349,7 @@ class DaskExecutor(Executor):
             try:
                 self.client = Client(scheduler)
             except OSError as error:  # unreachable, or not a scheduler
-                raise ValueError(f"cannot connect to the Dask scheduler at {scheduler}: {error}") from None
+                raise InputError(f"cannot connect to the Dask scheduler at {scheduler}: {error}") from None
         # pure=False: every submitted task runs (no de-duplication by hashing the arguments).
         self._executor = self.client.get_executor(pure=False)
 
@@ -378,11 +379,11 @@ def make_executor(workers: int = DEFAULT_WORKERS, kind: str = "processes", sched
     import multiprocessing
 
     if kind not in EXECUTORS:
-        raise ValueError(f"unknown executor {kind!r}; valid: {', '.join(EXECUTORS)}")
+        raise InputError(f"unknown executor {kind!r}; valid: {', '.join(EXECUTORS)}")
     if kind == "dask":
         return DaskExecutor(scheduler, workers)
     if scheduler is not None:
-        raise ValueError("a scheduler address needs the dask executor (--executor dask)")
+        raise InputError("a scheduler address needs the dask executor (--executor dask)")
     return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork"))
 
 

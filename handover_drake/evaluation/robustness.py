@@ -14,7 +14,8 @@ height: -0.1}``; see :func:`start_position`)::
 
 The overrides are merged into the base file's YAML (component tags such as
 ``!ThresholdSelector`` survive), checked field by field against :class:`HandoverScenario`
-(an unknown field fails with one line naming the condition and the field) and loaded with
+(an unknown field fails with one line naming the condition and the field: an
+:class:`~handover_drake.errors.InputError`) and loaded with
 :func:`~handover_drake.scenario_file.load_scenario`.  A run is then plain data: the merged YAML
 text and a seed (:class:`RunTask`), so any process, local or on a Dask cluster, builds the
 diagram itself and returns plain numbers (:func:`run_one`).  Seeds are ``first_seed ..
@@ -43,6 +44,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from handover_drake.errors import InputError
 from handover_drake.evaluation import montecarlo as mc
 from handover_drake.paths import DIAGRAMS_DIR
 
@@ -175,7 +177,7 @@ def start_position(centre, distance: float, azimuth_deg: float, height: float) -
     [0.55, 0, 0.45], is 0.56 m away at azimuth 5 deg and height -0.10 m.)
     """
     if not distance > abs(height):
-        raise ValueError(f"start distance {distance!r} must exceed |height| {abs(height)!r}")
+        raise InputError(f"start distance {distance!r} must exceed |height| {abs(height)!r}")
     horizontal = math.sqrt(distance**2 - height**2)
     a = math.radians(azimuth_deg)
     c = np.asarray(centre, dtype=float)
@@ -191,7 +193,7 @@ def _schema_of(hint, value):
         if isinstance(value, Tagged):
             named = [a for a in options if a.__name__ == value.tag[1:]]
             if not named:
-                raise ValueError(f"unknown component '{value.tag}'; valid: {', '.join(a.__name__ for a in options)}")
+                raise InputError(f"unknown component '{value.tag}'; valid: {', '.join(a.__name__ for a in options)}")
             return named[0]
         return options[0] if options else None  # Drake reads an untagged value as the first option
     return None
@@ -207,11 +209,11 @@ def check_fields(schema, data, path: str = "") -> None:
     for key, value in data.items():
         where = f"{path}{key}"
         if key not in hints:
-            raise ValueError(f"unknown field '{where}'")
+            raise InputError(f"unknown field '{where}'")
         try:
             sub = _schema_of(hints[key], value)
         except ValueError as error:
-            raise ValueError(f"field '{where}': {error}") from None
+            raise InputError(f"field '{where}': {error}") from None
         if sub is not None:
             check_fields(sub, value, where + ".")
 
@@ -259,9 +261,9 @@ def load_matrix(path=DEFAULT_MATRIX, base_scenario=None, duration: float | None 
     try:
         spec = _load_yaml(path.read_text()) or {}
     except yaml.YAMLError as error:
-        raise ValueError(f"{path}: not valid YAML: {' '.join(str(error).split())}") from None
+        raise InputError(f"{path}: not valid YAML: {' '.join(str(error).split())}") from None
     if not isinstance(spec, dict) or set(spec) - {"scenario", "conditions"}:
-        raise ValueError(f"{path}: needs the keys 'scenario' (optional) and 'conditions' only")
+        raise InputError(f"{path}: needs the keys 'scenario' (optional) and 'conditions' only")
     base_path = Path(base_scenario) if base_scenario else (
         path.parent / spec["scenario"] if spec.get("scenario") else DEFAULT_SCENARIO)
     if not base_path.is_file():
@@ -273,37 +275,37 @@ def load_matrix(path=DEFAULT_MATRIX, base_scenario=None, duration: float | None 
     centre = base_scenario_object.scene.handover_zone_centre
     entries = spec.get("conditions") or []
     if not isinstance(entries, list) or not entries:
-        raise ValueError(f"{path}: 'conditions' must be a non-empty list")
+        raise InputError(f"{path}: 'conditions' must be a non-empty list")
     conditions, names = [], set()
     for k, entry in enumerate(entries):
         if not isinstance(entry, dict) or "name" not in entry:
-            raise ValueError(f"{path}: condition {k + 1} needs a 'name'")
+            raise InputError(f"{path}: condition {k + 1} needs a 'name'")
         name = str(entry["name"])
         where = f"{path}: condition '{name}'"
         if name in names:
-            raise ValueError(f"{where}: duplicate name")
+            raise InputError(f"{where}: duplicate name")
         names.add(name)
         unknown = [key for key in entry if key not in CONDITION_KEYS]
         if unknown:
-            raise ValueError(f"{where}: unknown key '{unknown[0]}' (valid: {', '.join(CONDITION_KEYS)})")
+            raise InputError(f"{where}: unknown key '{unknown[0]}' (valid: {', '.join(CONDITION_KEYS)})")
         overrides = entry.get("overrides") or {}
         if not isinstance(overrides, dict):
-            raise ValueError(f"{where}: 'overrides' must be a mapping")
+            raise InputError(f"{where}: 'overrides' must be a mapping")
         if "start" in entry:
             start = entry["start"] or {}
             bad = [key for key in start if key not in START_KEYS] if isinstance(start, dict) else ["start"]
             if bad or set(start) != set(START_KEYS):
-                raise ValueError(f"{where}: 'start' needs exactly {', '.join(START_KEYS)}")
+                raise InputError(f"{where}: 'start' needs exactly {', '.join(START_KEYS)}")
             try:
                 position = start_position(centre, float(start["distance"]), float(start["azimuth_deg"]),
                                           float(start["height"]))
             except ValueError as error:
-                raise ValueError(f"{where}: {error}") from None
+                raise InputError(f"{where}: {error}") from None
             overrides = merge(overrides, {"carrier": {"start_position": position}})
         try:
             check_fields(HandoverScenario, overrides)
         except ValueError as error:
-            raise ValueError(f"{where}: {error}") from None
+            raise InputError(f"{where}: {error}") from None
         text = _dump_yaml(merge(base, overrides))
         try:
             load_scenario(HandoverScenario, data=text).validate()
@@ -311,7 +313,7 @@ def load_matrix(path=DEFAULT_MATRIX, base_scenario=None, duration: float | None 
             message = str(error).replace("<string>: ", "")
             field = _first_bad_field(base, overrides)
             named = field is None or field in message  # the loader may name it already
-            raise ValueError(f"{where}: {'' if named else f'field {field!r}: '}{message}") from None
+            raise InputError(f"{where}: {'' if named else f'field {field!r}: '}{message}") from None
         conditions.append(Condition(name, overrides, text))
     return conditions
 
@@ -386,7 +388,7 @@ def run_matrix(conditions, seeds: int = DEFAULT_SEEDS, first_seed: int = 0, exec
     """Every condition x seed, one row each (condition-major, then seed), on ``executor``
     (as :func:`~handover_drake.evaluation.montecarlo.map_tasks` takes it)."""
     if seeds < 1:
-        raise ValueError(f"seeds must be >= 1, got {seeds!r}")
+        raise InputError(f"seeds must be >= 1, got {seeds!r}")
     tasks = [RunTask(c.name, c.scenario_yaml, first_seed + k) for c in conditions for k in range(seeds)]
     return mc.map_tasks(run_one, tasks, executor, workers, label="robustness", quiet=quiet)
 
