@@ -28,6 +28,15 @@ conditions:
     start: {distance: 0.8, azimuth_deg: 25, height: -0.10}
   - name: start_az+50
     start: {distance: 0.8, azimuth_deg: 50, height: -0.10}
+  # The ends of the 0.6-1.0 m range, at the widest angles.
+  - name: start_az-50_0.6m
+    start: {distance: 0.6, azimuth_deg: -50, height: -0.10}
+  - name: start_az+50_0.6m
+    start: {distance: 0.6, azimuth_deg: 50, height: -0.10}
+  - name: start_az-50_1.0m
+    start: {distance: 1.0, azimuth_deg: -50, height: -0.10}
+  - name: start_az+50_1.0m
+    start: {distance: 1.0, azimuth_deg: 50, height: -0.10}
 
   # From above and below the hand-over point, and from farther away.
   - name: start_up_0.15
