@@ -281,11 +281,21 @@ def test_guard_never_sends_a_non_finite_command():
 # --- closed loop over the bus ---------------------------------------------------------------
 
 ENV = dict(os.environ, DRAKE_ALLOW_NETWORK="none")
+SUITE_NETWORK_SETTING = os.environ.get("DRAKE_ALLOW_NETWORK")
+
+
+def _no_network():
+    """Worker initializer: the runs need no network at all (not even Meshcat).  Only workers
+    set it: the test process keeps its setting for the Meshcat tests."""
+    os.environ["DRAKE_ALLOW_NETWORK"] = "none"
+
+
+def _workers(count=2):
+    return ProcessPoolExecutor(max_workers=count, initializer=_no_network)
 
 
 def _loopback(job):
     """(seed, duration, config overrides, mocap overrides) -> metrics and a few logs, in a worker."""
-    os.environ["DRAKE_ALLOW_NETWORK"] = "none"
     from handover_drake.hardware.loopback import simulate_lcm_loopback
 
     seed, duration, config, mocap = job
@@ -297,7 +307,6 @@ def _loopback(job):
 
 
 def _in_process(seed):
-    os.environ["DRAKE_ALLOW_NETWORK"] = "none"
     return handover.simulate_handover(dataclasses.replace(handover.load_handover(), seed=seed),
                                       show_progress=False).metrics
 
@@ -305,7 +314,7 @@ def _in_process(seed):
 @pytest.fixture(scope="module")
 def full_runs():
     """The default hand-over, seed 0, in process and over the LCM loopback, side by side."""
-    with ProcessPoolExecutor(max_workers=2) as pool:
+    with _workers() as pool:
         in_process = pool.submit(_in_process, 0)
         loopback = pool.submit(_loopback, (0, 14.0, {}, {}))
         return in_process.result(), loopback.result()
@@ -337,7 +346,7 @@ def _hold_runs():
     jobs = [(0, 0.8, {"station_status_blackouts": [[0.4, 0.5]]}, {}),
             (0, 0.8, {"station_status_nan_windows": [[0.4, 0.402]]}, {}),
             (0, 0.8, {}, {"forced_dropouts": [[0.4, 0.5]]})]
-    with ProcessPoolExecutor(max_workers=2) as pool:
+    with _workers() as pool:
         return list(pool.map(_loopback, jobs))
 
 
@@ -351,7 +360,8 @@ def contact_blackout_run(full_runs):
     """A 100 ms mocap blackout 0.7 s after the switch to contact (the person is letting go)."""
     _, (metrics, _, _) = full_runs
     start = round(metrics["first_contact_time_s"] + 0.7, 3)
-    return start, _loopback((0, start + 0.5, {}, {"forced_dropouts": [[start, start + 0.1]]}))
+    with _workers(1) as pool:
+        return start, pool.submit(_loopback, (0, start + 0.5, {}, {"forced_dropouts": [[start, start + 0.1]]})).result()
 
 
 def _hold_window(t, holding):
@@ -435,3 +445,9 @@ def test_a_bad_boundary_setting_is_a_one_line_error(tmp_path):
     assert out.returncode == 2
     line, = out.stderr.strip().splitlines()
     assert line == f"handover-drake control: error: {bad}: LcmBoundaryConfig.status_timeout must be > 0, got 0.0"
+
+
+def test_the_test_process_keeps_its_network_setting(full_runs, fault_runs, contact_blackout_run):
+    # The loopback workers set DRAKE_ALLOW_NETWORK=none for themselves only; the Meshcat tests
+    # after this file need the suite's own setting.
+    assert os.environ.get("DRAKE_ALLOW_NETWORK") == SUITE_NETWORK_SETTING

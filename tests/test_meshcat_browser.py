@@ -31,8 +31,9 @@ if CHROMIUM is None:
 needs_chromium = pytest.mark.skipif(
     CHROMIUM is None, reason="CHROMIUM MISSING: real-browser Meshcat test skipped (apt-get install -y chromium)")
 
-DURATION = 4.0
-"""Long enough for the contact switch (~2.3 s), the release (~3.3 s) and part of the withdrawal."""
+DURATION = 5.5
+"""Long enough for the contact switch (~3.2 s with the approach along the normals), the end of the
+release (~4.2 s) and the withdrawal."""
 DROPOUT = (1.0, 1.1)
 """A forced motion-capture blackout [s] while the box is still far: the markers must vanish."""
 BAR_HEIGHT = 0.5
