@@ -114,8 +114,10 @@ def plot_handover(result, path: str | Path) -> Path:
     ax.set_xlabel("t [s]")
     ax.legend(loc="upper right", fontsize=8)
     m = result.metrics
+    delay = m["detection_delay_s"]
+    delay = "none" if delay is None else f"{1000 * delay:.0f} ms"
     fig.suptitle(
-        f"hand-over: {m['switches']} switches, detection delay {m['detection_delay_s']} s, "
+        f"hand-over: {m['switches']} switches, detection delay {delay}, "
         f"placed error {100 * m['placed_error_m']:.1f} cm, tilt {m['tilt_deg']:.1f}°"
     )
     fig.tight_layout()
