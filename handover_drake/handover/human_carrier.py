@@ -9,6 +9,26 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 
+def advance_release_timers(timers, t: float, in_contact, release_delay: float) -> None:
+    """One tick of the hand-over protocol's clock, in place.
+
+    ``timers`` = [time contact mode began, time the person began letting go] (NaN: not yet).
+    The person begins letting go once contact mode has held ``release_delay`` s without a
+    break; letting go is irreversible.  ``in_contact()`` reads the mode, only while it matters.
+    The simulated person (:class:`HumanCarrier`) and a controller that has to assume the
+    protocol (:class:`~handover_drake.hardware.assumed_release.AssumedRelease`) share it.
+    """
+    if timers[1] == timers[1]:
+        return  # already letting go: irreversible
+    if in_contact():
+        if timers[0] != timers[0]:
+            timers[0] = t
+        elif t - timers[0] >= release_delay:
+            timers[1] = t
+    else:
+        timers[0] = np.nan
+
+
 def minimum_jerk(s: float) -> tuple[float, float, float]:
     """Minimum-jerk profile and its first two derivatives at normalised time s in [0, 1]."""
     if s <= 0.0:
@@ -162,17 +182,8 @@ class HumanCarrier(LeafSystem):
         return context.get_discrete_state(self._timers).GetAtIndex(1) + self._release_duration
 
     def _watch_mode(self, context, discrete_state):
-        timers = discrete_state.get_mutable_value(self._timers)
-        if timers[1] == timers[1]:
-            return  # already letting go: irreversible
-        t = context.get_time()
-        if self._mode.Eval(context)[0] >= 0.5:
-            if timers[0] != timers[0]:
-                timers[0] = t
-            elif t - timers[0] >= self._release_delay:
-                timers[1] = t
-        else:
-            timers[0] = np.nan
+        advance_release_timers(discrete_state.get_mutable_value(self._timers), context.get_time(),
+                               lambda: self._mode.Eval(context)[0] >= 0.5, self._release_delay)
 
     def _calc_wrench(self, context, value) -> None:
         x = self._box_state.Eval(context).tolist()

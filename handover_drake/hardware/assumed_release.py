@@ -4,6 +4,8 @@ a sensor on the person."""
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from handover_drake.handover.human_carrier import advance_release_timers
+
 
 class AssumedRelease(LeafSystem):
     """``carrier_released`` from the controller's own mode, by the person's protocol.
@@ -34,17 +36,8 @@ class AssumedRelease(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 
     def _update(self, context, discrete_state):
-        timers = discrete_state.get_mutable_value(self._timers)
-        if timers[1] == timers[1]:
-            return  # letting go is irreversible
-        t = context.get_time()
-        if self._mode.Eval(context)[0] >= 0.5:
-            if timers[0] != timers[0]:
-                timers[0] = t
-            elif t - timers[0] >= self._delay:
-                timers[1] = t
-        else:
-            timers[0] = np.nan
+        advance_release_timers(discrete_state.get_mutable_value(self._timers), context.get_time(),
+                               lambda: self._mode.Eval(context)[0] >= 0.5, self._delay)
 
     def _calc(self, context, output):
         start = context.get_discrete_state(self._timers).GetAtIndex(1)
