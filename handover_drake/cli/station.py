@@ -1,10 +1,5 @@
-"""``handover-drake station --lcm URL``: run the simulated robot station (plant, person, motion capture) alone on an LCM bus.
-
-Run ``handover-drake station`` and ``handover-drake control`` in two terminals on the same bus
-(e.g. ``--lcm "udpm://239.255.76.67:7667?ttl=0"``, LCM's default multicast address, kept on the
-host by ttl=0) to split the hand-over across processes; point ``control`` at the real arms'
-bus to run the controller on hardware.  Both pace themselves at real time.
-"""
+"""``handover-drake station --lcm URL``: run the simulated robot station (plant, person, motion
+capture) alone on an LCM bus; see :mod:`handover_drake.cli.control` for running the two sides apart."""
 
 
 def register(subparsers):

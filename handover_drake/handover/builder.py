@@ -270,31 +270,44 @@ def simulate_handover(
     if built.visualizer is not None and record:
         # Keep drawing live while recording only when someone watches (--meshcat).
         built.visualizer.StartRecording(set_transforms_while_recording=realtime)
-    bar = Progress(total=scenario.duration, label="handover", unit="s", quiet=not show_progress)
-    wall_start = time.perf_counter()
-    simulator.Initialize()
-    t = 0.0
-    while t < scenario.duration - 1e-9:
-        if pause is not None:
-            pause.wait(simulator)
-        t = min(t + 0.1, scenario.duration)
-        simulator.AdvanceTo(t)
-        bar.update(t)
-    bar.close()
-    wall = time.perf_counter() - wall_start
+    wall = advance_in_steps(simulator, scenario.duration, "handover", show_progress,
+                            before_step=None if pause is None else pause.wait)
     if built.visualizer is not None and record:
         built.visualizer.StopRecording()
         built.visualizer.PublishRecording()
         Path(record).parent.mkdir(parents=True, exist_ok=True)
         Path(record).write_text(meshcat.StaticHtml())
-    context = simulator.get_context()
-    logs = {}
-    times = None
-    for name, logger in built.loggers.items():
-        log = logger.FindLog(context)
-        logs[name] = log.data().copy()
-        times = log.sample_times().copy() if times is None else times
+    times, logs = read_logs(built.loggers, simulator.get_context())
     metrics = handover_metrics(times, logs, scenario)
     metrics["sim_time_s"] = float(scenario.duration)
     metrics["wall_time_s"] = float(wall)
     return HandoverResult(times, logs, metrics, scenario)
+
+
+def advance_in_steps(simulator, duration: float, label: str, show_progress: bool, before_step=None,
+                     step: float = 0.1) -> float:
+    """Initialize ``simulator`` and advance it to ``duration`` in ``step`` s chunks with a progress
+    bar; ``before_step(simulator)`` runs before each chunk (e.g. a pause).  Returns the wall time [s]."""
+    bar = Progress(total=duration, label=label, unit="s", quiet=not show_progress)
+    wall_start = time.perf_counter()
+    simulator.Initialize()
+    t = 0.0
+    while t < duration - 1e-9:
+        if before_step is not None:
+            before_step(simulator)
+        t = min(t + step, duration)
+        simulator.AdvanceTo(t)
+        bar.update(t)
+    bar.close()
+    return time.perf_counter() - wall_start
+
+
+def read_logs(loggers: dict, context) -> tuple:
+    """(sample times, {name: data copy}) of the ``VectorLogSink`` s in ``loggers``, which all share
+    one sample period."""
+    logs, times = {}, None
+    for name, logger in loggers.items():
+        log = logger.FindLog(context)
+        logs[name] = log.data().copy()
+        times = log.sample_times().copy() if times is None else times
+    return times, logs

@@ -4,14 +4,12 @@ one side of the boundary alone, at real time, on a real LCM bus."""
 from __future__ import annotations
 
 import json
-import time
 
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 
 from handover_drake.errors import InputError
 from handover_drake.hardware.config import LcmBoundaryConfig
-from handover_drake.progress import Progress
 from handover_drake.scenario_file import load_scenario
 
 
@@ -25,18 +23,11 @@ def load_boundary_config(path: str | None) -> LcmBoundaryConfig:
 def run_alone(diagram, duration: float, realtime_rate: float, label: str, quiet: bool) -> float:
     """Simulate one side for ``duration`` s paced at ``realtime_rate`` (0: as fast as possible);
     returns the wall time [s]."""
+    from handover_drake.handover.builder import advance_in_steps
+
     simulator = Simulator(diagram)
     simulator.set_target_realtime_rate(realtime_rate)
-    bar = Progress(total=duration, label=label, unit="s", quiet=quiet)
-    start = time.perf_counter()
-    simulator.Initialize()
-    t = 0.0
-    while t < duration - 1e-9:
-        t = min(t + 0.1, duration)
-        simulator.AdvanceTo(t)
-        bar.update(t)
-    bar.close()
-    return time.perf_counter() - start
+    return advance_in_steps(simulator, duration, label, not quiet)
 
 
 def make_lcm(url: str) -> DrakeLcm:

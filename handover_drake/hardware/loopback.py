@@ -12,7 +12,6 @@ applies it, from the command's utime.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 from typing import Optional
 
@@ -23,12 +22,12 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem
 from pydrake.systems.primitives import LogVectorOutput
 
+from handover_drake.handover.builder import advance_in_steps, read_logs
 from handover_drake.handover.metrics import handover_metrics
 from handover_drake.handover.scenario import HandoverScenario
 from handover_drake.hardware.config import LcmBoundaryConfig
 from handover_drake.hardware.controller import build_controller
 from handover_drake.hardware.station import build_station
-from handover_drake.progress import Progress
 
 CONTROLLER_SIGNALS = ("mode", "phase", "holding", "contact_probability", "separation_probability",
                       "distance_measured", "distance_mean", "tau_command", "status_rejected")
@@ -71,22 +70,8 @@ def simulate_lcm_loopback(scenario: HandoverScenario, config: Optional[LcmBounda
     """Run the hand-over for ``scenario.duration`` with every signal crossing LCM."""
     parent, loggers, _, _ = build_loopback(scenario, config)
     simulator = Simulator(parent)
-    bar = Progress(total=scenario.duration, label="handover (lcm)", unit="s", quiet=not show_progress)
-    wall_start = time.perf_counter()
-    simulator.Initialize()
-    t = 0.0
-    while t < scenario.duration - 1e-9:
-        t = min(t + 0.1, scenario.duration)
-        simulator.AdvanceTo(t)
-        bar.update(t)
-    bar.close()
-    wall = time.perf_counter() - wall_start
-    context = simulator.get_context()
-    logs, times = {}, None
-    for name, logger in loggers.items():
-        log = logger.FindLog(context)
-        logs[name] = log.data().copy()
-        times = log.sample_times().copy() if times is None else times
+    wall = advance_in_steps(simulator, scenario.duration, "handover (lcm)", show_progress)
+    times, logs = read_logs(loggers, simulator.get_context())
     metrics = handover_metrics(times, logs, scenario)
     latency = logs["command_latency"][0]
     latency = latency[np.isfinite(latency)]
