@@ -68,6 +68,8 @@ def _assert_good_handover(metrics, t, logs, label):
     assert metrics["switches_to_contact"] == 1 and metrics["switches_to_free"] == 1, label
     assert metrics["false_contact_s"] == 0.0, label
     assert 0.0 <= metrics["detection_delay_s"] < 0.3, label
+    # Issue 11: u2 never presses harder than 60 N (3x the 20.4 N hold), read at every plant step.
+    assert 0.0 < metrics["peak_free_space_force_n"] < 60.0, label
     # The switch back to free comes after the box was put down and the release commanded.
     mode, phase = logs["mode"][0], logs["phase"][0]
     back_to_free = np.flatnonzero((mode[1:] < 0.5) & (mode[:-1] >= 0.5)) + 1
@@ -77,6 +79,7 @@ def _assert_good_handover(metrics, t, logs, label):
 def test_default_scenario_five_seeds(default_runs):
     for seed, (metrics, t, logs) in zip(SEEDS, default_runs):
         _assert_good_handover(metrics, t, logs, f"seed {seed}: {metrics}")
+        assert metrics["detection_delay_s"] <= 0.1, f"seed {seed}: {metrics}"
 
 
 def test_threshold_rule_chatters_on_the_same_seeds(other_runs, default_runs):

@@ -1,4 +1,4 @@
-"""MocapSensor and HumanCarrier on their own."""
+"""MocapSensor, HumanCarrier and the contact monitor on their own."""
 
 import numpy as np
 import pytest
@@ -119,3 +119,27 @@ def test_carrier_releases_only_after_steady_contact_mode():
     assert np.all(rel[t < 4.19] == 0) and np.all(rel[t > 4.21] == 1)
     assert fz[np.searchsorted(t, 3.95)] == pytest.approx(0.5 * 2.5 * 9.81, rel=0.03)
     assert np.all(fz[t > 4.21] == 0)
+
+
+def test_contact_monitor_peak_sees_every_plant_step():
+    """The logged free-space force is the per-step peak: against a brute-force read of the
+    instantaneous force after every 1 ms plant step, through the default run's first touch."""
+    from handover_drake.handover.builder import build_handover
+    from handover_drake.handover.scenario import load_handover
+
+    built = build_handover(load_handover())
+    simulator = Simulator(built.diagram)
+    simulator.Initialize()
+    monitor = built.systems["monitor"]
+    context = monitor.GetMyContextFromRoot(simulator.get_context())
+    first_step = 3120  # ms; seed 0's paddles touch at about 3.17 s
+    force, peak = [], []
+    for k in range(first_step, first_step + 120):
+        simulator.AdvanceTo(k * 1e-3)  # exactly the plant's step times
+        force.append(monitor.GetOutputPort("paddle_normal_force").Eval(context).copy())
+        peak.append(monitor.GetOutputPort("paddle_normal_force_peak").Eval(context).copy())
+    force, peak = np.array(force), np.array(peak)
+    assert force.max() > 10.0  # the window holds the touch
+    window = 6  # the 4.17 ms of a 240 Hz log period, in 1 ms steps, plus the one it starts in
+    for k in range(window, len(force)):
+        np.testing.assert_array_equal(peak[k], force[k - window + 1:k + 1].max(axis=0))

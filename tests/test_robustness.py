@@ -143,6 +143,19 @@ def test_peak_free_space_force_counts_free_mode_before_the_release_only():
     assert handover_metrics(t, logs, HandoverScenario())["peak_free_space_force_n"] == 0.0
 
 
+def test_peak_free_space_force_from_the_per_step_peak_covers_the_steps_before_the_switch():
+    t, logs = _synthetic_logs()
+    peak = np.zeros((2, len(t)))
+    peak[0, 3] = 40.0  # free
+    peak[1, 4] = 61.0  # the first contact sample: its steps ran before the switch, under u2
+    peak[:, 5:7] = 500.0  # contact: u1 squeezes
+    peak[1, 8] = 900.0  # after the release command
+    logs["paddle_normal_force_peak"] = peak
+    assert handover_metrics(t, logs, HandoverScenario())["peak_free_space_force_n"] == 61.0
+    peak[1, 4] = 0.0
+    assert handover_metrics(t, logs, HandoverScenario())["peak_free_space_force_n"] == 40.0
+
+
 GOOD = dict(handed_over=True, placed_error_m=0.01, tilt_deg=1.0, switches_to_contact=1, switches_to_free=1,
             false_contact_s=0.0)
 

@@ -132,7 +132,8 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
 
     box_body = plant.GetBodyByName("box", scene.box)
     paddle_bodies = [frame.body().index() for frame in scene.paddle_frames]
-    monitor = builder.AddNamedSystem("contact_monitor", PaddleContactMonitor(box_body.index(), paddle_bodies))
+    monitor = builder.AddNamedSystem("contact_monitor", PaddleContactMonitor(
+        box_body.index(), paddle_bodies, time_step=plant.time_step(), peak_window=period))
     builder.Connect(plant.get_contact_results_output_port(), monitor.GetInputPort("contact_results"))
 
     systems = {"paddles": paddles, "mocap": mocap, "estimator": estimator, "selector": selector,
@@ -146,6 +147,7 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
         "phase": supervisor.GetOutputPort("phase") if "phase" in ports(supervisor, "output") else None,
         "paddle_in_contact": monitor.GetOutputPort("paddle_in_contact"),
         "paddle_normal_force": monitor.GetOutputPort("paddle_normal_force"),
+        "paddle_normal_force_peak": monitor.GetOutputPort("paddle_normal_force_peak"),
         "box_on_support": monitor.GetOutputPort("box_on_support"),
         "carrier_released": carrier.GetOutputPort("released"),
     }

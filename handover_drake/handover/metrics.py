@@ -26,7 +26,8 @@ def handover_metrics(t, logs, scenario) -> dict:
     - ``peak_free_space_force_n``: the largest normal force of either paddle on the box (Drake's
       contact results) while the mode is free, before the release was commanded: what u2 presses
       with before the criterion hands the box to u1, sampled at the log rate (the motion-capture
-      rate; 0 if no paddle touched in free mode).
+      rate; each sample is the largest force over the plant steps since the one before when the
+      monitor's ``paddle_normal_force_peak`` was logged; 0 if no paddle touched in free mode).
     """
     dt = float(np.median(np.diff(t)))
     box = logs["box_state"]
@@ -78,9 +79,18 @@ def handover_metrics(t, logs, scenario) -> dict:
 
 
 def _peak_free_space_force(logs, mode, released) -> float:
-    """Max paddle normal force [N] over the samples in free mode before the release command."""
+    """Max paddle normal force [N] over the samples in free mode before the release command.
+
+    With the per-step peak (``paddle_normal_force_peak``: each sample the largest force since the
+    one before), the first sample in contact mode counts too: the plant steps it covers ran
+    before the switch, under u2.  The 240 Hz samples alone miss most 1-2 ms impact spikes."""
     free = ~mode & ~released
-    force = logs["paddle_normal_force"][:, free]
+    if "paddle_normal_force_peak" not in logs:
+        force = logs["paddle_normal_force"][:, free]
+    else:
+        covers_free = free.copy()
+        covers_free[1:] |= free[:-1] & ~released[1:]
+        force = logs["paddle_normal_force_peak"][:, covers_free]
     return float(force.max()) if force.size else 0.0
 
 

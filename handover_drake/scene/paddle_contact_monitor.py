@@ -1,5 +1,7 @@
 """PaddleContactMonitor: the true contact state from Drake's contact results (ground truth)."""
 
+import math
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults
@@ -20,13 +22,23 @@ class PaddleContactMonitor(LeafSystem):
             (sum over its contact points).
         ``box_on_support`` (1): 1 when the box touches something that is not a paddle (the
             table, an arm link).
+        ``paddle_normal_force_peak`` (2), only with ``time_step``: the largest
+            ``paddle_normal_force`` of each paddle over the last ``peak_window`` seconds, read at
+            every plant step [N].  A paddle meeting the box gives a force spike of 1-2 plant steps,
+            which a log sampled at the 240 Hz motion-capture rate misses more often than not;
+            logged at that rate, this output still sees every step.
 
     Parameters:
         box_body_index: the box's BodyIndex.
         paddle_body_indices: (left, right) paddle BodyIndex values.
+        time_step: the plant's step [s]; given, the monitor reads the contact results at every
+            step (a periodic update) for ``paddle_normal_force_peak``.
+        peak_window: how far back ``paddle_normal_force_peak`` looks [s]; at least the period the
+            output is sampled at (default: that of 240 Hz).
     """
 
-    def __init__(self, box_body_index, paddle_body_indices):
+    def __init__(self, box_body_index, paddle_body_indices, time_step: float | None = None,
+                 peak_window: float = 1.0 / 240.0):
         super().__init__()
         self._box = box_body_index
         self._paddles = tuple(paddle_body_indices)
@@ -45,6 +57,30 @@ class PaddleContactMonitor(LeafSystem):
         self.DeclareVectorOutputPort("paddle_in_contact", 2, lambda c, o: o.SetFromVector(self._summary(c)[0:2]), deps)
         self.DeclareVectorOutputPort("paddle_normal_force", 2, lambda c, o: o.SetFromVector(self._summary(c)[2:4]), deps)
         self.DeclareVectorOutputPort("box_on_support", 1, lambda c, o: o.SetAtIndex(0, self._summary(c)[4]), deps)
+        if time_step is not None:
+            if not time_step > 0.0 or not peak_window >= time_step:
+                raise ValueError(f"need 0 < time_step <= peak_window, got {time_step} and {peak_window}")
+            # A ring of the last n per-step forces (left, right), n steps spanning the window plus
+            # the step the window starts in; the output is its maximum.
+            self._ring_steps = int(math.ceil(peak_window / time_step - 1e-9)) + 1
+            self._ring = self.DeclareDiscreteState(np.zeros(2 * self._ring_steps + 1))
+            self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._record_step)
+            self.DeclareVectorOutputPort("paddle_normal_force_peak", 2, self._calc_peak,
+                                         {self.discrete_state_ticket(self._ring)})
+
+    def _record_step(self, context, discrete_state) -> None:
+        force = self._summary(context)[2:4]
+        ring = discrete_state.get_mutable_vector(self._ring).get_mutable_value()
+        n = self._ring_steps
+        slot = int(ring[-1])
+        ring[slot] = force[0]
+        ring[n + slot] = force[1]
+        ring[-1] = (slot + 1) % n
+
+    def _calc_peak(self, context, output) -> None:
+        ring = context.get_discrete_state(self._ring).get_value()
+        n = self._ring_steps
+        output.SetFromVector([ring[:n].max(), ring[n:2 * n].max()])
 
     def _summary(self, context) -> np.ndarray:
         return self._cache.Eval(context).get_value()
