@@ -123,23 +123,32 @@ def test_carrier_releases_only_after_steady_contact_mode():
 
 def test_contact_monitor_peak_sees_every_plant_step():
     """The logged free-space force is the per-step peak: against a brute-force read of the
-    instantaneous force after every 1 ms plant step, through the default run's first touch."""
+    instantaneous force and the mode after every 1 ms plant step, through the default run's first
+    touch and the switch to contact mode (after which the monitor stops reading)."""
     from handover_drake.handover.builder import build_handover
     from handover_drake.handover.scenario import load_handover
 
     built = build_handover(load_handover())
     simulator = Simulator(built.diagram)
     simulator.Initialize()
-    monitor = built.systems["monitor"]
-    context = monitor.GetMyContextFromRoot(simulator.get_context())
-    first_step = 3120  # ms; seed 0's paddles touch at about 3.17 s
-    force, peak = [], []
-    for k in range(first_step, first_step + 120):
+    monitor, selector = built.systems["monitor"], built.systems["selector"]
+    root = simulator.get_context()
+    context = monitor.GetMyContextFromRoot(root)
+    first_step = 3120  # ms; seed 0's paddles touch at about 3.17 s and it switches at about 3.2 s
+    force, peak, contact_mode = [], [], []
+    for k in range(first_step, first_step + 160):
         simulator.AdvanceTo(k * 1e-3)  # exactly the plant's step times
         force.append(monitor.GetOutputPort("paddle_normal_force").Eval(context).copy())
         peak.append(monitor.GetOutputPort("paddle_normal_force_peak").Eval(context).copy())
-    force, peak = np.array(force), np.array(peak)
-    assert force.max() > 10.0  # the window holds the touch
+        contact_mode.append(selector.GetOutputPort("mode").Eval(selector.GetMyContextFromRoot(root))[0] >= 0.5)
+    force, peak, contact_mode = np.array(force), np.array(peak), np.array(contact_mode)
+    assert force[~contact_mode].max() > 10.0  # the window holds the touch before the switch
+    assert contact_mode[-1] and not contact_mode[0]
+    # The update at a step sees the mode as it was before that step's updates (Drake applies all
+    # of a step's discrete updates at once), i.e. as read after the previous step.
+    seen_contact_mode = np.r_[contact_mode[0], contact_mode[:-1]]
+    free_force = np.where(seen_contact_mode[:, None], 0.0, force)
     window = 6  # the 4.17 ms of a 240 Hz log period, in 1 ms steps, plus the one it starts in
     for k in range(window, len(force)):
-        np.testing.assert_array_equal(peak[k], force[k - window + 1:k + 1].max(axis=0))
+        np.testing.assert_array_equal(peak[k], free_force[k - window + 1:k + 1].max(axis=0))
+    assert np.all(peak[-window:] == 0.0)  # held by u1: not read

@@ -135,6 +135,7 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     monitor = builder.AddNamedSystem("contact_monitor", PaddleContactMonitor(
         box_body.index(), paddle_bodies, time_step=plant.time_step(), peak_window=period))
     builder.Connect(plant.get_contact_results_output_port(), monitor.GetInputPort("contact_results"))
+    builder.Connect(mode, monitor.GetInputPort("mode"))
 
     systems = {"paddles": paddles, "mocap": mocap, "estimator": estimator, "selector": selector,
                "carrier": carrier, "supervisor": supervisor, "free_space": free, "contact": contact,

@@ -16,6 +16,10 @@ class PaddleContactMonitor(LeafSystem):
 
     Input ports:
         ``contact_results`` (abstract ContactResults): the plant's contact results output.
+        ``mode`` (1), only with ``time_step``, optional: the hybrid mode (>= 0.5: contact).  When
+            connected, the per-step read is skipped (a zero is recorded) while u1 holds the box:
+            ``paddle_normal_force_peak`` watches what u2 presses with, and reading every contact
+            of a held box at 1 kHz in Python costs about as much as a controller.
     Output ports:
         ``paddle_in_contact`` (2): 1 where the left / right paddle touches the box.
         ``paddle_normal_force`` (2): magnitude of the normal force of each paddle on the box [N]
@@ -26,7 +30,8 @@ class PaddleContactMonitor(LeafSystem):
             ``paddle_normal_force`` of each paddle over the last ``peak_window`` seconds, read at
             every plant step [N].  A paddle meeting the box gives a force spike of 1-2 plant steps,
             which a log sampled at the 240 Hz motion-capture rate misses more often than not;
-            logged at that rate, this output still sees every step.
+            logged at that rate, this output still sees every step (steps in contact mode count
+            as zero when ``mode`` is connected).
 
     Parameters:
         box_body_index: the box's BodyIndex.
@@ -64,12 +69,14 @@ class PaddleContactMonitor(LeafSystem):
             # the step the window starts in; the output is its maximum.
             self._ring_steps = int(math.ceil(peak_window / time_step - 1e-9)) + 1
             self._ring = self.DeclareDiscreteState(np.zeros(2 * self._ring_steps + 1))
+            self._mode = self.DeclareVectorInputPort("mode", 1)
             self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._record_step)
             self.DeclareVectorOutputPort("paddle_normal_force_peak", 2, self._calc_peak,
                                          {self.discrete_state_ticket(self._ring)})
 
     def _record_step(self, context, discrete_state) -> None:
-        force = self._summary(context)[2:4]
+        in_contact_mode = self._mode.HasValue(context) and self._mode.Eval(context)[0] >= 0.5
+        force = (0.0, 0.0) if in_contact_mode else self._summary(context)[2:4]
         ring = discrete_state.get_mutable_vector(self._ring).get_mutable_value()
         n = self._ring_steps
         slot = int(ring[-1])
