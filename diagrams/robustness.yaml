@@ -54,3 +54,12 @@ conditions:
   # nominal independent and occlusion dropouts).
   - name: mocap_bursts_1pct
     overrides: {mocap: {burst_dropout_fraction: 0.01, burst_duration: [0.02, 0.1]}}
+
+  # Beyond the issue's list: stressors together.  A fast walk from the widest, farthest side
+  # start, and an unsteady hand seen through bursty motion capture.
+  - name: fast_side_az-50_1.0m
+    start: {distance: 1.0, azimuth_deg: -50, height: -0.10}
+    overrides: {carrier: {approach_duration: 1.5}}
+  - name: sway_and_bursts
+    overrides: {carrier: {sway_amplitude: 0.02, sway_frequency: 0.5},
+                mocap: {burst_dropout_fraction: 0.01, burst_duration: [0.02, 0.1]}}
