@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import textwrap
+import time
 
 import numpy as np
 import pytest
@@ -425,3 +426,153 @@ def test_centralized_ik_tracks_the_measured_state_and_resumes_without_a_jump(arm
     v_max = np.abs(x_d[n:]).max()
     assert dq.max() <= dt * v_max + 20.0 * dt**2  # q_d moves by about one tick of v_d
     assert dv[:, k:].max() <= 20.0 * dt + 1e-9  # v_d by at most accel_limit * dt (no jump)
+
+
+# ---------------------------------------------------------------------------------------------
+# Rates: the IK and planner at the motion capture's 240 Hz, the torque at 1 kHz
+
+
+def test_ik_desired_state_between_ticks_moves_along_the_ticks_acceleration(arms):
+    """At 240 Hz, read every 1 ms: ``desired_state`` at t is the last tick's state [q+; v+] (which
+    holds at the tick's end t_e) moved by dt = t - t_e along the held qdd_d, by hand
+    q+ + v+ dt + qdd dt^2 / 2, v+ + qdd dt; at t_e it is the state bit for bit; across a tick v_d
+    is continuous and q_d steps by qdd_d period^2 / 2 (semi-implicit Euler), so the torque does
+    not step at 240 Hz."""
+    plant = arms.plant
+    n = plant.num_positions()
+    q0 = np.asarray(SceneConfig().left_arm_q0 + SceneConfig().right_arm_q0)
+    period = 1.0 / 240.0
+    ik = CentralizedIK(plant, arms.paddle_frames, period, q0)
+    context = ik.CreateDefaultContext()
+    p0 = ik.GetOutputPort("end_effector_position").Eval(context).copy()
+    ik.GetInputPort("grasp_position_desired").FixValue(context, p0 + np.array([0.05, 0.02, -0.03, 0.05, -0.02, -0.03]))
+    ik.GetInputPort("grasp_orientation_desired").FixValue(context, ik.GetOutputPort("end_effector_orientation").Eval(context).copy())
+    ik.GetInputPort("grasp_velocity_desired").FixValue(context, np.zeros(12))
+    ik.GetInputPort("grasp_acceleration_desired").FixValue(context, np.tile([0.0, 0.0, 0.0, 1.0, 0.5, -0.5], 2))
+    simulator = Simulator(ik, context)
+    simulator.Initialize()
+    port = ik.GetOutputPort("desired_state")
+
+    def raw():
+        return (context.get_discrete_state(ik._x_idx).get_value().copy(), context.get_discrete_state(ik._a_idx).get_value().copy(),
+                context.get_discrete_state(ik._stamp_idx).get_value()[0])
+
+    between = at_end = 0
+    for k in range(1, 200):
+        t = k * 1e-3
+        simulator.AdvanceTo(t)
+        x, a, stamp = raw()
+        dt = t - stamp
+        assert -period < dt <= 1e-12
+        if abs(dt) <= 1e-12:
+            np.testing.assert_array_equal(port.Eval(context), x)
+            at_end += 1
+            continue
+        q, v = x[:n], x[n:]
+        expected = np.concatenate([q + v * dt + 0.5 * a * dt * dt, v + a * dt])
+        np.testing.assert_allclose(port.Eval(context), expected, rtol=0, atol=1e-13)
+        between += 1
+    assert between > 100
+    assert np.abs(raw()[1]).max() > 0.1  # the IK is accelerating (the test is not trivial)
+    # Across ticks: just before the update at T (the previous tick's end state) and just after.
+    worst_v = worst_q = 0.0
+    for j in range(50, 60):
+        T = j * period
+        simulator.AdvanceTo(T)
+        before = port.Eval(context).copy()
+        simulator.AdvanceTo(T + 1e-9)
+        after = port.Eval(context).copy()
+        a = raw()[1]
+        worst_v = max(worst_v, np.abs(after[n:] - before[n:]).max())
+        np.testing.assert_allclose(after[:n] - before[:n], 0.5 * a * period**2, rtol=0, atol=1e-9)
+        worst_q = max(worst_q, np.abs(after[:n] - before[:n]).max())
+    assert worst_v < 1e-7  # |qdd_d| 1e-9 s plus rounding
+    print(f"desired state across a 240 Hz tick: |dv_d| <= {worst_v:.1e} rad/s, |dq_d| <= {worst_q:.1e} rad")
+
+
+def _fixed_planner_inputs(planner, context, ee_p, ee_v):
+    box = np.concatenate([[1.0, 0.0, 0.0, 0.0], np.array(PlannerParameters().intercept_point) + [0.3, 0.0, 0.0]])
+    planner.GetInputPort("box_pose_measured").FixValue(context, box)
+    planner.GetInputPort("end_effector_position").FixValue(context, ee_p)
+    planner.GetInputPort("end_effector_velocity").FixValue(context, ee_v)
+    planner.GetInputPort("end_effector_acceleration").FixValue(context, np.zeros(6))
+
+
+def test_idle_planner_only_filters_holds_the_end_effectors_and_restarts_from_them():
+    """``idle`` high (u1 holds the box): a tick runs the filter, skips the planner (no grasp
+    kinematics, no approach, no virtual object), and publishes a stop at the commanded
+    end-effectors; back to low, the planner starts afresh from the end-effectors."""
+    parameters = PlannerParameters(approach=None)
+    planner = VirtualObjectPlanner(parameters, GRASP_OFFSETS)
+    context = planner.CreateDefaultContext()
+    ee_p = np.array([0.55, 0.30, 0.45, 0.55, -0.30, 0.45])
+    ee_v = np.array([0.1, 0.0, -0.05, 0.1, 0.02, 0.0])
+    ee_q = np.array([0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])  # any unit quaternions
+    _fixed_planner_inputs(planner, context, ee_p, ee_v)
+    planner.GetInputPort("end_effector_orientation").FixValue(context, ee_q)
+    idle = planner.GetInputPort("idle")
+    idle.FixValue(context, [0.0])
+    simulator = Simulator(planner, context)
+    h = parameters.period
+    simulator.AdvanceTo(48.5 * h)  # ticks 0..48 (a tick at T runs when the simulator leaves T)
+    vo_active = context.get_discrete_state(planner._vo_idx).get_value().copy()
+
+    idle.FixValue(context, [1.0])
+    skipped = dict(grasp_kinematics=planner._grasp_kinematics_floats)
+
+    def must_not_run(*args):
+        raise AssertionError("an idle tick computed grasp kinematics")
+
+    planner._grasp_kinematics_floats = must_not_run
+    simulator.AdvanceTo(96.5 * h)  # ticks 49..96, idle
+    planner._grasp_kinematics_floats = skipped["grasp_kinematics"]
+    discrete = context.get_discrete_state()
+    # The virtual object did not move; the filter kept taking samples.
+    np.testing.assert_array_equal(discrete.get_value(planner._vo_idx), vo_active)
+    # (the last sample, read at tick 96, was captured a measurement period before)
+    assert discrete.get_value(planner._filt_meta_idx)[0] == pytest.approx(95 * h, abs=1e-12)
+    # The stop: at the commanded end-effectors, zero velocity, -2 g_R xdot_i, their orientations.
+    g_r = parameters.end_effector_gain
+    np.testing.assert_array_equal(planner.GetOutputPort("grasp_position_desired").Eval(context), ee_p)
+    np.testing.assert_array_equal(planner.GetOutputPort("grasp_orientation_desired").Eval(context), ee_q)
+    np.testing.assert_array_equal(planner.GetOutputPort("grasp_velocity_desired").Eval(context), np.zeros(12))
+    a = planner.GetOutputPort("grasp_acceleration_desired").Eval(context)
+    np.testing.assert_allclose(np.concatenate([a[3:6], a[9:12]]), -2.0 * g_r * ee_v, rtol=1e-15)
+    assert not a[0:3].any() and not a[6:9].any()
+
+    # What an idle tick costs next to an active one (the same harness, medians).
+    def tick_us(value, ticks=200):
+        idle.FixValue(context, [value])
+        samples = []
+        for _ in range(ticks):
+            state = context.get_discrete_state().Clone()
+            start = time.perf_counter()
+            planner._measure_and_tick(context, state)
+            samples.append(time.perf_counter() - start)
+        return 1e6 * float(np.median(samples))
+
+    scratch = context.Clone()
+    idle_us, active_us = tick_us(1.0), tick_us(0.0)
+    context.SetTimeStateAndParametersFrom(scratch)
+    print(f"planner tick: idle {idle_us:.1f} us, active {active_us:.1f} us")
+    assert idle_us < 0.5 * active_us
+
+    # Resume: the first tick restarts the virtual object at the end-effectors' midpoint, at
+    # their mean velocity (then one step of its dynamics).
+    idle.FixValue(context, [0.0])
+    simulator.AdvanceTo(97.5 * h)  # tick 97, active again
+    vo = context.get_discrete_state(planner._vo_idx).get_value()
+    mid, mean_v = 0.5 * (ee_p[0:3] + ee_p[3:6]), 0.5 * (ee_v[0:3] + ee_v[3:6])
+    assert np.linalg.norm(vo_active[0:3] - mid) > 0.01  # before the idle it had moved away
+    # One step of eq. (14) from (mid, mean_v): |x - mid| = h |v + h a|, a of order 10 m/s^2.
+    assert np.linalg.norm(vo[0:3] - mid) < 2e-3
+    assert np.linalg.norm(vo[3:6] - mean_v) < h * 50.0
+
+
+def test_planner_merges_its_measurement_and_tick_only_for_equal_periods():
+    merged = VirtualObjectPlanner(PlannerParameters(), GRASP_OFFSETS)
+    split = VirtualObjectPlanner(PlannerParameters(period=0.001), GRASP_OFFSETS)
+    assert merged._merged and not split._merged
+    # One period for the merged planner (its one event); none common to the split one's two.
+    assert merged.GetUniquePeriodicDiscreteUpdateAttribute().period_sec() == PlannerParameters().period
+    assert split.GetUniquePeriodicDiscreteUpdateAttribute() is None

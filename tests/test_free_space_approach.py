@@ -123,12 +123,15 @@ def scene():
     return build_scene(DiagramBuilder())
 
 
-def _run_planner(scene, approach, box_path, duration, step=1e-3):
+def _run_planner(scene, approach, box_path, duration):
     """The planner fed ``box_path(t) -> (position, velocity)`` (upright box) at 240 Hz, with the
-    end-effectors placed where it commanded them at the previous tick (its two periodic events,
-    the 240 Hz measurement and the 1 kHz tick, driven by hand in the order Drake runs them).  Returns per tick: time,
+    end-effectors placed where it commanded them at the previous tick (its measurement and tick
+    at the configured periods, 240 Hz both, driven by hand in the order of its one event: the
+    measurement, then the tick).  Each sample shows the box one measurement period earlier, as
+    the motion capture's sampler does when read at its own instants.  Returns per tick: time,
     box position, commanded paddle positions (2, 3) and velocities, the approach state."""
     config = FreeSpaceConfig(coordination_radius=0.08, coordination_sharpness=30.0, standoff=STANDOFF, approach=approach)
+    step = config.planner_period
     offsets = tuple(f.GetFixedPoseInBodyFrame() for f in (scene.grasp_left, scene.grasp_right))
     planner = VirtualObjectPlanner(config.planner_parameters(scene), offsets)
     context = planner.CreateDefaultContext()
@@ -141,7 +144,8 @@ def _run_planner(scene, approach, box_path, duration, step=1e-3):
         t = k * step
         context.SetTime(t)
         box_p, _ = box_path(t)
-        planner.GetInputPort("box_pose_measured").FixValue(context, np.concatenate([[1.0, 0.0, 0.0, 0.0], box_p]))
+        sample, _ = box_path(max(0.0, t - meas_period))
+        planner.GetInputPort("box_pose_measured").FixValue(context, np.concatenate([[1.0, 0.0, 0.0, 0.0], sample]))
         planner.GetInputPort("end_effector_position").FixValue(context, ee_p)
         planner.GetInputPort("end_effector_velocity").FixValue(context, ee_v)
         planner.GetInputPort("end_effector_acceleration").FixValue(context, ee_a)

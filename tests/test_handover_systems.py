@@ -119,3 +119,52 @@ def test_carrier_releases_only_after_steady_contact_mode():
     assert np.all(rel[t < 4.19] == 0) and np.all(rel[t > 4.21] == 1)
     assert fz[np.searchsorted(t, 3.95)] == pytest.approx(0.5 * 2.5 * 9.81, rel=0.03)
     assert np.all(fz[t > 4.21] == 0)
+
+
+def test_release_planner_holds_the_commanded_paddles_from_the_tick_the_release_is_seen():
+    """GraspReleasePlanner: passes the planner's targets through; in the tick where
+    release_command is first seen (its stage not latched yet, which the IK's simultaneous tick
+    reads) its outputs are already the release's start: the commanded positions and
+    orientations, zero velocity, the damped feedback -2 g xdot as acceleration, not the
+    planner's (stale: the planner idles while u1 holds the box); the latched stage gives the same
+    at that instant, then opens along -z."""
+    from handover_drake.handover.grasp_release_planner import GraspReleasePlanner
+
+    rng = np.random.default_rng(5)
+    period, gain = 1.0 / 240.0, 10.0
+    planner = GraspReleasePlanner(np.zeros(6), opening=0.06, gain=gain, period=period)
+    context = planner.CreateDefaultContext()
+    stale = {"grasp_position_desired": rng.uniform(-1, 1, 6), "grasp_orientation_desired": np.tile([1.0, 0, 0, 0], 2),
+             "grasp_velocity_desired": rng.uniform(-1, 1, 12), "grasp_acceleration_desired": rng.uniform(-1, 1, 12)}
+    for name, value in stale.items():
+        planner.GetInputPort(name).FixValue(context, value)
+    ee_p, ee_v = rng.uniform(-1, 1, 6), rng.uniform(-0.1, 0.1, 6)
+    ee_q = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0])  # half turns about x, y: both paddle z = -world z
+    planner.GetInputPort("end_effector_position").FixValue(context, ee_p)
+    planner.GetInputPort("end_effector_velocity").FixValue(context, ee_v)
+    planner.GetInputPort("end_effector_orientation").FixValue(context, ee_q)
+    planner.GetInputPort("retreat_command").FixValue(context, [0.0])
+    release = planner.GetInputPort("release_command")
+    release.FixValue(context, [0.0])
+    out = lambda name: planner.GetOutputPort(name).Eval(context).copy()  # noqa: E731
+    for name, value in stale.items():
+        np.testing.assert_array_equal(out(name), value)
+
+    context.SetTime(1.0)
+    release.FixValue(context, [1.0])
+    expected = {"grasp_position_desired": ee_p, "grasp_orientation_desired": ee_q,
+                "grasp_velocity_desired": np.zeros(12)}
+    a = np.zeros(12)
+    a[3:6], a[9:12] = -2.0 * gain * ee_v[:3], -2.0 * gain * ee_v[3:]
+    expected["grasp_acceleration_desired"] = a
+    for name, value in expected.items():
+        np.testing.assert_allclose(out(name), value, rtol=0, atol=1e-12)
+    # Latch (the periodic update in this tick): the same outputs at the same instant.
+    state = planner.EvalUniquePeriodicDiscreteUpdate(context)
+    context.SetDiscreteState(state)
+    for name, value in expected.items():
+        np.testing.assert_allclose(out(name), value, rtol=0, atol=1e-12)
+    # Half-way through the opening the paddles have backed off along their -z axes.
+    context.SetTime(1.5)
+    away = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 1.0])  # each paddle's -z
+    np.testing.assert_allclose(out("grasp_position_desired") - ee_p, 0.5 * 0.06 * away, atol=1e-12)

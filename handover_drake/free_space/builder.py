@@ -28,6 +28,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import LogVectorOutput, MatrixGain
 
@@ -58,13 +59,28 @@ MOCAP_PERIOD = 1.0 / 240.0  # paper: 240 Hz motion capture
 class FreeSpaceConfig:
     """Every number of the u2 branch; the defaults reach the scripted box of the examples."""
 
-    planner_period: float = 0.001
-    """Virtual-object planner tick [s] (authors' code: 2 ms; the default matches ik_period, for
-    which the planner's one-tick look-ahead is exact)."""
-    ik_period: float = 0.001
-    """CentralizedIK tick [s] (the paper's robots: 1 kHz)."""
+    planner_period: float = MOCAP_PERIOD
+    """Virtual-object planner tick [s] (authors' code: 2 ms).  Default: the motion capture's
+    period, the rate its only measured input changes at (at 1 kHz, 3 ticks in 4 only extrapolate
+    the last sample; costs 4x the time for the same information).  Keep it equal to ik_period:
+    the planner publishes its targets for one tick ahead, which is exact only then."""
+    ik_period: float = MOCAP_PERIOD
+    """CentralizedIK tick [s].  Default: the planner's (whose targets it follows; see above).
+    The torque still runs at the plant's 1 kHz (the paper's robots): the joint impedance reads
+    the IK's desired state moved along its constant-acceleration path to the current time
+    (CentralizedIK's ``desired_state``), so the torque does not step at the IK's rate.  The
+    hand-over's GraspReleasePlanner ticks at this period too (it sits between planner and IK)."""
     measurement_period: float = MOCAP_PERIOD
     """Motion-capture sample period the planner's filter runs at [s]."""
+    measurement_delay: Optional[float] = None
+    """Age of a motion-capture sample when the planner reads it [s]; None: one
+    measurement_period, right for a sampler on the same grid (see PlannerParameters)."""
+    joint_impedance: str = "drake"
+    """Who computes eq. (18): ``drake``, Drake's C++ ``InverseDynamicsController`` (with the
+    reference acceleration, no integral gain), which evaluates exactly eq. (18)'s
+    M (qdd_d - D_d e_v - K_d e_q) + H as one inverse-dynamics pass (tests/test_free_space.py checks
+    it against the formula and :class:`JointImpedanceController` to 1e-8), at 1 kHz in less time
+    than a Python system's call; or ``python``, :class:`JointImpedanceController`."""
     filter_bandwidth: float = 8.0
     """Bandwidth of the planner's alpha-beta-gamma filter on the measured box position [rad/s]:
     a triple error pole at exp(-bandwidth * measurement_period).  Lower rejects more noise,
@@ -115,6 +131,7 @@ class FreeSpaceConfig:
         return PlannerParameters(
             period=self.planner_period,
             measurement_period=self.measurement_period,
+            measurement_delay=self.measurement_delay,
             filter_bandwidth=self.filter_bandwidth,
             object_gain=self.object_gain,
             end_effector_gain=self.end_effector_gain,
@@ -144,7 +161,8 @@ def make_free_space_controller(
 
     Input ports:
         ``plant_state`` (scene plant's nx): the full plant state [q; v] (box included).
-        ``track_measured`` (1), optional: high while u2 is not in control (see CentralizedIK).
+        ``track_measured`` (1), optional: high while u2 is not in control: the IK follows the
+            measured arms and the planner idles (see CentralizedIK, VirtualObjectPlanner).
         ``box_pose_measured`` (7): quaternion wxyz + box centre xyz [m], world (NaN = lost).
     Output ports:
         ``tau`` (14): arm joint torques, left joints 1..7 then right 1..7 [N m]
@@ -185,12 +203,22 @@ def make_free_space_controller(
             position_margin=config.ik_position_margin,
         ),
     )
-    controller = builder.AddNamedSystem(
-        "joint_impedance_controller",
-        JointImpedanceController(
-            arms.plant, np.tile(config.joint_stiffness, 2), np.tile(config.joint_damping, 2)
-        ),
-    )
+    kp, kd = np.tile(config.joint_stiffness, 2), np.tile(config.joint_damping, 2)
+    if config.joint_impedance == "drake":
+        controller = builder.AddNamedSystem(
+            "joint_impedance_controller",
+            InverseDynamicsController(arms.plant, kp, np.zeros_like(kp), kd, True),
+        )
+        controller_ports = (controller.get_input_port_estimated_state(), controller.get_input_port_desired_state(),
+                            controller.get_input_port_desired_acceleration(),
+                            controller.get_output_port_generalized_force())
+    elif config.joint_impedance == "python":
+        controller = builder.AddNamedSystem("joint_impedance_controller", JointImpedanceController(arms.plant, kp, kd))
+        controller_ports = tuple(controller.GetInputPort(name) for name in
+                                 ("arm_state", "desired_state", "desired_acceleration")) + (controller.GetOutputPort("tau"),)
+    else:
+        raise ValueError(f"free_space.joint_impedance must be 'drake' or 'python', got {config.joint_impedance!r}")
+    arm_state_in, desired_state_in, desired_acceleration_in, tau_out = controller_ports
     targets = [f"grasp_{name}_desired" for name in ("position", "orientation", "velocity", "acceleration")]
     if target_filter is None:
         for name in targets:
@@ -200,26 +228,28 @@ def make_free_space_controller(
         for name in targets:
             builder.Connect(planner.GetOutputPort(name), target_filter.GetInputPort(name))
             builder.Connect(target_filter.GetOutputPort(name), ik.GetInputPort(name))
-        commanded = [f"end_effector_{name}" for name in ("position", "velocity", "acceleration")]
+        commanded = [f"end_effector_{name}" for name in ("position", "velocity", "acceleration", "orientation")]
         for i in range(target_filter.num_input_ports()):
             port = target_filter.get_input_port(i)
             if port.get_name() in commanded:  # the IK's commanded end-effector state, for feedback
                 builder.Connect(ik.GetOutputPort(port.get_name()), port)
             elif port.get_name() not in targets:
                 builder.ExportInput(port, port.get_name())
-    for name in ("position", "velocity", "acceleration"):
+    for name in ("position", "velocity", "acceleration", "orientation"):
         builder.Connect(ik.GetOutputPort(f"end_effector_{name}"), planner.GetInputPort(f"end_effector_{name}"))
     builder.Connect(selector.get_output_port(), ik.GetInputPort("arm_state"))
-    builder.Connect(selector.get_output_port(), controller.GetInputPort("arm_state"))
-    builder.Connect(ik.GetOutputPort("desired_state"), controller.GetInputPort("desired_state"))
-    builder.Connect(ik.GetOutputPort("desired_acceleration"), controller.GetInputPort("desired_acceleration"))
+    builder.Connect(selector.get_output_port(), arm_state_in)
+    builder.Connect(ik.GetOutputPort("desired_state"), desired_state_in)
+    builder.Connect(ik.GetOutputPort("desired_acceleration"), desired_acceleration_in)
 
     builder.ExportInput(selector.get_input_port(), "plant_state")
     builder.ExportInput(planner.GetInputPort("box_pose_measured"), "box_pose_measured")
     # Optional: high while another controller drives the arms, so the IK follows the measured
-    # arms (and costs nothing) and u2 takes over from where the arms are.
+    # arms (one kinematics pass) and u2 takes over from where the arms are, and the planner
+    # idles (filter only; see VirtualObjectPlanner): nothing of u2's output is used meanwhile.
     builder.ExportInput(ik.GetInputPort("track_measured"), "track_measured")
-    builder.ExportOutput(controller.GetOutputPort("tau"), "tau")
+    builder.ConnectInput("track_measured", planner.GetInputPort("idle"))
+    builder.ExportOutput(tau_out, "tau")
     builder.ExportOutput(ik.GetOutputPort("desired_state"), "desired_state")
     builder.ExportOutput(ik.GetOutputPort("desired_acceleration"), "desired_acceleration")
     builder.ExportOutput(ik.GetOutputPort("end_effector_position"), "end_effector_position_commanded")
@@ -450,7 +480,6 @@ def bench_controllers_free_space(quick: bool = False) -> dict:
     InverseDynamicsController on the same arms plant (both through the same Python harness: fix
     new input values, evaluate the torque output), one CentralizedIK tick (its periodic
     discrete update) and one VirtualObjectPlanner tick (its planner event)."""
-    from pydrake.systems.controllers import InverseDynamicsController
 
     ticks = 300 if quick else 3000
     rng = np.random.default_rng(7)

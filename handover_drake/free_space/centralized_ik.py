@@ -68,8 +68,15 @@ class CentralizedIK(LeafSystem):
         x_posture = k_null (q_posture - q_d) - d_null v_d
 
     then integrates (semi-implicit Euler) v_d += x dt, q_d += v_d dt and holds qdd_d = x.  So
-    q_d, v_d live in this system's discrete state and are exactly consistent (v_d is the
-    derivative of q_d, x of v_d), which is what the joint impedance controller (eq. 18) needs.
+    q_d, v_d live in this system's discrete state and are consistent (v_d is the derivative of
+    q_d, x of v_d, to the integrator's order), which is what the joint impedance controller
+    (eq. 18) needs.  Between ticks, ``desired_state`` moves that state along qdd_d to the
+    context time (see the output ports), so a controller stepping faster than this IK (1 kHz
+    torque, 240 Hz IK) reads a v_d that is continuous across the IK's ticks and a q_d whose only
+    step is qdd_d dt^2 / 2 per tick (9e-6 rad at 1 rad/s^2 and 240 Hz), instead of a staircase
+    that would step the torque at the IK's rate by K_d v_d dt.  (Integrating exactly at constant
+    acceleration, q_d += (v_d + v_d+) dt / 2, would remove that step too, but it loosened the
+    planner-IK loop: the paddles of the free-space reach then missed a moving box by cm.)
 
     - e(X_d, X) = [rotation vector of R_d R^T; p_d - p].  In the u2 branch the planner's A_d
       already contains the translational feedback of eq. (16) on this system's own commanded
@@ -108,9 +115,18 @@ class CentralizedIK(LeafSystem):
             controller fed by this IK takes over without a jump (e.g. driven by "another
             controller has the arms": the desired state stays on the real arms meanwhile).
             Unconnected: never tracks (the behaviour without this port).  Needs ``arm_state``.
-    Output ports (all discrete state, so no direct feedthrough):
-        ``desired_state`` (2n): [q_d; v_d] [rad, rad/s].
-        ``desired_acceleration`` (n): qdd_d [rad/s^2].
+    Output ports (discrete state or functions of it and the time, so no direct feedthrough):
+        ``desired_state`` (2n): [q_d; v_d] [rad, rad/s] at the context time: the state of the
+            last tick, valid at the end of that tick (t_k + period), moved along the tick's
+            constant acceleration by dt = t - (t_k + period): q_d + v_d dt + qdd_d dt^2 / 2,
+            v_d + qdd_d dt.  dt lies in (-period, 0]: at dt = -period v_d is exactly the
+            previous tick's, q_d differs from it by qdd_d period^2 / 2 (see above).  A reader at
+            the end of the tick (dt = 0: one that steps at the IK's period, or at the IK's ticks)
+            gets the state unchanged, bit for bit.
+        ``desired_acceleration`` (n): qdd_d [rad/s^2], held over the tick.
+        ``end_effector_orientation`` (8): commanded paddle frame orientations (w, x, y, z), left
+            then right, predicted to the end of the tick (first order in dt), as the positions;
+            in tracking, those of the measured state (e.g. what a release holds).
         ``end_effector_position`` (6): commanded paddle contact points p(q_d), left then right.
         ``end_effector_velocity`` (6): their translational velocities J v_d.
         ``end_effector_acceleration`` (6): their realized translational accelerations
@@ -184,6 +200,7 @@ class CentralizedIK(LeafSystem):
         self._jdotv = np.zeros(12)
         self._R = [np.eye(3), np.eye(3)]
         self._p = [np.zeros(3), np.zeros(3)]
+        self._quat = [np.array([1.0, 0.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0, 0.0])]
 
         self._pos_d = self.DeclareVectorInputPort("grasp_position_desired", 6)
         self._quat_d = self.DeclareVectorInputPort("grasp_orientation_desired", 8)
@@ -194,12 +211,28 @@ class CentralizedIK(LeafSystem):
 
         self._x_idx = self.DeclareDiscreteState(np.concatenate([q_default, np.zeros(n)]))
         self._a_idx = self.DeclareDiscreteState(n)
+        # The time at which [q_d; v_d] holds: the end of the tick that computed it.
+        self._stamp_idx = self.DeclareDiscreteState(1)
         ee = self._ee_state(q_default, np.zeros(n), np.zeros(n))
         self._eep_idx = self.DeclareDiscreteState(ee[0])
         self._eev_idx = self.DeclareDiscreteState(ee[1])
         self._eea_idx = self.DeclareDiscreteState(ee[2])
-        self.DeclareStateOutputPort("desired_state", self._x_idx)
+        self._eeq_idx = self.DeclareDiscreteState(np.concatenate(self._quat))
+        # Read every plant step by the joint impedance controller: a function of the state and
+        # the time only (narrow prerequisites, so it is not recomputed for an input change).
+        self.DeclareVectorOutputPort(
+            "desired_state",
+            2 * n,
+            self._calc_desired_state,
+            prerequisites_of_calc={
+                self.time_ticket(),
+                self.discrete_state_ticket(self._x_idx),
+                self.discrete_state_ticket(self._a_idx),
+                self.discrete_state_ticket(self._stamp_idx),
+            },
+        )
         self.DeclareStateOutputPort("desired_acceleration", self._a_idx)
+        self.DeclareStateOutputPort("end_effector_orientation", self._eeq_idx)
         self.DeclareStateOutputPort("end_effector_position", self._eep_idx)
         self.DeclareStateOutputPort("end_effector_velocity", self._eev_idx)
         self.DeclareStateOutputPort("end_effector_acceleration", self._eea_idx)
@@ -216,6 +249,7 @@ class CentralizedIK(LeafSystem):
         for i, frame in enumerate(self._frames):
             X = frame.CalcPoseInWorld(ctx)
             self._R[i] = X.rotation().matrix()
+            self._quat[i] = X.rotation().ToQuaternion().wxyz()
             self._p[i] = X.translation()
             self._J[6 * i : 6 * i + 6] = plant.CalcJacobianSpatialVelocity(ctx, kV, frame, z3, world, world)
             self._jdotv[6 * i : 6 * i + 6] = plant.CalcBiasSpatialAcceleration(
@@ -245,6 +279,19 @@ class CentralizedIK(LeafSystem):
         discrete_state.get_mutable_vector(self._eep_idx).SetFromVector(p)
         discrete_state.get_mutable_vector(self._eev_idx).SetFromVector(v)
         discrete_state.get_mutable_vector(self._eea_idx).SetFromVector(a)
+        discrete_state.get_mutable_vector(self._eeq_idx).SetFromVector(np.concatenate(self._quat))
+        discrete_state.get_mutable_value(self._stamp_idx)[0] = context.get_time()
+
+    def _calc_desired_state(self, context, output):
+        x = context.get_discrete_state(self._x_idx).get_value()
+        dt = context.get_time() - context.get_discrete_state(self._stamp_idx).get_value()[0]
+        if abs(dt) <= 1e-12:  # read at the end of the tick: the state itself
+            output.SetFromVector(x)
+            return
+        n = self._n
+        a = context.get_discrete_state(self._a_idx).get_value()
+        v = x[n:]
+        output.SetFromVector(np.concatenate([x[:n] + dt * v + (0.5 * dt * dt) * a, v + dt * a]))
 
     def solve(self, q, v, p_d, quat_d, V_d, A_d) -> np.ndarray:
         """The joint acceleration x of one tick at (q_d, v_d) = (q, v); also leaves the
@@ -322,6 +369,9 @@ class CentralizedIK(LeafSystem):
         discrete_state.get_mutable_vector(self._eep_idx).SetFromVector(np.concatenate(self._p))
         discrete_state.get_mutable_vector(self._eev_idx).SetFromVector(np.concatenate([V[3:6], V[9:12]]))
         discrete_state.get_mutable_vector(self._eea_idx).SetFromVector(np.concatenate([jdotv[3:6], jdotv[9:12]]))
+        discrete_state.get_mutable_vector(self._eeq_idx).SetFromVector(np.concatenate(self._quat))
+        # As before this port existed: q_d = q is taken to hold at the end of the tick.
+        discrete_state.get_mutable_value(self._stamp_idx)[0] = context.get_time() + self._dt
 
     def _tick(self, context, discrete_state):
         if self._tracking(context):
@@ -342,6 +392,7 @@ class CentralizedIK(LeafSystem):
         q_new = q + dt * v_new
         discrete_state.get_mutable_vector(self._x_idx).SetFromVector(np.concatenate([q_new, v_new]))
         discrete_state.get_mutable_vector(self._a_idx).SetFromVector(a)
+        discrete_state.get_mutable_value(self._stamp_idx)[0] = context.get_time() + dt
         # Commanded end-effector state at the end of the tick, to first order in dt (saves a
         # second kinematics pass): V+ = J v+ + dt Jdot v, p+ = p + dt v+.
         J = self._J
@@ -351,6 +402,18 @@ class CentralizedIK(LeafSystem):
         discrete_state.get_mutable_vector(self._eep_idx).SetFromVector(np.concatenate(self._p) + dt * v_lin)
         discrete_state.get_mutable_vector(self._eev_idx).SetFromVector(v_lin)
         discrete_state.get_mutable_vector(self._eea_idx).SetFromVector(np.concatenate([A[3:6], A[9:12]]))
+        # Orientations to the end of the tick, as the positions: q+ = q + dt/2 [0, w+] q (world
+        # w+), normalised.
+        quats = []
+        half_dt = 0.5 * dt
+        for i in range(2):
+            qw, qx, qy, qz = self._quat[i].tolist()
+            wx, wy, wz = (half_dt * V_new[6 * i : 6 * i + 3]).tolist()
+            nq = (qw - wx * qx - wy * qy - wz * qz, qx + wx * qw + wy * qz - wz * qy,
+                  qy - wx * qz + wy * qw + wz * qx, qz + wx * qy - wy * qx + wz * qw)
+            norm = math.sqrt(nq[0] * nq[0] + nq[1] * nq[1] + nq[2] * nq[2] + nq[3] * nq[3])
+            quats += [c / norm for c in nq]
+        discrete_state.get_mutable_vector(self._eeq_idx).SetFromVector(quats)
 
 
 def _solve_spd(H: np.ndarray, g: np.ndarray) -> np.ndarray:

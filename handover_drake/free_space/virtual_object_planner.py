@@ -224,11 +224,21 @@ def _coordination_floats(x_rel, v, a, radius: float, sharpness: float):
 class PlannerParameters:
     """Numbers of the virtual-object planner (see :class:`VirtualObjectPlanner`)."""
 
-    period: float = 0.001
-    """Planner tick [s] (the authors' code: 2 ms; here the IK's 1 ms by default, so that the
-    one-tick publication delay it compensates is exactly one IK tick)."""
+    period: float = 1.0 / 240.0
+    """Planner tick [s] (the authors' code: 2 ms).  Give the IK's period: the one-tick
+    publication delay the planner compensates is then exactly one IK tick.  Equal to
+    ``measurement_period`` (the default: its input changes only then), the filter update and the
+    tick are one event, and the tick uses the sample of that instant."""
     measurement_period: float = 1.0 / 240.0
     """Motion-capture sample period [s]: the filter's tick (paper: 240 Hz)."""
+    measurement_delay: Optional[float] = None
+    """Age of the sample the filter reads at its tick [s]; None: one ``measurement_period``.
+    A sampler on the same grid (the motion capture's, a state output updated at the same
+    instants) shows, when read in the instant it updates, the sample it took one period before
+    (simultaneous discrete updates read the state before the update).  The filter stamps each
+    sample with its capture time and the planner extrapolates the estimate from there (at
+    constant acceleration), so the box estimate is not a sample late: 4.2 ms at 240 Hz, which
+    at the planner's 240 Hz made the reach of a moving box miss by cm."""
     filter_bandwidth: float = 12.0
     """Alpha-beta-gamma filter bandwidth [rad/s] (triple error pole at exp(-bandwidth T))."""
     object_gain: float = 5.0
@@ -271,7 +281,8 @@ class VirtualObjectPlanner(LeafSystem):
         xddot_i^d = xddot_v^i - A2R (xdot_v^i - xdot_i) - A1R (x_v^i - x_i)                        (16)
 
     - x_e, xdot_e, xddot_e: the box centre as estimated by an :class:`AlphaBetaGammaFilter` from
-      the measured pose, run every ``measurement_period``, extrapolated to the planner's tick.
+      the measured pose, run every ``measurement_period``, each sample taken to be
+      ``measurement_delay`` old, extrapolated to the planner's tick.
     - x_v^i: the i-th grasp point on the virtual object (the box's grasp_left / grasp_right face
       centres, moved out along the face normal by ``standoff + pregrasp_opening (1 - gamma)``, so
       the paddles approach open and close as the object arrives).
@@ -297,6 +308,16 @@ class VirtualObjectPlanner(LeafSystem):
       arms wait at the intercept point).  A NaN measurement is a lost sample (prediction only).
     - The virtual object starts (first tick) at the midpoint of the end-effectors, at their mean
       velocity.
+    - Idle (``idle`` input high, e.g. while another controller holds the box and nothing reads
+      these targets): a tick only runs the filter (so the box estimate stays current) and
+      publishes a "stop where you are" target: the commanded end-effector positions, zero
+      velocity, the critically damped stop -2 g_R xdot_i as acceleration, and the commanded
+      orientations (``end_effector_orientation``, if connected; else the last ones).  A reader
+      that resumes one tick before the planner (simultaneous ticks: the IK's first tick after
+      the idle reads the planner's last idle tick) gets that calm target, not one from before
+      the idle.  The first tick after the idle starts the planner afresh from the end-effectors
+      (as the first tick does: virtual object at their midpoint, the approach re-initialized,
+      no keep-out shift).  It costs the filter and three port reads.
     - With ``parameters.approach`` set, each grasp point's offset along the normal is not
       ``standoff + opening (1 - gamma)`` but the state of a
       :class:`~handover_drake.free_space.normal_approach.NormalApproach` (pre-grasp, close once
@@ -311,6 +332,9 @@ class VirtualObjectPlanner(LeafSystem):
         ``end_effector_position`` (6), ``end_effector_velocity`` (6),
         ``end_effector_acceleration`` (6): x_i, xdot_i, a_i of the left then right paddle
             contact point, world [m, m/s, m/s^2].
+        ``end_effector_orientation`` (8), optional: the paddles' commanded orientations
+            (w, x, y, z) x 2; read only while idle.
+        ``idle`` (1), optional: >= 0.5 idles the planner (see above); unconnected: never.
     Output ports (discrete state, updated every ``period``; no direct feedthrough):
         ``grasp_position_desired`` (6): x_v^i, left then right [m].
         ``grasp_orientation_desired`` (8): the paddles' desired orientations (w, x, y, z) x 2.
@@ -338,6 +362,10 @@ class VirtualObjectPlanner(LeafSystem):
         self._params = p
         self._h = float(p.period)
         self._filter = AlphaBetaGammaFilter(p.measurement_period, p.filter_bandwidth)
+        self._filter_gains = tuple(float(k) for k in self._filter.K)
+        self._delay = float(p.measurement_period if p.measurement_delay is None else p.measurement_delay)
+        if not self._delay >= 0.0:
+            raise ValueError(f"PlannerParameters.measurement_delay must be >= 0, got {p.measurement_delay!r}")
         self._a1, self._a2 = -p.object_gain**2, -2.0 * p.object_gain
         self._a1r, self._a2r = -p.end_effector_gain**2, -2.0 * p.end_effector_gain
         self._x_i = np.asarray(p.intercept_point, dtype=float)
@@ -374,6 +402,8 @@ class VirtualObjectPlanner(LeafSystem):
         self._ee_p = self.DeclareVectorInputPort("end_effector_position", 6)
         self._ee_v = self.DeclareVectorInputPort("end_effector_velocity", 6)
         self._ee_a = self.DeclareVectorInputPort("end_effector_acceleration", 6)
+        self._ee_q = self.DeclareVectorInputPort("end_effector_orientation", 8)
+        self._idle = self.DeclareVectorInputPort("idle", 1)
 
         # Filter state: [p, v, a] (9), time of its last update, initialized flag, last quaternion.
         self._filt_idx = self.DeclareDiscreteState(np.full(9, np.nan))
@@ -405,8 +435,14 @@ class VirtualObjectPlanner(LeafSystem):
         self.DeclareStateOutputPort("box_state_estimated", self._filt_idx)
         self.DeclareStateOutputPort("approach_state", self._approach_out)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize_outputs)
-        self.DeclarePeriodicDiscreteUpdateEvent(p.measurement_period, 0.0, self._measure)
-        self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._tick)
+        # One event when the periods are equal: simultaneous events of one system all read the
+        # state before the update, so as two events the tick would see the previous sample.
+        self._merged = abs(self._h - p.measurement_period) <= 1e-12 * self._h
+        if self._merged:
+            self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._measure_and_tick)
+        else:
+            self.DeclarePeriodicDiscreteUpdateEvent(p.measurement_period, 0.0, self._measure)
+            self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._tick)
 
     @property
     def parameters(self) -> PlannerParameters:
@@ -419,24 +455,59 @@ class VirtualObjectPlanner(LeafSystem):
     # -- motion capture --------------------------------------------------------------------------
 
     def _measure(self, context, discrete_state):
-        y = self._pose_in.Eval(context)
+        # AlphaBetaGammaFilter.step written out on floats (the same operations: predict with F,
+        # correct by K (y - p)); numpy on 3 x 3 arrays costs more than the arithmetic.
+        y = self._pose_in.Eval(context).tolist()
         meta = discrete_state.get_mutable_value(self._filt_meta_idx)
         filt = discrete_state.get_mutable_value(self._filt_idx)
-        valid = not np.any(np.isnan(y))
+        valid = not any(c != c for c in y)
         if meta[1] == 0.0:
             if not valid:
                 return
-            filt[:] = np.concatenate([y[4:7], np.zeros(6)])
+            filt[:] = y[4:7] + [0.0] * 6
             meta[1] = 1.0
         else:
-            state = filt.reshape(3, 3)
-            self._filter.step(state, y[4:7] if valid else np.full(3, np.nan))
-        meta[0] = context.get_time()
+            f = filt.tolist()
+            T = self._filter.period
+            half_T2 = 0.5 * T * T
+            p = [f[k] + T * f[3 + k] + half_T2 * f[6 + k] for k in range(3)]
+            v = [f[3 + k] + T * f[6 + k] for k in range(3)]
+            a = f[6:9]
+            if valid:
+                k0, k1, k2 = self._filter_gains
+                r = [y[4 + k] - p[k] for k in range(3)]
+                p = [p[k] + k0 * r[k] for k in range(3)]
+                v = [v[k] + k1 * r[k] for k in range(3)]
+                a = [a[k] + k2 * r[k] for k in range(3)]
+            filt[:] = p + v + a
+        meta[0] = context.get_time() - self._delay  # the sample's capture time
         if valid:
-            q = y[0:4]
-            norm = np.linalg.norm(q)
+            qw, qx, qy, qz = y[0:4]
+            norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
             if norm > 0.0:
-                discrete_state.get_mutable_value(self._quat_idx)[:] = q / norm
+                discrete_state.get_mutable_value(self._quat_idx)[:] = (qw / norm, qx / norm, qy / norm, qz / norm)
+
+    def _measure_and_tick(self, context, discrete_state):
+        self._measure(context, discrete_state)
+        self._tick(context, discrete_state)
+
+    def _is_idle(self, context) -> bool:
+        return self._idle.HasValue(context) and self._idle.Eval(context)[0] >= 0.5
+
+    def _hold(self, context, discrete_state):
+        """The idle tick's outputs: stop where the commanded end-effectors are (see the class
+        docstring); the next active tick restarts the planner."""
+        discrete_state.get_mutable_value(self._vo_meta_idx)[0] = 0.0
+        ee_p = self._ee_p.Eval(context)
+        ee_v = self._ee_v.Eval(context).tolist()
+        discrete_state.get_mutable_value(self._out_p)[:] = ee_p
+        if self._ee_q.HasValue(context):
+            discrete_state.get_mutable_value(self._out_q)[:] = self._ee_q.Eval(context)
+        discrete_state.get_mutable_value(self._out_v)[:] = 0.0
+        a2r = self._a2r
+        z = (0.0, 0.0, 0.0)
+        discrete_state.get_mutable_value(self._out_a)[:] = z + tuple(a2r * c for c in ee_v[0:3]) + z + tuple(
+            a2r * c for c in ee_v[3:6])
 
     # -- planner ----------------------------------------------------------------------------------
 
@@ -445,19 +516,21 @@ class VirtualObjectPlanner(LeafSystem):
         x_e, v_e, a_e, q_e, seen = self._object_estimate_floats(context)
         return np.array(x_e), np.array(v_e), np.array(a_e), np.array(q_e), seen
 
-    def _object_estimate_floats(self, context):
-        """:meth:`_object_estimate` as tuples of floats."""
-        meta = context.get_discrete_state(self._filt_meta_idx).get_value()
+    def _object_estimate_floats(self, context, values=None):
+        """:meth:`_object_estimate` as tuples of floats, from ``values`` (the DiscreteValues
+        being updated) or, by default, the context's state."""
+        values = context.get_discrete_state() if values is None else values
+        meta = values.get_value(self._filt_meta_idx)
         if meta[1] == 0.0:
             z = (0.0, 0.0, 0.0)
             return z, z, z, self._q_i_f, False
-        f = context.get_discrete_state(self._filt_idx).get_value().tolist()
+        f = values.get_value(self._filt_idx).tolist()
         dt = context.get_time() - meta[0]  # extrapolate from the last filter update
         half_dt2 = 0.5 * dt * dt
         x_i = self._x_i_f
         x_e = tuple(f[k] + dt * f[3 + k] + half_dt2 * f[6 + k] - x_i[k] for k in range(3))
         v_e = tuple(f[3 + k] + dt * f[6 + k] for k in range(3))
-        q_e = tuple(context.get_discrete_state(self._quat_idx).get_value().tolist())
+        q_e = tuple(values.get_value(self._quat_idx).tolist())
         return x_e, v_e, tuple(f[6:9]), q_e, True
 
     def _grasp_kinematics(self, q_v, w_v, alpha_v, gamma, gamma_dot, gamma_ddot, opening):
@@ -581,6 +654,9 @@ class VirtualObjectPlanner(LeafSystem):
     def _tick(self, context, discrete_state):
         # Scalar arithmetic on tuples of floats throughout (the same operations, element by
         # element, as on numpy 3-vectors, at a fraction of the per-call overhead).
+        if self._is_idle(context):
+            self._hold(context, discrete_state)
+            return
         h = self._h
         a1, a2, a1r, a2r = self._a1, self._a2, self._a1r, self._a2r
         ee_p_arr = self._ee_p.Eval(context)
@@ -601,12 +677,15 @@ class VirtualObjectPlanner(LeafSystem):
             if self._approach is not None:
                 discrete_state.get_mutable_value(self._approach_idx)[:] = self._approach.initial_state(
                     closed + float(vo_meta[1]))
+                discrete_state.get_mutable_value(self._keep_out_idx)[:] = 0.0
             vo_meta[0] = 1.0
         opening = float(vo_meta[1])
         ee_p, ee_v, ee_a = ee_p_arr.tolist(), ee_v_arr.tolist(), self._ee_a.Eval(context).tolist()
         x_i = self._x_i_f
 
-        x_e, v_e, a_e, q_e, seen = self._object_estimate_floats(context)
+        # In the merged event the filter has just taken this instant's sample: read the state
+        # being updated (as two events, the context's, i.e. the last sample before).
+        x_e, v_e, a_e, q_e, seen = self._object_estimate_floats(context, discrete_state if self._merged else None)
         p = self._params
         if seen:
             gamma, gd, gdd = _coordination_floats(x_e, v_e, a_e, p.coordination_radius, p.coordination_sharpness)

@@ -119,8 +119,9 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
 
     home = np.concatenate([frame.CalcPoseInWorld(plant.CreateDefaultContext()).translation() for frame in scene.paddle_frames])
     t = s.task
+    # At the IK's tick: it only ever reads these targets there.
     release_planner = GraspReleasePlanner(home, opening=t.opening, opening_duration=t.opening_duration,
-                                          retreat_duration=t.retreat_duration)
+                                          retreat_duration=t.retreat_duration, period=s.free_space.ik_period)
     free = add_free_space_branch(builder, scene, arms, s.free_space, release_planner, plant_state,
                                  mocap.GetOutputPort("box_pose_measured"), supervisor, replace)
     contact = add_contact_branch(builder, scene, arms, s.contact, plant_state, held_pose.GetOutputPort("held"),

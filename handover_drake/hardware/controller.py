@@ -156,7 +156,7 @@ def build_controller(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig 
     free = add_free_space_branch(
         builder, scene, arms, s.free_space,
         GraspReleasePlanner(home, opening=t.opening, opening_duration=t.opening_duration,
-                            retreat_duration=t.retreat_duration),
+                            retreat_duration=t.retreat_duration, period=s.free_space.ik_period),
         plant_state, mocap.GetOutputPort("box_pose_measured"), supervisor)
     contact = add_contact_branch(builder, scene, arms, s.contact, plant_state, held_pose.GetOutputPort("held"),
                                  supervisor)
