@@ -149,6 +149,11 @@ def test_release_planner_holds_the_commanded_paddles_from_the_tick_the_release_i
     out = lambda name: planner.GetOutputPort(name).Eval(context).copy()  # noqa: E731
     for name, value in stale.items():
         np.testing.assert_array_equal(out(name), value)
+    # The planner is needed before the release, except while the IK follows the measured arms.
+    assert out("planner_idle")[0] == 0.0
+    planner.GetInputPort("track_measured").FixValue(context, [1.0])
+    assert out("planner_idle")[0] == 1.0
+    planner.GetInputPort("track_measured").FixValue(context, [0.0])
 
     context.SetTime(1.0)
     release.FixValue(context, [1.0])
@@ -164,6 +169,9 @@ def test_release_planner_holds_the_commanded_paddles_from_the_tick_the_release_i
     context.SetDiscreteState(state)
     for name, value in expected.items():
         np.testing.assert_allclose(out(name), value, rtol=0, atol=1e-12)
+    # From the release on, nothing reads the planner again, even if the command dropped.
+    release.FixValue(context, [0.0])
+    assert out("planner_idle")[0] == 1.0
     # Half-way through the opening the paddles have backed off along their -z axes.
     context.SetTime(1.5)
     away = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 1.0])  # each paddle's -z

@@ -75,12 +75,16 @@ class FreeSpaceConfig:
     measurement_delay: Optional[float] = None
     """Age of a motion-capture sample when the planner reads it [s]; None: one
     measurement_period, right for a sampler on the same grid (see PlannerParameters)."""
-    joint_impedance: str = "drake"
-    """Who computes eq. (18): ``drake``, Drake's C++ ``InverseDynamicsController`` (with the
-    reference acceleration, no integral gain), which evaluates exactly eq. (18)'s
-    M (qdd_d - D_d e_v - K_d e_q) + H as one inverse-dynamics pass (tests/test_free_space.py checks
-    it against the formula and :class:`JointImpedanceController` to 1e-8), at 1 kHz in less time
-    than a Python system's call; or ``python``, :class:`JointImpedanceController`."""
+    joint_impedance: str = "python"
+    """Who computes eq. (18): ``python``, :class:`JointImpedanceController` (one reused plant
+    context, one inverse-dynamics pass), or ``drake``, Drake's C++ ``InverseDynamicsController``
+    (reference acceleration, no integral gain), which evaluates exactly the same
+    M (qdd_d - D_d e_v - K_d e_q) + H (tests/test_free_space.py checks the two against the
+    formula to 1e-8; the hand-over's results are identical).  ``python`` is the default because
+    it is faster *in the diagram*: the C++ one is a Diagram of four systems (PID, adder,
+    inverse dynamics, actuation gain), and the whole default hand-over ran 0.77 s per simulated
+    second with ``python`` against 0.89 s with ``drake`` (same session, interleaved), although
+    alone, with its inputs fixed, the C++ one is faster (``bench controllers``)."""
     filter_bandwidth: float = 8.0
     """Bandwidth of the planner's alpha-beta-gamma filter on the measured box position [rad/s]:
     a triple error pole at exp(-bandwidth * measurement_period).  Lower rejects more noise,
@@ -157,7 +161,9 @@ def make_free_space_controller(
     (the planner's layouts); inputs named ``end_effector_{position,velocity,acceleration}`` get
     the IK's commanded end-effector state (as the planner does), and its other input ports are
     exported under their own names (e.g. the hand-over's ``GraspReleasePlanner`` adds
-    ``release_command`` and ``retreat_command``).
+    ``release_command`` and ``retreat_command``), except ``track_measured``, which gets the
+    diagram's.  If it has an output ``planner_idle``, that drives the planner's ``idle`` input
+    (instead of ``track_measured``).
 
     Input ports:
         ``plant_state`` (scene plant's nx): the full plant state [q; v] (box included).
@@ -233,7 +239,7 @@ def make_free_space_controller(
             port = target_filter.get_input_port(i)
             if port.get_name() in commanded:  # the IK's commanded end-effector state, for feedback
                 builder.Connect(ik.GetOutputPort(port.get_name()), port)
-            elif port.get_name() not in targets:
+            elif port.get_name() not in targets and port.get_name() != "track_measured":
                 builder.ExportInput(port, port.get_name())
     for name in ("position", "velocity", "acceleration", "orientation"):
         builder.Connect(ik.GetOutputPort(f"end_effector_{name}"), planner.GetInputPort(f"end_effector_{name}"))
@@ -248,7 +254,13 @@ def make_free_space_controller(
     # arms (one kinematics pass) and u2 takes over from where the arms are, and the planner
     # idles (filter only; see VirtualObjectPlanner): nothing of u2's output is used meanwhile.
     builder.ExportInput(ik.GetInputPort("track_measured"), "track_measured")
-    builder.ConnectInput("track_measured", planner.GetInputPort("idle"))
+    if target_filter is not None and target_filter.HasInputPort("track_measured"):
+        builder.ConnectInput("track_measured", target_filter.GetInputPort("track_measured"))
+    if target_filter is not None and target_filter.HasOutputPort("planner_idle"):
+        # The filter knows when nothing reads the planner (e.g. the release path replaced it).
+        builder.Connect(target_filter.GetOutputPort("planner_idle"), planner.GetInputPort("idle"))
+    else:
+        builder.ConnectInput("track_measured", planner.GetInputPort("idle"))
     builder.ExportOutput(tau_out, "tau")
     builder.ExportOutput(ik.GetOutputPort("desired_state"), "desired_state")
     builder.ExportOutput(ik.GetOutputPort("desired_acceleration"), "desired_acceleration")

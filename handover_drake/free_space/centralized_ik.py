@@ -283,15 +283,18 @@ class CentralizedIK(LeafSystem):
         discrete_state.get_mutable_value(self._stamp_idx)[0] = context.get_time()
 
     def _calc_desired_state(self, context, output):
-        x = context.get_discrete_state(self._x_idx).get_value()
-        dt = context.get_time() - context.get_discrete_state(self._stamp_idx).get_value()[0]
+        # Read every plant step: one state access, no temporaries beyond the arithmetic.
+        values = context.get_discrete_state()
+        x = values.get_value(self._x_idx)
+        dt = context.get_time() - values.get_value(self._stamp_idx)[0]
         if abs(dt) <= 1e-12:  # read at the end of the tick: the state itself
             output.SetFromVector(x)
             return
         n = self._n
-        a = context.get_discrete_state(self._a_idx).get_value()
-        v = x[n:]
-        output.SetFromVector(np.concatenate([x[:n] + dt * v + (0.5 * dt * dt) * a, v + dt * a]))
+        a = values.get_value(self._a_idx)
+        out = output.get_mutable_value()
+        out[n:] = x[n:] + dt * a
+        out[:n] = x[:n] + dt * x[n:] + (0.5 * dt * dt) * a
 
     def solve(self, q, v, p_d, quat_d, V_d, A_d) -> np.ndarray:
         """The joint acceleration x of one tick at (q_d, v_d) = (q, v); also leaves the

@@ -40,9 +40,14 @@ class GraspReleasePlanner(LeafSystem):
         ``end_effector_position`` (6), ``end_effector_velocity`` (6): the IK's commanded paddle
         points and their velocities;
         ``end_effector_orientation`` (8), optional: the IK's commanded paddle orientations;
-        ``release_command`` (1), ``retreat_command`` (1).
+        ``release_command`` (1), ``retreat_command`` (1);
+        ``track_measured`` (1), optional: high while the IK follows the measured arms.
     Output ports: the same four ``grasp_*_desired`` ports, for the IK.  They are computed
     together, once per change of time, state or input (one cache entry), when the IK reads them.
+    ``planner_idle`` (1): 1 while nothing reads the planner's targets: from the release on (the
+    release path replaces them for good) and while ``track_measured`` is high (the IK does not
+    read targets then); for the planner's ``idle`` input (make_free_space_controller connects
+    it), so the planner costs only its filter for the rest of the hand-over.
 
     ``period``: the update tick [s]; give the IK's (both read the same release command).
     """
@@ -64,6 +69,7 @@ class GraspReleasePlanner(LeafSystem):
         self._ee_orientation = self.DeclareVectorInputPort("end_effector_orientation", 8)
         self._release = self.DeclareVectorInputPort("release_command", 1)
         self._retreat = self.DeclareVectorInputPort("retreat_command", 1)
+        self._track = self.DeclareVectorInputPort("track_measured", 1)
         # [stage (0 pass, 1 opening, 2 retreat), stage start time, start positions (6),
         #  end positions (6), held orientations (8)]
         self._state = self.DeclareDiscreteState(np.zeros(2 + 6 + 6 + 8))
@@ -79,6 +85,14 @@ class GraspReleasePlanner(LeafSystem):
                 lambda c, o, a=offset, b=offset + size: o.SetFromVector(self._targets.Eval(c).get_value()[a:b]),
                 {self._targets.ticket()})
             offset += size
+        self.DeclareVectorOutputPort(
+            "planner_idle", 1, lambda c, o: o.SetAtIndex(0, float(self._planner_idle(c))),
+            {self.discrete_state_ticket(self._state), self._release.ticket(), self._track.ticket()})
+
+    def _planner_idle(self, context) -> bool:
+        if context.get_discrete_state(self._state).get_value()[0] != 0 or self._release.Eval(context)[0] >= 0.5:
+            return True
+        return self._track.HasValue(context) and self._track.Eval(context)[0] >= 0.5
 
     def _opening_stage(self, context, t) -> np.ndarray:
         """The state of a release that starts at ``t`` from the commanded paddles."""
