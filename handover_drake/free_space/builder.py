@@ -7,6 +7,12 @@
                                         └───────────────▶ VirtualObjectPlanner (eqs. 14-16)
     box_pose_measured (mocap) ─────────────────────────────────▶┘
 
+Rates: the planner (and the hand-over's GraspReleasePlanner between it and the IK) and the IK
+tick at the motion capture's 240 Hz, the rate of their only measured input; the joint
+impedance runs at the plant's 1 kHz on the IK's desired state moved along its acceleration to
+the current time (no 240 Hz steps in the torque).  While ``track_measured`` is high (u1 holds
+the box) the IK follows the measured arms and the planner idles.
+
 :func:`make_free_space_controller` builds it from a :class:`FreeSpaceConfig`, and
 :func:`add_free_space_branch` adds it to the hand-over diagram, wired to the task supervisor;
 :func:`add_box_mocap` makes the 7-vector ``box_pose_measured`` from the plant (optionally noisy,
