@@ -130,3 +130,33 @@ def test_recorded_replay_is_self_contained_with_arms_and_box(tmp_path):
     for name in (b"left_arm", b"right_arm", b"box", b"table"):
         assert name in blobs
     assert b"animation" in blobs
+
+
+def test_the_release_hands_the_arms_back_to_u2_without_a_second_jump():
+    """At the release the torque changes controller (u1 -> u2: one step, the two laws differ),
+    and then stays smooth: the IK starts from the measured arms and the GraspReleasePlanner's
+    release start (never the idle planner's targets), the joint impedance reads the IK's state
+    moved to each 1 ms tick.  (Before, the IK's first ticks after the release solved on stale
+    planner targets: two more steps of ~50 N m.)"""
+    from pydrake.systems.analysis import Simulator
+
+    scenario = dataclasses.replace(handover.load_handover(DEFAULT), seed=0, duration=9.4)
+    built = handover.build_handover(scenario)
+    simulator = Simulator(built.diagram)
+    simulator.Initialize()
+    root = simulator.get_context()
+    switch, supervisor = built.systems["switch"], built.systems["supervisor"]
+    u, release = switch.GetOutputPort("u"), supervisor.GetOutputPort("release_command")
+    simulator.AdvanceTo(8.5)
+    torques, released = [], []
+    for k in range(1, 801):  # 8.5 .. 9.3 s, every plant step
+        simulator.AdvanceTo(8.5 + 1e-3 * k)
+        torques.append(u.Eval(switch.GetMyContextFromRoot(root)).copy())
+        released.append(release.Eval(supervisor.GetMyContextFromRoot(root))[0] >= 0.5)
+    steps = np.abs(np.diff(np.array(torques), axis=0)).max(axis=1)
+    first = int(np.flatnonzero(released)[0])
+    assert 0 < first < len(released) - 200, "no release in the window"
+    print(f"torque steps per ms: before the release <= {steps[:first - 1].max():.2f} N m, at it "
+          f"{steps[first - 1]:.2f}, the 200 ms after <= {steps[first:first + 200].max():.2f}")
+    assert steps[:first - 1].max() < 5.0
+    assert steps[first:first + 200].max() < 2.0  # no second jump once u2 has the arms
