@@ -152,3 +152,60 @@ def test_contact_monitor_peak_sees_every_plant_step():
     for k in range(window, len(force)):
         np.testing.assert_array_equal(peak[k], free_force[k - window + 1:k + 1].max(axis=0))
     assert np.all(peak[-window:] == 0.0)  # held by u1: not read
+
+
+def test_release_planner_holds_the_commanded_paddles_from_the_tick_the_release_is_seen():
+    """GraspReleasePlanner: passes the planner's targets through; in the tick where
+    release_command is first seen (its stage not latched yet, which the IK's simultaneous tick
+    reads) its outputs are already the release's start: the commanded positions and
+    orientations, zero velocity, the damped feedback -2 g xdot as acceleration, not the
+    planner's (stale: the planner idles while u1 holds the box); the latched stage gives the same
+    at that instant, then opens along -z."""
+    from handover_drake.handover.grasp_release_planner import GraspReleasePlanner
+
+    rng = np.random.default_rng(5)
+    period, gain = 1.0 / 240.0, 10.0
+    planner = GraspReleasePlanner(np.zeros(6), opening=0.06, gain=gain, period=period)
+    context = planner.CreateDefaultContext()
+    stale = {"grasp_position_desired": rng.uniform(-1, 1, 6), "grasp_orientation_desired": np.tile([1.0, 0, 0, 0], 2),
+             "grasp_velocity_desired": rng.uniform(-1, 1, 12), "grasp_acceleration_desired": rng.uniform(-1, 1, 12)}
+    for name, value in stale.items():
+        planner.GetInputPort(name).FixValue(context, value)
+    ee_p, ee_v = rng.uniform(-1, 1, 6), rng.uniform(-0.1, 0.1, 6)
+    ee_q = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0])  # half turns about x, y: both paddle z = -world z
+    planner.GetInputPort("end_effector_position").FixValue(context, ee_p)
+    planner.GetInputPort("end_effector_velocity").FixValue(context, ee_v)
+    planner.GetInputPort("end_effector_orientation").FixValue(context, ee_q)
+    planner.GetInputPort("retreat_command").FixValue(context, [0.0])
+    release = planner.GetInputPort("release_command")
+    release.FixValue(context, [0.0])
+    out = lambda name: planner.GetOutputPort(name).Eval(context).copy()  # noqa: E731
+    for name, value in stale.items():
+        np.testing.assert_array_equal(out(name), value)
+    # The planner is needed before the release, except while the IK follows the measured arms.
+    assert out("planner_idle")[0] == 0.0
+    planner.GetInputPort("track_measured").FixValue(context, [1.0])
+    assert out("planner_idle")[0] == 1.0
+    planner.GetInputPort("track_measured").FixValue(context, [0.0])
+
+    context.SetTime(1.0)
+    release.FixValue(context, [1.0])
+    expected = {"grasp_position_desired": ee_p, "grasp_orientation_desired": ee_q,
+                "grasp_velocity_desired": np.zeros(12)}
+    a = np.zeros(12)
+    a[3:6], a[9:12] = -2.0 * gain * ee_v[:3], -2.0 * gain * ee_v[3:]
+    expected["grasp_acceleration_desired"] = a
+    for name, value in expected.items():
+        np.testing.assert_allclose(out(name), value, rtol=0, atol=1e-12)
+    # Latch (the periodic update in this tick): the same outputs at the same instant.
+    state = planner.EvalUniquePeriodicDiscreteUpdate(context)
+    context.SetDiscreteState(state)
+    for name, value in expected.items():
+        np.testing.assert_allclose(out(name), value, rtol=0, atol=1e-12)
+    # From the release on, nothing reads the planner again, even if the command dropped.
+    release.FixValue(context, [0.0])
+    assert out("planner_idle")[0] == 1.0
+    # Half-way through the opening the paddles have backed off along their -z axes.
+    context.SetTime(1.5)
+    away = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 1.0])  # each paddle's -z
+    np.testing.assert_allclose(out("grasp_position_desired") - ee_p, 0.5 * 0.06 * away, atol=1e-12)
