@@ -27,6 +27,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from handover_drake.scene import iiwa_facts
 from handover_drake.scene.controller_plant import make_arms_plant
+from handover_drake.free_space.normal_approach import NormalApproachParameters
 from handover_drake.free_space.builder import FreeSpaceConfig, simulate_free_space_reach
 from handover_drake.scene.plant import SceneConfig
 from handover_drake.free_space.box_path_follower import ScriptedBoxPath
@@ -285,7 +286,12 @@ def _check_safety(result):
 
 @pytest.fixture(scope="module")
 def clean_reach():
-    return simulate_free_space_reach(FreeSpaceConfig(standoff=0.004), noise_std=0.0)
+    # Along the normals (the hand-over's default): on the paper's straight approach the left
+    # paddle's corner pads brush the moving box at about 1.0 s (the flaw of issue 11), and with
+    # the compliant pads that brush drags the box for ~0.2 s, so "reached together" would time a
+    # contact, not the tracking.
+    return simulate_free_space_reach(FreeSpaceConfig(standoff=0.004, approach=NormalApproachParameters()),
+                                     noise_std=0.0)
 
 
 @pytest.fixture(scope="module")
