@@ -60,6 +60,9 @@ conditions:
   - name: fast_side_az-50_1.0m
     start: {distance: 1.0, azimuth_deg: -50, height: -0.10}
     overrides: {carrier: {approach_duration: 1.5}}
+  - name: fast_side_az-50_1.0m_2.0s
+    start: {distance: 1.0, azimuth_deg: -50, height: -0.10}
+    overrides: {carrier: {approach_duration: 2.0}}
   - name: sway_and_bursts
     overrides: {carrier: {sway_amplitude: 0.02, sway_frequency: 0.5},
                 mocap: {burst_dropout_fraction: 0.01, burst_duration: [0.02, 0.1]}}
