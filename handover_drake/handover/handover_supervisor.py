@@ -90,15 +90,20 @@ class HandoverSupervisor(LeafSystem):
         self.DeclareVectorOutputPort("box_pose_desired", 7, lambda c, o: o.SetFromVector(self._reference_vector(c)[:7]), ref)
         self.DeclareVectorOutputPort("box_velocity_desired", 6, lambda c, o: o.SetFromVector(self._reference_vector(c)[7:13]), ref)
         self.DeclareVectorOutputPort("box_acceleration_desired", 6, lambda c, o: o.SetFromVector(self._reference_vector(c)[13:]), ref)
-        # The phase flags change only with the state.
-        deps = {self.discrete_state_ticket(self._state)}
-        self.DeclareVectorOutputPort("release_command", 1, lambda c, o: o.SetAtIndex(0, float(self.phase(c) >= Phase.RELEASE)), deps)
-        self.DeclareVectorOutputPort("retreat_command", 1, lambda c, o: o.SetAtIndex(0, float(self.phase(c) == Phase.RETREAT)), deps)
-        self.DeclareVectorOutputPort("phase", 1, lambda c, o: o.SetAtIndex(0, float(self.phase(c))), deps)
+        # The phase and its two flags are state output ports: each has its own one-value group,
+        # written by the update only when the phase changes, so Drake serves them from the
+        # Context without calling back into Python (release_command is read every tick by the
+        # release switch, retreat_command by the planner, phase by its logger).
+        self._phase_state = self.DeclareDiscreteState(np.zeros(1))
+        self._release_state = self.DeclareDiscreteState(np.zeros(1))
+        self._retreat_state = self.DeclareDiscreteState(np.zeros(1))
+        self.DeclareStateOutputPort("release_command", self._release_state)
+        self.DeclareStateOutputPort("retreat_command", self._retreat_state)
+        self.DeclareStateOutputPort("phase", self._phase_state)
         self.DeclareVectorOutputPort(
             "free_space_idle",
             1,
-            lambda c, o: o.SetAtIndex(0, float(self._mode.Eval(c)[0] >= 0.5 and self.phase(c) < Phase.RELEASE)),
+            self._calc_free_space_idle,
             {self.discrete_state_ticket(self._state), self._mode.ticket()},
         )
 
@@ -106,8 +111,23 @@ class HandoverSupervisor(LeafSystem):
         """The current phase."""
         return Phase(int(context.get_discrete_state(self._state).GetAtIndex(0)))
 
+    def _calc_free_space_idle(self, context, output) -> None:
+        phase = context.get_discrete_state(self._state).GetAtIndex(0)
+        output.SetAtIndex(0, float(self._mode.Eval(context)[0] >= 0.5 and phase < Phase.RELEASE))
+
     def _update(self, context, discrete_state):
         s = discrete_state.get_mutable_value(self._state)
+        before = s[0]
+        self._advance(context, s)
+        if s[0] != before:
+            # The phase's own output groups follow the phase (written only on a change).
+            phase = s[0]
+            discrete_state.get_mutable_value(self._phase_state)[0] = phase
+            discrete_state.get_mutable_value(self._release_state)[0] = float(phase >= Phase.RELEASE)
+            discrete_state.get_mutable_value(self._retreat_state)[0] = float(phase == Phase.RETREAT)
+
+    def _advance(self, context, s) -> None:
+        """One tick of the phase sequence on the main state vector s, in place."""
         phase, start = Phase(int(s[0])), s[1]
         t = context.get_time()
         contact = self._mode.Eval(context)[0] >= 0.5

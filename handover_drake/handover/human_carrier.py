@@ -186,6 +186,11 @@ class HumanCarrier(LeafSystem):
                                lambda: self._mode.Eval(context)[0] >= 0.5, self._release_delay)
 
     def _calc_wrench(self, context, value) -> None:
+        grip = self.grip_scale(context)
+        if grip == 0.0:
+            # Let go (most of a run): the hand's wrench is zero; skip the path and the impedance.
+            value.get_mutable_value().SetZero()
+            return
         x = self._box_state.Eval(context).tolist()
         p_d, v_d, a_d = self._hand_path_floats(context.get_time())
         k, d, m = self._k, self._d, self._mass
@@ -205,7 +210,6 @@ class HumanCarrier(LeafSystem):
             scale = 0.0
         kr, dr = self._kr, self._dr
         torque = [-kr * (scale * q) - dr * x[7 + i] for i, q in enumerate((qx, qy, qz))]
-        grip = self.grip_scale(context)
         value.get_mutable_value().SetFromVector([grip * c for c in torque + force])
 
     def _wrench(self, context) -> np.ndarray:
