@@ -450,43 +450,57 @@ def _inverse_3x3_symmetric(a, b, c, d, e, f):
 def _fast_newton(Hs, gs, Uf, v, cones, y, beta, scale, max_steps=12):
     """Newton on the reduced KKT system; Hs (3x3, 6 entries), gs (3), Uf cone rows (6 x 3 as
     lists), v (6), cones (states, INACTIVE or BOUNDARY), y (3), beta (per cone).  Returns
-    (y, beta) or None."""
+    (y, beta) or None.
+
+    Each pass first evaluates the KKT residual at the current point (stationarity r, boundary
+    gaps phi) and stops when both are at rounding level (``1e-12 scale``): a point is accepted
+    on its own residual, so the last pass costs only that evaluation, not a solve whose step
+    would merely confirm convergence (warm starts converge in 2-3 solves).  All arithmetic on
+    Python floats: a numpy call costs about a microsecond, the whole pass a few."""
     h11, h12, h13, h22, h23, h33 = Hs
     g1, g2, g3 = gs
     y1, y2, y3 = y
     b = list(beta)
-    tol = 1e-13 * scale
-    for _ in range(max_steps):
+    tol = 1e-12 * scale
+    # The boundary cones' rows, once: (k, a (normal row), p, q (tangential rows), v_k).
+    active = [(k, Uf[3 * k], Uf[3 * k + 1], Uf[3 * k + 2], v[3 * k], v[3 * k + 1], v[3 * k + 2])
+              for k in (0, 1) if cones[k] == BOUNDARY]
+    for _ in range(max_steps + 1):
         L11, L12, L13, L22, L23, L33 = h11, h12, h13, h22, h23, h33
         r1 = h11 * y1 + h12 * y2 + h13 * y3 + g1
         r2 = h12 * y1 + h22 * y2 + h23 * y3 + g2
         r3 = h13 * y1 + h23 * y2 + h33 * y3 + g3
-        grads, phis = [], []
-        for k in (0, 1):
-            if cones[k] != BOUNDARY:
-                continue
-            (a1, a2, a3), (p1, p2, p3), (q1, q2, q3) = Uf[3 * k], Uf[3 * k + 1], Uf[3 * k + 2]
-            u0 = a1 * y1 + a2 * y2 + a3 * y3 + v[3 * k]
-            u1 = p1 * y1 + p2 * y2 + p3 * y3 + v[3 * k + 1]
-            u2 = q1 * y1 + q2 * y2 + q3 * y3 + v[3 * k + 2]
+        grads = []
+        converged = True
+        for k, (a1, a2, a3), (p1, p2, p3), (q1, q2, q3), v0, v1, v2 in active:
+            u0 = a1 * y1 + a2 * y2 + a3 * y3 + v0
+            u1 = p1 * y1 + p2 * y2 + p3 * y3 + v1
+            u2 = q1 * y1 + q2 * y2 + q3 * y3 + v2
             nt = math.hypot(u1, u2)
             if nt < 1e-12 * scale:
-                return None
+                return None  # on the cone's axis: phi is not smooth there
             t1, t2 = u1 / nt, u2 / nt
             e1, e2, e3 = a1 - t1 * p1 - t2 * q1, a2 - t1 * p2 - t2 * q2, a3 - t1 * p3 - t2 * q3
             c1, c2, c3 = t1 * q1 - t2 * p1, t1 * q2 - t2 * p2, t1 * q3 - t2 * p3
-            w = b[k] / nt
+            bk = b[k]
+            w = bk / nt
             L11 += w * c1 * c1
             L12 += w * c1 * c2
             L13 += w * c1 * c3
             L22 += w * c2 * c2
             L23 += w * c2 * c3
             L33 += w * c3 * c3
-            r1 -= b[k] * e1
-            r2 -= b[k] * e2
-            r3 -= b[k] * e3
-            grads.append((k, e1, e2, e3))
-            phis.append(u0 - nt)
+            r1 -= bk * e1
+            r2 -= bk * e2
+            r3 -= bk * e3
+            phi = u0 - nt
+            if not abs(phi) <= tol:
+                converged = False
+            grads.append((k, e1, e2, e3, phi))
+        if converged and abs(r1) <= tol and abs(r2) <= tol and abs(r3) <= tol:
+            return (y1, y2, y3), b
+        if _ == max_steps:
+            return None
         inv = _inverse_3x3_symmetric(L11, L12, L13, L22, L23, L33)
         if inv is None:
             return None
@@ -495,40 +509,45 @@ def _fast_newton(Hs, gs, Uf, v, cones, y, beta, scale, max_steps=12):
         z1 = i11 * r1 + i12 * r2 + i13 * r3
         z2 = i12 * r1 + i22 * r2 + i23 * r3
         z3 = i13 * r1 + i23 * r2 + i33 * r3
-        dy1, dy2, dy3 = -z1, -z2, -z3
-        if grads:
-            LG = []
-            for _, e1, e2, e3 in grads:
-                LG.append((i11 * e1 + i12 * e2 + i13 * e3, i12 * e1 + i22 * e2 + i23 * e3,
-                           i13 * e1 + i23 * e2 + i33 * e3))
-            rhs = [e1 * z1 + e2 * z2 + e3 * z3 - phi
-                   for (_, e1, e2, e3), phi in zip(grads, phis)]
-            if len(grads) == 1:
-                (_, e1, e2, e3), (l1, l2, l3) = grads[0], LG[0]
-                s11 = e1 * l1 + e2 * l2 + e3 * l3
-                if not s11 > 0.0:
-                    return None
-                db = [rhs[0] / s11]
-            else:
-                (_, e1, e2, e3), (_, f1, f2, f3) = grads
-                (l1, l2, l3), (m1, m2, m3) = LG
-                s11 = e1 * l1 + e2 * l2 + e3 * l3
-                s12 = e1 * m1 + e2 * m2 + e3 * m3
-                s22 = f1 * m1 + f2 * m2 + f3 * m3
-                det = s11 * s22 - s12 * s12
-                if not det > 1e-14 * (s11 * s22):
-                    return None
-                db = [(s22 * rhs[0] - s12 * rhs[1]) / det, (s11 * rhs[1] - s12 * rhs[0]) / det]
-            for (k, *_), (l1, l2, l3), dbk in zip(grads, LG, db):
-                dy1 += l1 * dbk
-                dy2 += l2 * dbk
-                dy3 += l3 * dbk
-                b[k] += dbk
-        y1 += dy1
-        y2 += dy2
-        y3 += dy3
-        if max(abs(dy1), abs(dy2), abs(dy3)) < tol and all(abs(p) < 1e-9 * scale for p in phis):
-            return (y1, y2, y3), b
+        y1 -= z1
+        y2 -= z2
+        y3 -= z3
+        if len(grads) == 1:
+            k, e1, e2, e3, phi = grads[0]
+            l1 = i11 * e1 + i12 * e2 + i13 * e3
+            l2 = i12 * e1 + i22 * e2 + i23 * e3
+            l3 = i13 * e1 + i23 * e2 + i33 * e3
+            s11 = e1 * l1 + e2 * l2 + e3 * l3
+            if not s11 > 0.0:
+                return None
+            db = (e1 * z1 + e2 * z2 + e3 * z3 - phi) / s11
+            y1 += l1 * db
+            y2 += l2 * db
+            y3 += l3 * db
+            b[k] += db
+        elif grads:
+            (k, e1, e2, e3, phi), (j, f1, f2, f3, psi) = grads
+            l1 = i11 * e1 + i12 * e2 + i13 * e3
+            l2 = i12 * e1 + i22 * e2 + i23 * e3
+            l3 = i13 * e1 + i23 * e2 + i33 * e3
+            m1 = i11 * f1 + i12 * f2 + i13 * f3
+            m2 = i12 * f1 + i22 * f2 + i23 * f3
+            m3 = i13 * f1 + i23 * f2 + i33 * f3
+            s11 = e1 * l1 + e2 * l2 + e3 * l3
+            s12 = e1 * m1 + e2 * m2 + e3 * m3
+            s22 = f1 * m1 + f2 * m2 + f3 * m3
+            det = s11 * s22 - s12 * s12
+            if not det > 1e-14 * (s11 * s22):
+                return None
+            rhs_1 = e1 * z1 + e2 * z2 + e3 * z3 - phi
+            rhs_2 = f1 * z1 + f2 * z2 + f3 * z3 - psi
+            db_1 = (s22 * rhs_1 - s12 * rhs_2) / det
+            db_2 = (s11 * rhs_2 - s12 * rhs_1) / det
+            y1 += l1 * db_1 + m1 * db_2
+            y2 += l2 * db_1 + m2 * db_2
+            y3 += l3 * db_1 + m3 * db_2
+            b[k] += db_1
+            b[j] += db_2
     return None
 
 
@@ -590,19 +609,30 @@ class DedicatedContactSolver:
         gs = b[3:] - Q[3:, :3] @ K[:, 3]
         Hs = 0.5 * (Hs + Hs.T)
         entries = (Hs[0, 0], Hs[0, 1], Hs[0, 2], Hs[1, 1], Hs[1, 2], Hs[2, 2])
-        return [float(h) for h in entries], gs.tolist(), K[:, :3], K[:, 3]
+        return [float(h) for h in entries], gs.tolist(), K[:, :3].tolist(), K[:, 3].tolist()
 
     def _fast(self, Q, b, A, w0, reduction):
-        """The warm active set on the fast path: xi, or None if it does not apply or certify."""
+        """The warm active set on the fast path: xi, or None if it does not apply or certify.
+
+        Floats throughout (A and w0 are read once as lists): the structure test, the cone data,
+        Newton, the moment back-substitution and the check of the 16 linear rows (each reads
+        one of m_x, m_y, m_z against f_z of its contact, ``linear_rows``) cost a few float
+        operations each, where the numpy versions cost about a microsecond per call."""
         rows, cones, x, mult = self._warm
         if rows or APEX in cones:
             return None
-        cone_rows = A[CONE_ROWS]
-        if cone_rows[:, :3].any():
-            return None  # the cones read xi_m: not this program's structure
+        Al = A.tolist()
+        wl = w0.tolist()
+        # Cone k reads rows (5, 3, 4) + 6k of w: [f_z, f_x, f_y].
+        cone_rows = (Al[5], Al[3], Al[4], Al[11], Al[9], Al[10])
+        for row in cone_rows:
+            if row[0] != 0.0 or row[1] != 0.0 or row[2] != 0.0:
+                return None  # the cones read xi_m: not this program's structure
         Hs, gs, K, k = reduction
-        Uf = (self._cone_scale[:, None] * cone_rows[:, 3:]).tolist()
-        v = (self._cone_scale * w0[CONE_ROWS] - self._cone_offset).tolist()
+        mu, reserve = self._limits.mu_eff, self._limits.reserve
+        Uf = [[mu * row[3], mu * row[4], mu * row[5]] if i % 3 == 0 else row[3:]
+              for i, row in enumerate(cone_rows)]
+        v = [mu * wl[5] - reserve, wl[3], wl[4], mu * wl[11] - reserve, wl[9], wl[10]]
         scale = 1.0 + self._limits.f_max
         beta = [0.0, 0.0]
         i = 0
@@ -613,7 +643,7 @@ class DedicatedContactSolver:
         out = _fast_newton(Hs, gs, Uf, v, cones, x[3:].tolist(), beta, scale)
         if out is None:
             return None
-        y, beta = out
+        (y1, y2, y3), beta = out
         tol = 1e-9 * scale
         for c in (0, 1):
             if cones[c] == BOUNDARY:
@@ -621,17 +651,29 @@ class DedicatedContactSolver:
                     return None
             else:
                 (a1, a2, a3), (p1, p2, p3), (q1, q2, q3) = Uf[3 * c : 3 * c + 3]
-                u0 = a1 * y[0] + a2 * y[1] + a3 * y[2] + v[3 * c]
-                u1 = p1 * y[0] + p2 * y[1] + p3 * y[2] + v[3 * c + 1]
-                u2 = q1 * y[0] + q2 * y[1] + q3 * y[2] + v[3 * c + 2]
+                u0 = a1 * y1 + a2 * y2 + a3 * y3 + v[3 * c]
+                u1 = p1 * y1 + p2 * y2 + p3 * y3 + v[3 * c + 1]
+                u2 = q1 * y1 + q2 * y2 + q3 * y3 + v[3 * c + 2]
                 if u0 - math.hypot(u1, u2) < -tol:
                     return None
-        xi = np.empty(6)
-        xi[3:] = y
-        xi[:3] = -(K @ xi[3:] + k)
-        slack = self._S_blk @ (A @ xi + w0) - self._s0_blk
-        if slack.min() < -tol:
-            return None
+        # xi_m = -(K xi_f + k)
+        (k11, k12, k13), (k21, k22, k23), (k31, k32, k33) = K
+        x1 = -(k11 * y1 + k12 * y2 + k13 * y3 + k[0])
+        x2 = -(k21 * y1 + k22 * y2 + k23 * y3 + k[1])
+        x3 = -(k31 * y1 + k32 * y2 + k33 * y3 + k[2])
+        xi = (x1, x2, x3, y1, y2, y3)
+        # The linear rows, per contact: f_min <= f_z <= f_max, |m_z| <= gamma f_z,
+        # |m_x| <= d_y f_z, |m_y| <= d_x f_z (linear_rows), on w = A xi + w0.
+        lim = self._limits
+        for base in (0, 6):
+            m_x, m_y, m_z, f_z = (
+                sum(a * e for a, e in zip(Al[base + j], xi)) + wl[base + j] for j in (0, 1, 2, 5)
+            )
+            if (f_z - lim.f_min < -tol or lim.f_max - f_z < -tol
+                    or lim.gamma * f_z - abs(m_z) < -tol or lim.d_y * f_z - abs(m_x) < -tol
+                    or lim.d_x * f_z - abs(m_y) < -tol):
+                return None
+        xi = np.array(xi)
         self._warm = (rows, cones, xi, np.array([beta[c] for c in (0, 1) if cones[c] == BOUNDARY]))
         return xi
 
