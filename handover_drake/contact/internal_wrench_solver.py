@@ -666,9 +666,14 @@ class DedicatedContactSolver:
         # |m_x| <= d_y f_z, |m_y| <= d_x f_z (linear_rows), on w = A xi + w0.
         lim = self._limits
         for base in (0, 6):
-            m_x, m_y, m_z, f_z = (
-                sum(a * e for a, e in zip(Al[base + j], xi)) + wl[base + j] for j in (0, 1, 2, 5)
-            )
+            r = Al[base]
+            m_x = r[0] * x1 + r[1] * x2 + r[2] * x3 + r[3] * y1 + r[4] * y2 + r[5] * y3 + wl[base]
+            r = Al[base + 1]
+            m_y = r[0] * x1 + r[1] * x2 + r[2] * x3 + r[3] * y1 + r[4] * y2 + r[5] * y3 + wl[base + 1]
+            r = Al[base + 2]
+            m_z = r[0] * x1 + r[1] * x2 + r[2] * x3 + r[3] * y1 + r[4] * y2 + r[5] * y3 + wl[base + 2]
+            r = Al[base + 5]
+            f_z = r[0] * x1 + r[1] * x2 + r[2] * x3 + r[3] * y1 + r[4] * y2 + r[5] * y3 + wl[base + 5]
             if (f_z - lim.f_min < -tol or lim.f_max - f_z < -tol
                     or lim.gamma * f_z - abs(m_z) < -tol or lim.d_y * f_z - abs(m_x) < -tol
                     or lim.d_x * f_z - abs(m_y) < -tol):

@@ -197,26 +197,37 @@ class ControllerTerms(NamedTuple):
     """False if the program failed and the last good xi was reused."""
 
 
-def _quaternion_to_rotation(qw, qx, qy, qz) -> np.ndarray:
+def _quaternion_to_rotation_floats(qw, qx, qy, qz) -> tuple:
+    """The rotation matrix of a (not necessarily unit) quaternion, row by row as 9 floats."""
     n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
     w, x, y, z = qw / n, qx / n, qy / n, qz / n
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
+    return (
+        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
     )
 
 
-def _rotation_error(R: np.ndarray, R_d: np.ndarray) -> np.ndarray:
-    """Rotation vector (world axes) of R R_d^T: the orientation error of R w.r.t. R_d."""
-    E = R @ R_d.T
-    vee = 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
-    s = math.sqrt(vee @ vee)
-    c = 0.5 * (E[0, 0] + E[1, 1] + E[2, 2] - 1.0)
-    angle = math.atan2(s, c)
-    return vee * (angle / s) if s > 1e-12 else vee
+def _rotation_error_floats(R, R_d) -> tuple:
+    """Rotation vector (world axes) of R R_d^T, the orientation error of R w.r.t. R_d (both as
+    9 floats, row by row): the vee of its skew part scaled by angle / sin(angle)."""
+    a00, a01, a02, a10, a11, a12, a20, a21, a22 = R
+    b00, b01, b02, b10, b11, b12, b20, b21, b22 = R_d
+    # E = R R_d^T: E_ij = row i of R . row j of R_d; only the trace and skew part are needed.
+    E01 = a00 * b10 + a01 * b11 + a02 * b12
+    E02 = a00 * b20 + a01 * b21 + a02 * b22
+    E10 = a10 * b00 + a11 * b01 + a12 * b02
+    E12 = a10 * b20 + a11 * b21 + a12 * b22
+    E20 = a20 * b00 + a21 * b01 + a22 * b02
+    E21 = a20 * b10 + a21 * b11 + a22 * b12
+    trace = (a00 * b00 + a01 * b01 + a02 * b02) + (a10 * b10 + a11 * b11 + a12 * b12) + (
+        a20 * b20 + a21 * b21 + a22 * b22)
+    vx, vy, vz = 0.5 * (E21 - E12), 0.5 * (E02 - E20), 0.5 * (E10 - E01)
+    s = math.sqrt(vx * vx + vy * vy + vz * vz)
+    if not s > 1e-12:
+        return (vx, vy, vz)
+    scale = math.atan2(s, 0.5 * (trace - 1.0)) / s
+    return (vx * scale, vy * scale, vz * scale)
 
 
 class ProjectedInverseDynamicsController(LeafSystem):
@@ -280,12 +291,15 @@ class ProjectedInverseDynamicsController(LeafSystem):
         self._K = np.array([c.rotational_stiffness] * 3 + [c.translational_stiffness] * 3)
         self._D = np.array([c.rotational_damping] * 3 + [c.translational_damping] * 3)
         self._I_box = np.diag(np.asarray(c.box_inertia, dtype=float))
-        self._I_box_diag = np.asarray(c.box_inertia, dtype=float)  # R I R^T = (R * diag) R^T
+        self._I_box_list = [float(i) for i in c.box_inertia]  # R I R^T on floats (evaluate)
         self._zeros3 = np.zeros(3)
         self._eye = np.eye(NUM_JOINTS)
         # Per-tick work buffers and templates (constant entries set here; evaluate() writes only
         # the entries that change).
-        self._skew_d = np.zeros((3, 3))
+        self._T_rel = np.zeros((6, 12))  # J_rel = T J (evaluate)
+        self._T_rel[:3, :3] = self._T_rel[3:, 3:6] = -np.eye(3)
+        self._T_rel[:, 6:] = np.eye(6)
+        self._q_d, self._R_d = None, None  # last desired quaternion and its rotation matrix
         self._G = grasp.grasp_matrix((np.zeros(3), np.zeros(3)), np.zeros(3))
         self._N = grasp.internal_wrench_basis(np.zeros(3), np.zeros(3))
         self._M_o = np.zeros((6, 6))
@@ -293,6 +307,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
         self._b_o = np.zeros(6)
         self._b_o[3:] = -c.box_mass * self._gravity
         self._rhs = np.empty((NUM_JOINTS, 8))
+        self._values = np.empty(NUM_JOINTS + 13)  # the cache entry's layout (_calc_solution)
         self._e = np.empty(6)
         self._Rt = np.zeros((12, 12))
 
@@ -388,22 +403,26 @@ class ProjectedInverseDynamicsController(LeafSystem):
 
     # ------------------------------------------------------------------------------------------
     def _calc_solution(self, context, abstract_value) -> None:
-        terms = self.evaluate(
+        tau, wrenches, ok = self.evaluate(
             self._arm_state.Eval(context),
             self._box_pose.Eval(context),
             self._pose_desired.Eval(context),
             self._optional(self._velocity_desired, context),
             self._optional(self._acceleration_desired, context),
+            outputs_only=True,
         )
-        values = np.empty(NUM_JOINTS + 13)
-        values[:14] = terms.tau
-        values[14:26] = terms.wrenches_contact
-        values[26] = 1.0 if terms.solver_ok else 0.0
+        values = self._values
+        values[:14] = tau
+        values[14:26] = wrenches
+        values[26] = 1.0 if ok else 0.0
         abstract_value.get_mutable_value().SetFromVector(values)
 
-    def evaluate(self, x, box_pose, pose_desired, velocity_desired, acceleration_desired):
+    def evaluate(self, x, box_pose, pose_desired, velocity_desired, acceleration_desired, *,
+                 outputs_only: bool = False):
         """One controller tick outside a Context (the output ports call this).  Arguments as the
-        input ports; returns :class:`ControllerTerms` with tau and the intermediate terms."""
+        input ports; returns :class:`ControllerTerms` with tau and the intermediate terms, or
+        with ``outputs_only`` just ``(tau, wrenches_contact, solver_ok)`` (what the ports need:
+        the terms' private copies of G, N and xi are then skipped)."""
         # Written for a ~1 kHz loop in Python: the cost is the number of numpy calls, not the
         # flops, so the small blocks are filled in preallocated templates (only their non-constant
         # entries change), 3-vector algebra is done on Python floats, the small solves go straight
@@ -424,58 +443,79 @@ class ProjectedInverseDynamicsController(LeafSystem):
         bias = np.empty(12)  # [Jdot_1 v; Jdot_2 v]
         bias[:6] = plant.CalcBiasSpatialAcceleration(pc, kV, f_1, z3, world, world).get_coeffs()
         bias[6:] = plant.CalcBiasSpatialAcceleration(pc, kV, f_2, z3, world, world).get_coeffs()
-        X_1, X_2 = f_1.CalcPoseInWorld(pc), f_2.CalcPoseInWorld(pc)
-        R_1, R_2 = X_1.rotation().matrix(), X_2.rotation().matrix()
-        p1x, p1y, p1z = X_1.translation().tolist()
-        p2x, p2y, p2z = X_2.translation().tolist()
+        # Each pose as one 3 x 4 [R | p] (one call instead of rotation(), matrix(), translation()).
+        X_1, X_2 = f_1.CalcPoseInWorld(pc).GetAsMatrix34(), f_2.CalcPoseInWorld(pc).GetAsMatrix34()
+        R_1, R_2 = X_1[:, :3], X_2[:, :3]
+        p1x, p1y, p1z = X_1[:, 3].tolist()
+        p2x, p2y, p2z = X_2[:, 3].tolist()
         J_1 = J[:6]
         V = J @ v
         w1x, w1y, w1z, v1x, v1y, v1z, _, _, _, v2x, v2y, v2z = V.tolist()
 
         # --- Constraint projection (eqs. 19, 24): P from the full-row-rank relative Jacobian ---
         # J_rel = J_2 - J_1 with [d]x J_1^w added to its linear rows (grasp.relative_jacobian).
+        # One product with the 6 x 12 template T = [[-I, 0, I, 0], [[d]x, -I, 0, I]] (only its
+        # [d]x block changes), instead of a difference, a product and a sum.
         dx, dy, dz = p2x - p1x, p2y - p1y, p2z - p1z
-        J_rel = J[6:] - J_1
-        S_d = self._skew_d
-        S_d[0, 1], S_d[0, 2], S_d[1, 0], S_d[1, 2], S_d[2, 0], S_d[2, 1] = -dz, dy, dz, -dx, -dy, dx
-        J_rel[3:] += S_d @ J_1[:3]
+        T = self._T_rel
+        T[3, 1], T[3, 2], T[4, 0], T[4, 2], T[5, 0], T[5, 1] = -dz, dy, dz, -dx, -dy, dx
+        J_rel = T @ J
         # P = I - J_rel^+ J_rel with J_rel^+ = J_rel^T (J_rel J_rel^T)^{-1} (grasp.projection_...).
         J_rel_pinv = grasp.solve_spd(J_rel @ J_rel.T, J_rel).T
-        P = self._eye - J_rel_pinv @ J_rel
-        I_P = self._eye - P
+        I_P = J_rel_pinv @ J_rel
+        P = self._eye - I_P
         # Jdot_rel v (grasp.relative_bias), on floats: b_2 - b_1 - alpha_1 x d - w_1 x (v_2 - v_1).
-        a1x, a1y, a1z = bias[:3].tolist()
+        bl = bias.tolist()
+        a1x, a1y, a1z = bl[:3]
         ux, uy, uz = v2x - v1x, v2y - v1y, v2z - v1z
-        rel_bias = bias[6:] - bias[:6]
-        rel_bias[3:] -= (
-            (a1y * dz - a1z * dy) + (w1y * uz - w1z * uy),
-            (a1z * dx - a1x * dz) + (w1z * ux - w1x * uz),
-            (a1x * dy - a1y * dx) + (w1x * uy - w1y * ux),
-        )
-        Pdot_v = -(J_rel_pinv @ rel_bias)
+        rel_bias = np.array((
+            bl[6] - bl[0], bl[7] - bl[1], bl[8] - bl[2],
+            (bl[9] - bl[3]) - ((a1y * dz - a1z * dy) + (w1y * uz - w1z * uy)),
+            (bl[10] - bl[4]) - ((a1z * dx - a1x * dz) + (w1z * ux - w1x * uz)),
+            (bl[11] - bl[5]) - ((a1x * dy - a1y * dx) + (w1x * uy - w1y * ux)),
+        ))
+        minus_Pdot_v = J_rel_pinv @ rel_bias  # -Pdot v
 
         # --- Box task: G, J_o, Jdot_o v, box model -----------------------------------------------
         qw, qx, qy, qz, pOx, pOy, pOz = box_pose.tolist()
-        R_box = _quaternion_to_rotation(qw, qx, qy, qz)
+        R_box = _quaternion_to_rotation_floats(qw, qx, qy, qz)
         r1x, r1y, r1z = p1x - pOx, p1y - pOy, p1z - pOz
         r2x, r2y, r2z = p2x - pOx, p2y - pOy, p2z - pOz
         G = self._G  # grasp.grasp_matrix: only the two [r_i]x blocks change
         G[0, 4], G[0, 5], G[1, 3], G[1, 5], G[2, 3], G[2, 4] = -r1z, r1y, r1z, -r1x, -r1y, r1x
         G[0, 10], G[0, 11], G[1, 9], G[1, 11], G[2, 9], G[2, 10] = -r2z, r2y, r2z, -r2x, -r2y, r2x
-        G = G.copy()  # returned in the terms
+        if not outputs_only:
+            G = G.copy()  # returned in the terms
         Gt_pinv = grasp.solve_spd(G @ G.T, G)  # (G^T)^+ = (G G^T)^{-1} G, 6 x 12
         J_o = Gt_pinv @ J
         V_o = J_o @ v
-        wx, wy, wz = V_o[:3].tolist()
+        V_o_list = V_o.tolist()
+        wx, wy, wz = V_o_list[:3]
         # d/dt (G^T)^+ applied to a rigid twist field: + [0; (w x r_i) x w] per contact.
+        corrected = bl[:]
         for k, (rx, ry, rz) in ((3, (r1x, r1y, r1z)), (9, (r2x, r2y, r2z))):
             cx, cy, cz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx
-            bias[k : k + 3] += (cy * wz - cz * wy, cz * wx - cx * wz, cx * wy - cy * wx)
-        Jdot_o_v = Gt_pinv @ bias
+            corrected[k] += cy * wz - cz * wy
+            corrected[k + 1] += cz * wx - cx * wz
+            corrected[k + 2] += cx * wy - cy * wx
+        Jdot_o_v = Gt_pinv @ np.array(corrected)
         M_o = self._M_o  # blkdiag(I_W, m I); the m I block is set once
-        I_W = (R_box * self._I_box_diag) @ R_box.T
-        M_o[:3, :3] = I_W
-        Iwx, Iwy, Iwz = (I_W @ V_o[:3]).tolist()
+        # I_W = R diag(I) R^T and I_W w, on floats (symmetric: 6 entries).
+        R00, R01, R02, R10, R11, R12, R20, R21, R22 = R_box
+        I0, I1, I2 = self._I_box_list
+        A00, A01, A02 = R00 * I0, R01 * I1, R02 * I2
+        A10, A11, A12 = R10 * I0, R11 * I1, R12 * I2
+        A20, A21, A22 = R20 * I0, R21 * I1, R22 * I2
+        W00 = A00 * R00 + A01 * R01 + A02 * R02
+        W01 = A00 * R10 + A01 * R11 + A02 * R12
+        W02 = A00 * R20 + A01 * R21 + A02 * R22
+        W11 = A10 * R10 + A11 * R11 + A12 * R12
+        W12 = A10 * R20 + A11 * R21 + A12 * R22
+        W22 = A20 * R20 + A21 * R21 + A22 * R22
+        M_o[:3, :3] = ((W00, W01, W02), (W01, W11, W12), (W02, W12, W22))
+        Iwx = W00 * wx + W01 * wy + W02 * wz
+        Iwy = W01 * wx + W11 * wy + W12 * wz
+        Iwz = W02 * wx + W12 * wy + W22 * wz
         b_o = self._b_o  # [w x I_W w; -m g]; the force part is constant
         b_o[:3] = (wy * Iwz - wz * Iwy, wz * Iwx - wx * Iwz, wx * Iwy - wy * Iwx)
         M_a = M + J_o.T @ (M_o @ J_o)
@@ -490,16 +530,18 @@ class ProjectedInverseDynamicsController(LeafSystem):
         rhs[:, 6] = h_a
         rhs[:, 7] = tau_0
         rhs = P @ rhs
-        rhs[:, 6] -= Pdot_v
+        rhs[:, 6] += minus_Pdot_v
         X = grasp.solve(M_c, rhs)  # M_c^{-1} [P J_o^T, P h_a - Pdot v, P tau_0]
         X_J = X[:, :6]
         JX = J_o @ X  # [Lambda_c^{-1}, J_o M_c^{-1} (P h_a - Pdot v), J_o M_c^{-1} P tau_0]
 
-        R_d = _quaternion_to_rotation(*pose_desired[:4].tolist())
+        pose_d = pose_desired.tolist()
+        q_d = pose_d[:4]
+        if q_d != self._q_d:  # the desired orientation is piecewise constant (HOLD, SETTLE)
+            self._q_d, self._R_d = q_d, _quaternion_to_rotation_floats(*q_d)
         e = self._e
-        e[:3] = _rotation_error(R_box, R_d)
-        e[3:] = (pOx, pOy, pOz)
-        e[3:] -= pose_desired[4:]
+        e[:] = _rotation_error_floats(R_box, self._R_d) + (
+            pOx - pose_d[4], pOy - pose_d[5], pOz - pose_d[6])
         restoring = self._K * e + self._D * (V_o - velocity_desired)
         # Eq. (26) plus the null-space damping, both through Lambda_c, with one solve:
         # F + F_null = Lambda_c (J_o X_6 - Jdot_o v + A_d - J_o X_7) - restoring
@@ -525,7 +567,8 @@ class ProjectedInverseDynamicsController(LeafSystem):
         lam_0 = Gt_pinv.T @ F_box  # G^+ F_box = G^T (G G^T)^{-1} F_box
         N = self._N  # grasp.internal_wrench_basis: only -[p_1 - p_2]x changes
         N[6, 4], N[6, 5], N[7, 3], N[7, 5], N[8, 3], N[8, 4] = -dz, dy, dz, -dx, -dy, dx
-        N = N.copy()  # returned in the terms
+        if not outputs_only:
+            N = N.copy()  # returned in the terms
         a = I_P @ (M @ qdd + h + J.T @ lam_0)
         B = J.T @ N
 
@@ -535,10 +578,14 @@ class ProjectedInverseDynamicsController(LeafSystem):
         Rt[6:9, 6:9] = Rt[9:12, 9:12] = R_2.T
         ok = self._solve_contact_program(a, B, Rt @ N, Rt @ lam_0)
         xi = self._xi
-        tau_c = I_P @ (a + B @ xi)
+        # a is already (I - P)(...), and B = J^T N lies in range(J_rel^T) = range(I - P) (an
+        # internal wrench only loads the constraint), so (I - P)(a + B xi) = a + B xi.
+        tau_c = a + B @ xi
         tau = tau_u + tau_c
 
         lam = lam_0 + N @ xi
+        if outputs_only:
+            return tau, Rt @ lam, ok
         return ControllerTerms(
             tau=tau, tau_unconstrained=tau_u, tau_constrained=tau_c, P=P, J=J, G=G, N=N,
             M_c=M_c, J_o=J_o, F_box=F_box, xi=xi.copy(), wrenches_world=lam,
