@@ -288,8 +288,8 @@ class ProjectedInverseDynamicsController(LeafSystem):
 
         # Gains and box model as arrays, once.
         c = config
-        self._K = np.array([c.rotational_stiffness] * 3 + [c.translational_stiffness] * 3)
-        self._D = np.array([c.rotational_damping] * 3 + [c.translational_damping] * 3)
+        self._K_list = [float(c.rotational_stiffness)] * 3 + [float(c.translational_stiffness)] * 3
+        self._D_list = [float(c.rotational_damping)] * 3 + [float(c.translational_damping)] * 3
         self._I_box = np.diag(np.asarray(c.box_inertia, dtype=float))
         self._I_box_list = [float(i) for i in c.box_inertia]  # R I R^T on floats (evaluate)
         self._zeros3 = np.zeros(3)
@@ -308,7 +308,6 @@ class ProjectedInverseDynamicsController(LeafSystem):
         self._b_o[3:] = -c.box_mass * self._gravity
         self._rhs = np.empty((NUM_JOINTS, 8))
         self._values = np.empty(NUM_JOINTS + 13)  # the cache entry's layout (_calc_solution)
-        self._e = np.empty(6)
         self._Rt = np.zeros((12, 12))
 
         self._build_program()
@@ -539,10 +538,11 @@ class ProjectedInverseDynamicsController(LeafSystem):
         q_d = pose_d[:4]
         if q_d != self._q_d:  # the desired orientation is piecewise constant (HOLD, SETTLE)
             self._q_d, self._R_d = q_d, _quaternion_to_rotation_floats(*q_d)
-        e = self._e
-        e[:] = _rotation_error_floats(R_box, self._R_d) + (
+        # K e + D (V_o - V_d) on floats (one array at the end).
+        e = _rotation_error_floats(R_box, self._R_d) + (
             pOx - pose_d[4], pOy - pose_d[5], pOz - pose_d[6])
-        restoring = self._K * e + self._D * (V_o - velocity_desired)
+        restoring = np.array([k * ek + d * (vk - vdk) for k, ek, d, vk, vdk in zip(
+            self._K_list, e, self._D_list, V_o_list, velocity_desired.tolist())])
         # Eq. (26) plus the null-space damping, both through Lambda_c, with one solve:
         # F + F_null = Lambda_c (J_o X_6 - Jdot_o v + A_d - J_o X_7) - restoring
         # (h_c = Lambda_c (J_o X_6 - Jdot_o v), F_null = -Lambda_c J_o X_7, N^T as before).
@@ -555,15 +555,15 @@ class ProjectedInverseDynamicsController(LeafSystem):
         # qdd = M_c^{-1} (P tau - P h_a + Pdot v), with P tau = P J_o^T (F + F_null) + P tau_0,
         # plus M_c^{-1} P J_o^T F_ext for the push's own effect on the motion.
         if c.estimate_external_wrench:
-            F_ext = restoring
             qdd = X_J @ task + X[:, 7] - X[:, 6]  # F_total + F_ext = task
+            # Vdot_o = J_o qdd + Jdot_o v = (J_o X_J) task + J_o (X_7 - X_6) + Jdot_o v, and
+            # J_o X_J task = J_o X_6 - Jdot_o v + A_d - J_o X_7 by the solve above, so the
+            # predicted box acceleration is the commanded one: with the push estimated as the
+            # balance of the impedance, the box is predicted to follow A_d exactly.
+            F_box = M_o @ acceleration_desired + b_o - restoring
         else:
-            F_ext = None
             qdd = X_J @ F_total + X[:, 7] - X[:, 6]
-        Vdot_o = J_o @ qdd + Jdot_o_v
-        F_box = M_o @ Vdot_o + b_o
-        if F_ext is not None:
-            F_box -= F_ext
+            F_box = M_o @ (J_o @ qdd + Jdot_o_v) + b_o
         lam_0 = Gt_pinv.T @ F_box  # G^+ F_box = G^T (G G^T)^{-1} F_box
         N = self._N  # grasp.internal_wrench_basis: only -[p_1 - p_2]x changes
         N[6, 4], N[6, 5], N[7, 3], N[7, 5], N[8, 3], N[8, 4] = -dz, dy, dz, -dx, -dy, dx
