@@ -29,5 +29,7 @@ class ModeSwitch(LeafSystem):
         self.DeclareVectorOutputPort("u", size, self._calc)
 
     def _calc(self, context, output):
-        port = self._contact if self._mode.Eval(context)[0] >= 0.5 else self._free
-        output.SetFromVector(port.Eval(context))
+        # BasicVector to BasicVector: no numpy copy of the mode or of the command on the way
+        # (this runs every tick, twice in the hand-over).
+        port = self._contact if self._mode.EvalBasicVector(context).GetAtIndex(0) >= 0.5 else self._free
+        output.SetFrom(port.EvalBasicVector(context))

@@ -138,6 +138,11 @@ class HumanCarrier(LeafSystem):
         self._applied = ExternallyAppliedSpatialForce()  # reused: set_value copies it
         self._applied.body_index = self._body
         self._applied.p_BoBq_B = np.zeros(3)
+        released = ExternallyAppliedSpatialForce()  # the output once let go, outside a push
+        released.body_index = self._body
+        released.p_BoBq_B = np.zeros(3)
+        released.F_Bq_W = SpatialForce(np.zeros(6))
+        self._released_forces = [released]
         self.DeclareAbstractOutputPort(
             "spatial_forces",
             lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
@@ -229,13 +234,18 @@ class HumanCarrier(LeafSystem):
         output.SetAtIndex(0, 1.0 if end == end and context.get_time() >= end else 0.0)
 
     def _calc_forces(self, context, output):
-        wrench = self._wrench(context)
-        torque, force = wrench[:3], wrench[3:]
+        pushing = False
         if self._has_push:
             end = self.release_end_time(context)
             if end == end:
                 start = end + self._push_delay
-                if start <= context.get_time() < start + self._push_duration:
-                    force = force + self._push
-        self._applied.F_Bq_W = SpatialForce(torque, force)
+                pushing = start <= context.get_time() < start + self._push_duration
+        if not pushing and self.grip_scale(context) == 0.0:
+            output.set_value(self._released_forces)  # let go, no push: a zero wrench, prebuilt
+            return
+        wrench = self._wrench(context)
+        if pushing:
+            wrench = wrench.copy()
+            wrench[3:] += self._push
+        self._applied.F_Bq_W = SpatialForce(wrench)
         output.set_value([self._applied])

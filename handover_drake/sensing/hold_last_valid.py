@@ -1,5 +1,7 @@
 """HoldLastValid: the last sample without NaN, so a lost mocap sample does not reach a controller."""
 
+import math
+
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
@@ -35,6 +37,6 @@ class HoldLastValid(LeafSystem):
 
     def _sample(self, context, discrete_state):
         value = self._input.Eval(context)
-        if np.all(np.isfinite(value)):
+        if all(map(math.isfinite, value.tolist())):  # floats: cheaper than two numpy calls
             discrete_state.get_mutable_value(self._held)[:] = value
             discrete_state.get_mutable_value(self._stamp)[0] = context.get_time()
