@@ -214,6 +214,35 @@ def test_warm_start_follows_a_moving_grasp_and_matches_clarabel():
     assert fast >= 150, fast
 
 
+def test_remembered_active_sets_spare_the_barrier_search_when_the_grasp_flickers():
+    """A grasp that flickers between states with different optimal active sets (as a held box
+    does between cones binding and torsion binding): once each set has been found, a return
+    to it is solved from the remembered set ("fast" or "recent"), never by the interior-point
+    search again, and every tick matches Clarabel."""
+    rng = np.random.default_rng(11)
+    states, sets = [], set()
+    while len(states) < 3:  # three feasible grasp states with three different active sets
+        A, w0, _ = random_grasp_state(rng)
+        cold = solve_internal_wrench(Q_INTERNAL, ZEROS, A, w0, LIMITS)
+        if cold.ok and cold.method != "barrier" and (cold.active_rows, cold.cone_states) not in sets:
+            sets.add((cold.active_rows, cold.cone_states))
+            states.append((A, w0))
+    solver = DedicatedContactSolver(LIMITS)
+    solver.set_cost(Q_INTERNAL, ZEROS)
+    oracle = _clarabel()
+    methods = []
+    for k in range(60):
+        A, w0 = states[int(rng.integers(3))] if k >= 3 else states[k]
+        A_k = A + 1e-5 * rng.standard_normal(A.shape) * (A != 0)
+        w0_k = w0 + 1e-3 * rng.standard_normal(12)
+        assert solver.solve(None, None, A_k, w0_k) and oracle.solve(None, None, A_k, w0_k)
+        methods.append(solver.last_method)
+        f_mine, f_oracle = _objective(Q_INTERNAL, ZEROS, solver.xi), _objective(Q_INTERNAL, ZEROS, oracle.xi)
+        assert abs(f_mine - f_oracle) <= TOL * max(1.0, abs(f_oracle))
+    assert not set(methods[3:]) & {"barrier+newton", "barrier"}, methods
+    assert "recent" in methods[3:], methods
+
+
 @pytest.mark.parametrize("seed", [1, 2])
 def test_general_cost_matches_clarabel(seed):
     """A random positive definite Q and linear term b (the torque costs' form): same flag and

@@ -415,13 +415,20 @@ def _active_set_from_barrier(p: _Program, x, t):
     return rows, tuple(cones), np.array(mult + betas + zs)
 
 
-def _solve(p: _Program, warm):
-    """The optimum of p (module docstring): (ok, x, rows, cones, mult, method)."""
+def _solve(p: _Program, warm, candidates=()):
+    """The optimum of p (module docstring): (ok, x, rows, cones, mult, method).
+
+    ``candidates``: further (rows, cones, x, mult) active sets to try by Newton after ``warm``
+    and before the interior-point search ("recent" when one certifies)."""
     if warm is not None:
         rows, cones, x, mult = warm
         out = _newton(p, rows, cones, x, mult)
         if out is not None and _certified(p, rows, cones, *out):
             return True, out[0], rows, cones, out[1], "warm"
+    for rows, cones, x, mult in candidates:
+        out = _newton(p, rows, cones, x, mult)
+        if out is not None and _certified(p, rows, cones, *out):
+            return True, out[0], rows, cones, out[1], "recent"
     x0 = warm[2] if warm is not None else np.zeros(6)
     x = _phase_one(p, x0)
     if x is None:
@@ -579,8 +586,16 @@ class DedicatedContactSolver:
     :attr:`xi` (unchanged when infeasible: the controller keeps the last good internal wrench).
 
     The warm active set is first tried on the fast path (no linear row active, cones free or on
-    their boundary: the steady grasp), then on the general Newton, then the interior-point
-    search runs (module docstring)."""
+    their boundary: the steady grasp), then on the general Newton.  Next come the other active
+    sets certified in the last ticks (``RECENT`` of them, most recent first; ``last_method``
+    "recent"): a held box flickers between a few of them (cones binding, torsion binding), and
+    Newton on a remembered set costs 0.02-0.1 ms where the interior-point search that would
+    otherwise find it again costs 2-10 ms, in one tick of a 1 kHz loop.  Only then does the
+    interior-point search run (module docstring).  Any certified point is the optimum (a
+    strictly convex program), so which set is tried first changes the cost, not the answer."""
+
+    RECENT = 6
+    """How many distinct certified active sets are remembered."""
 
     def __init__(self, limits: ContactLimits):
         self._limits = limits
@@ -591,6 +606,7 @@ class DedicatedContactSolver:
         self._cone_scale = np.array([limits.mu_eff, 1.0, 1.0] * 2)
         self._cone_offset = np.array([limits.reserve, 0.0, 0.0] * 2)
         self._warm = None
+        self._recent = []  # certified (rows, cones, xi, mult), most recent first, distinct sets
         self._Q = self._b = None
         self._reduction = None
         self.xi = np.zeros(6)
@@ -611,14 +627,15 @@ class DedicatedContactSolver:
         entries = (Hs[0, 0], Hs[0, 1], Hs[0, 2], Hs[1, 1], Hs[1, 2], Hs[2, 2])
         return [float(h) for h in entries], gs.tolist(), K[:, :3].tolist(), K[:, 3].tolist()
 
-    def _fast(self, Q, b, A, w0, reduction):
-        """The warm active set on the fast path: xi, or None if it does not apply or certify.
+    def _fast(self, Q, b, A, w0, reduction, warm):
+        """An active set ``warm`` = (rows, cones, xi, mult) on the fast path: the certified
+        (rows, cones, xi, mult), or None if it does not apply or certify.
 
         Floats throughout (A and w0 are read once as lists): the structure test, the cone data,
         Newton, the moment back-substitution and the check of the 16 linear rows (each reads
         one of m_x, m_y, m_z against f_z of its contact, ``linear_rows``) cost a few float
         operations each, where the numpy versions cost about a microsecond per call."""
-        rows, cones, x, mult = self._warm
+        rows, cones, x, mult = warm
         if rows or APEX in cones:
             return None
         Al = A.tolist()
@@ -678,9 +695,7 @@ class DedicatedContactSolver:
                     or lim.gamma * f_z - abs(m_z) < -tol or lim.d_y * f_z - abs(m_x) < -tol
                     or lim.d_x * f_z - abs(m_y) < -tol):
                 return None
-        xi = np.array(xi)
-        self._warm = (rows, cones, xi, np.array([beta[c] for c in (0, 1) if cones[c] == BOUNDARY]))
-        return xi
+        return rows, cones, np.array(xi), np.array([beta[c] for c in (0, 1) if cones[c] == BOUNDARY])
 
     def solve(self, Q, b, A, w0) -> bool:
         """Solve for this tick's data (the constant cost of :meth:`set_cost` if ``Q`` is None);
@@ -689,22 +704,44 @@ class DedicatedContactSolver:
             Q, b, reduction = self._Q, self._b, self._reduction
         else:
             reduction = None
-        if self._warm is not None:
+        warm = self._warm
+        if warm is not None:
             if reduction is None:
                 reduction = self._reduce(Q, b)
-            xi = self._fast(Q, b, A, w0, reduction)
-            if xi is not None:
-                self.xi = xi
-                self.last_method = "fast"
-                return True
+            found = self._fast(Q, b, A, w0, reduction, warm)
+            if found is not None:
+                return self._accept(found, "fast")
+        key = warm[:2] if warm is not None else None
+        others = [r for r in self._recent if r[:2] != key]
+        general = []  # remembered sets for the general Newton (rows active, or not on the fast path)
+        for candidate in others:
+            found = self._fast(Q, b, A, w0, reduction, candidate) if reduction is not None else None
+            if found is not None:
+                return self._accept(found, "recent")
+            if candidate[0] or APEX in candidate[1] or reduction is None:
+                general.append(candidate)
         p = _program(Q, b, A, w0, self._S_blk, self._s0_blk, self._cone_scale,
                      self._limits.reserve)
-        ok, x, rows, cones, mult, method = _solve(p, self._warm)
-        self.last_method = method
+        ok, x, rows, cones, mult, method = _solve(p, warm, general)
         if not ok:
+            self.last_method = method
             return False
-        self.xi = x
-        self._warm = (rows, cones, x, mult) if method != "barrier" else None
+        if method == "barrier":  # not certified: no active set to start from
+            self.xi, self._warm, self.last_method = x, None, method
+            return True
+        return self._accept((rows, cones, x, mult), method)
+
+    def _accept(self, solution, method: str) -> bool:
+        """Take a certified (rows, cones, xi, mult): the answer, the next warm start, and the
+        front of the remembered active sets."""
+        self.xi = solution[2]
+        self._warm = solution
+        self.last_method = method
+        key = solution[:2]
+        if not self._recent or self._recent[0][:2] != key:
+            self._recent = [solution] + [r for r in self._recent if r[:2] != key][: self.RECENT - 1]
+        else:
+            self._recent[0] = solution
         return True
 
 
