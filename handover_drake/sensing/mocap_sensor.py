@@ -3,8 +3,6 @@
 import math
 
 import numpy as np
-from pydrake.common.eigen_geometry import Quaternion
-from pydrake.math import RotationMatrix
 
 from handover_drake.sensing.seeded import SeededSystem
 
@@ -93,6 +91,8 @@ class MocapSensor(SeededSystem):
             raise ValueError(f"MocapSensor: forced_dropouts must be [start, end] pairs, got {forced_dropouts!r}")
         self._markers = markers
         self._grasps = grasps
+        self._marker_list = markers.tolist()  # box-frame points as floats (_sample)
+        self._grasp_list = grasps.tolist()
         self._noise = float(noise_std)
         self._rotation_noise = float(rotation_noise_std)
         self._dropout = float(dropout_probability)
@@ -143,25 +143,34 @@ class MocapSensor(SeededSystem):
         """The loss probability at a box pose (the occlusion model; reads ``paddle_positions``)."""
         if self._occluded_dropout == self._dropout:
             return self._dropout
-        grasps = p_WB + self._grasps @ R_WB.T
-        paddles = self._paddles.Eval(context).reshape(2, 3)
-        closest = float(np.min(np.linalg.norm(paddles - grasps, axis=1)))
+        return self._dropout_probability_floats(context, tuple(np.asarray(R_WB).ravel().tolist()),
+                                                np.asarray(p_WB).tolist())
+
+    def _dropout_probability_floats(self, context, R, p) -> float:
+        """:meth:`dropout_probability` with R (9 floats, row by row) and p (3 floats)."""
+        if self._occluded_dropout == self._dropout:
+            return self._dropout
+        paddles = self._paddles.Eval(context).tolist()
+        closest = min(math.dist(paddles[3 * i : 3 * i + 3], _transform(R, p, g)) for i, g in enumerate(self._grasp_list))
         nearness = min(max(1.0 - closest / self._occlusion_distance, 0.0), 1.0)
         return self._dropout + (self._occluded_dropout - self._dropout) * nearness
 
     def _sample(self, context, discrete_state):
+        # Python floats for the 3- and 4-vector algebra (a numpy or Eigen call costs more than
+        # its arithmetic); the random draws are the same calls in the same order as before.
         rng = self.tick_rng(context, discrete_state)
-        x = self._box_state.Eval(context)
-        q_true = Quaternion(x[:4] / np.linalg.norm(x[:4]))
+        x = self._box_state.Eval(context).tolist()
+        n = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3])
+        q_true = (x[0] / n, x[1] / n, x[2] / n, x[3] / n)
         p_WB = x[4:7]
-        R_true = RotationMatrix(q_true).matrix()
+        R_true = _rotation_floats(q_true)
         t = context.get_time()
         # The burst chain steps every sample (also inside forced windows), so its bursts do not
         # depend on the other dropout models.
         burst = self._burst_start > 0.0 and self._burst_lost(rng, discrete_state)
         lost = burst or any(start <= t < end for start, end in self._windows)
         if not lost:
-            p_lost = self.dropout_probability(context, R_true, p_WB)
+            p_lost = self._dropout_probability_floats(context, R_true, p_WB)
             lost = p_lost > 0.0 and rng.random() < p_lost
         pose = discrete_state.get_mutable_value(self._pose)
         markers = discrete_state.get_mutable_value(self._marker_state)
@@ -175,17 +184,46 @@ class MocapSensor(SeededSystem):
         if self._outlier > 0.0 and rng.random() < self._outlier:
             direction = rng.standard_normal(3)
             errors[rng.integers(2)] += self._outlier_magnitude * direction / np.linalg.norm(direction)
-        q_meas = _small_rotation(self._rotation_noise * rng.standard_normal(3)).multiply(q_true)
-        pose[:4] = q_meas.wxyz()
-        pose[4:] = p_WB + errors.mean(axis=0)
-        markers[:] = (p_WB + self._markers @ R_true.T + errors).ravel()
+        e = errors.tolist()
+        dw, dx, dy, dz = _small_rotation_floats((self._rotation_noise * rng.standard_normal(3)).tolist())
+        qw, qx, qy, qz = q_true
+        # q_meas = dq * q_true (Hamilton product)
+        pose[:] = (
+            dw * qw - dx * qx - dy * qy - dz * qz,
+            dw * qx + dx * qw + dy * qz - dz * qy,
+            dw * qy - dx * qz + dy * qw + dz * qx,
+            dw * qz + dx * qy - dy * qx + dz * qw,
+            p_WB[0] + (e[0][0] + e[1][0]) / 2,
+            p_WB[1] + (e[0][1] + e[1][1]) / 2,
+            p_WB[2] + (e[0][2] + e[1][2]) / 2,
+        )
+        m_0, m_1 = (_transform(R_true, p_WB, m) for m in self._marker_list)
+        markers[:] = [c + d for c, d in zip(m_0 + m_1, e[0] + e[1])]
         valid[0] = 1.0
 
 
-def _small_rotation(rotation_vector: np.ndarray) -> Quaternion:
-    """The unit quaternion of a rotation vector (axis * angle)."""
-    angle = float(np.linalg.norm(rotation_vector))
+def _rotation_floats(q) -> tuple:
+    """The rotation matrix of a unit quaternion (w, x, y, z), row by row as 9 floats."""
+    w, x, y, z = q
+    return (
+        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
+    )
+
+
+def _transform(R, p, v) -> list:
+    """p + R v on floats (R row by row)."""
+    return [p[0] + R[0] * v[0] + R[1] * v[1] + R[2] * v[2],
+            p[1] + R[3] * v[0] + R[4] * v[1] + R[5] * v[2],
+            p[2] + R[6] * v[0] + R[7] * v[1] + R[8] * v[2]]
+
+
+def _small_rotation_floats(rotation_vector) -> tuple:
+    """The unit quaternion (w, x, y, z) of axis * angle."""
+    rx, ry, rz = rotation_vector
+    angle = math.sqrt(rx * rx + ry * ry + rz * rz)
     if angle < 1e-12:
-        return Quaternion()
-    axis = rotation_vector / angle
-    return Quaternion(np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) * axis]))
+        return 1.0, 0.0, 0.0, 0.0
+    s = math.sin(angle / 2) / angle
+    return math.cos(angle / 2), rx * s, ry * s, rz * s
