@@ -127,27 +127,31 @@ class HandoverSupervisor(LeafSystem):
             discrete_state.get_mutable_value(self._retreat_state)[0] = float(phase == Phase.RETREAT)
 
     def _advance(self, context, s) -> None:
-        """One tick of the phase sequence on the main state vector s, in place."""
-        phase, start = Phase(int(s[0])), s[1]
+        """One tick of the phase sequence on the main state vector s, in place.  (The header is
+        read once as floats, and ``mode`` only in the phases that wait for it: this runs every
+        tick.)"""
+        phase, start, let_go = s[:3].tolist()
+        phase = int(phase)
         t = context.get_time()
-        contact = self._mode.Eval(context)[0] >= 0.5
 
-        if phase == Phase.APPROACH and contact:
-            s[0], s[1] = float(Phase.HOLD), t
-            s[3:10] = s[10:17] = self._pose.Eval(context)
+        if phase == Phase.APPROACH:
+            if self._mode.Eval(context)[0] >= 0.5:
+                s[0], s[1] = float(Phase.HOLD), t
+                s[3:10] = s[10:17] = self._pose.Eval(context)
         elif phase == Phase.HOLD:
-            if s[2] != s[2] and self._released.Eval(context)[0] >= 0.5:
-                s[2] = t
-            if s[2] == s[2] and t - s[2] >= self._load_delay:
+            if let_go != let_go and self._released.Eval(context)[0] >= 0.5:
+                s[2] = let_go = t
+            if let_go == let_go and t - let_go >= self._load_delay:
                 s[0], s[1] = float(Phase.CARRY), t
                 s[10:17] = np.concatenate([_upright(s[3:7]), self._above])
-        elif phase in self._durations and t - start >= self._durations[phase]:
-            following = Phase(phase + 1)
-            s[0], s[1] = float(following), t
-            s[3:10] = s[10:17]
-            if following == Phase.LOWER:
-                s[14:17] = self._down
-        elif phase == Phase.RELEASE and not contact:
+        elif phase in self._durations:
+            if t - start >= self._durations[phase]:
+                following = Phase(phase + 1)
+                s[0], s[1] = float(following), t
+                s[3:10] = s[10:17]
+                if following == Phase.LOWER:
+                    s[14:17] = self._down
+        elif phase == Phase.RELEASE and not self._mode.Eval(context)[0] >= 0.5:
             s[0], s[1] = float(Phase.RETREAT), t
 
     def _segment(self, context, s):
