@@ -29,8 +29,12 @@ feasible, lambda >= 0, beta >= 0, z_k in the (self-dual) Lorentz cone.  For a st
 program these KKT conditions are sufficient, so a certified point is *the* optimum to rounding
 (residuals ~1e-12), not an approximation with a solver tolerance.
 
-Which active set?  Each tick first tries the previous tick's (warm start: one or two Newton
-steps, the common case in a steady grasp).  When that does not certify, a primal log-barrier
+Which active set?  Each tick first tries the previous tick's (warm start: two or three Newton
+solves, the common case in a steady grasp), then the other sets certified in the last ticks
+(:class:`DedicatedContactSolver` remembers six: a held box flickers between a few).  Newton
+stops on the KKT residual itself (stationarity and boundary gaps at ``1e-12`` of the force
+scale), so a converged point costs one residual evaluation, not a confirming step.  When no
+remembered set certifies, a primal log-barrier
 interior-point method (phase I: minimise the uniform constraint violation sigma, which either
 finds a strictly feasible point or certifies ``sigma* > 0``, i.e. infeasibility; phase II: the
 barrier path to a duality gap of ~1e-9) locates the optimum, its active set is read off the
