@@ -66,8 +66,13 @@ Cost per tick: one arms-plant evaluation in a reused Context (M, bias, gravity, 
 two bias accelerations), one 14 x 14 LU solve with 8 right-hand sides, two 6 x 6 Cholesky solves
 and one 6 x 6 LU solve (straight to LAPACK), and one solve of the 6-variable program: by default the dedicated solver of
 ``internal_wrench_solver`` (warm-started active set, Newton in floats), or Drake's Clarabel/OSQP
-on a program built once in ``__init__`` whose coefficients are updated in place.  The Python side is kept to about a hundred
-numpy calls (preallocated templates, float arithmetic on 3-vectors); the conic solve dominates.
+on a program built once in ``__init__`` whose coefficients are updated in place.  The Python
+side is kept to about seventy numpy calls: preallocated templates (only their changing entries
+are written), float arithmetic for everything of size 3 (the box inertia in world axes, the
+orientation error, the bias corrections, the impedance wrench), and two identities that save a
+round trip: with the push estimated the predicted box acceleration *is* the commanded one, and
+``J^T N xi`` already lies in the range of ``I - P``.  About 35 us of a tick are the plant queries
+and 20-30 us the program.
 """
 
 # No ``from __future__ import annotations``: yaml_load_typed reads the dataclass field types at
