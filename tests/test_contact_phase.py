@@ -395,3 +395,45 @@ def test_box_slides_when_the_controller_overtrusts_friction():
           f"{slip.round(1)} mm")
     assert ratio < 1.0  # below the friction minimum...
     assert np.all(slip > 20.0)
+
+
+def test_ports_path_and_float_rotations_match_the_terms():
+    """The ports' path (``evaluate(outputs_only=True)``) gives the terms' tau and planned
+    wrenches (to the warm-started solver's rounding), and so does the tau port; the float orientation error is the
+    rotation vector of R R_d^T (Drake's AngleAxis), for tilted measured and desired poses."""
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.math import RotationMatrix
+
+    from handover_drake.contact import projected_inverse_dynamics_controller as pid
+
+    scene_config = _zone_scene_config()
+    q_grasp = grasp_configuration(scene_config, 0.0015)
+    controller = ProjectedInverseDynamicsController(ContactControllerConfig(), scene_config)
+    context = controller.CreateDefaultContext()
+    box = pose_to_vector(scene_config.box_pose.to_rigid_transform())
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        x = np.concatenate((q_grasp + 0.02 * rng.standard_normal(14), 0.1 * rng.standard_normal(14)))
+        measured, desired = box.copy(), box.copy()
+        measured[:4] += 0.05 * rng.standard_normal(4)
+        desired[:4] += 0.05 * rng.standard_normal(4)
+        measured[4:] += 0.005 * rng.standard_normal(3)
+        velocity, acceleration = 0.05 * rng.standard_normal(6), 0.1 * rng.standard_normal(6)
+        terms = controller.evaluate(x, measured, desired, velocity, acceleration)
+        tau, wrenches, ok = controller.evaluate(x, measured, desired, velocity, acceleration, outputs_only=True)
+        # The solver is warm-started by the previous call, so compare with the converged terms.
+        np.testing.assert_allclose(tau, terms.tau, rtol=0, atol=1e-9 * np.abs(terms.tau).max())
+        np.testing.assert_allclose(wrenches, terms.wrenches_contact, rtol=0, atol=1e-9 * np.abs(wrenches).max())
+        assert ok == terms.solver_ok
+        for port, value in (("arm_state", x), ("box_pose_measured", measured), ("box_pose_desired", desired),
+                            ("box_velocity_desired", velocity), ("box_acceleration_desired", acceleration)):
+            controller.GetInputPort(port).FixValue(context, value)
+        np.testing.assert_allclose(controller.GetOutputPort("tau").Eval(context), tau,
+                                   rtol=0, atol=1e-9 * np.abs(tau).max())
+        R = RotationMatrix(Quaternion(measured[:4] / np.linalg.norm(measured[:4])))
+        R_d = RotationMatrix(Quaternion(desired[:4] / np.linalg.norm(desired[:4])))
+        angle_axis = R.multiply(R_d.inverse()).ToAngleAxis()
+        expected = angle_axis.angle() * angle_axis.axis()
+        got = pid._rotation_error_floats(tuple(R.matrix().ravel()), tuple(R_d.matrix().ravel()))
+        np.testing.assert_allclose(got, expected, atol=1e-12)
+        np.testing.assert_allclose(pid._quaternion_to_rotation_floats(*measured[:4]), R.matrix().ravel(), atol=1e-15)

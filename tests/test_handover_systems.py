@@ -119,3 +119,39 @@ def test_carrier_releases_only_after_steady_contact_mode():
     assert np.all(rel[t < 4.19] == 0) and np.all(rel[t > 4.21] == 1)
     assert fz[np.searchsorted(t, 3.95)] == pytest.approx(0.5 * 2.5 * 9.81, rel=0.03)
     assert np.all(fz[t > 4.21] == 0)
+
+
+def test_supervisor_phase_flags_are_state_and_follow_the_phase():
+    """phase, release_command and retreat_command are state output ports (served by Drake, no
+    Python call) and agree with the phase at every logged tick through the whole sequence."""
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    from handover_drake.handover.handover_supervisor import HandoverSupervisor, Phase
+
+    supervisor = HandoverSupervisor([0.5, 0.0, 0.3], load_delay=0.1, carry_duration=0.2, lower_duration=0.2,
+                                    settle_duration=0.1)
+    builder = DiagramBuilder()
+    builder.AddSystem(supervisor)
+    # Contact mode from 0.1 s to 1.5 s; the person has let go from 0.3 s.
+    mode = builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(
+        [0.0, 0.1, 1.5, 3.0], np.array([[0.0, 1.0, 0.0, 0.0]]))))
+    released = builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(
+        [0.0, 0.3, 3.0], np.array([[0.0, 1.0, 1.0]]))))
+    pose = builder.AddSystem(ConstantVectorSource(np.array([1.0, 0, 0, 0, 0.4, 0.0, 0.5])))
+    builder.Connect(mode.get_output_port(), supervisor.GetInputPort("mode"))
+    builder.Connect(released.get_output_port(), supervisor.GetInputPort("carrier_released"))
+    builder.Connect(pose.get_output_port(), supervisor.GetInputPort("box_pose_measured"))
+    logs = {name: LogVectorOutput(supervisor.GetOutputPort(name), builder, 1e-3)
+            for name in ("phase", "release_command", "retreat_command")}
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(2.0)
+    context = simulator.get_context()
+    phase, release, retreat = (logs[name].FindLog(context).data()[0] for name in logs)
+    assert phase[0] == Phase.APPROACH and phase[-1] == Phase.RETREAT
+    assert set(np.unique(phase)) == set(float(p) for p in Phase)  # every phase visited
+    np.testing.assert_array_equal(release, (phase >= Phase.RELEASE).astype(float))
+    np.testing.assert_array_equal(retreat, (phase == Phase.RETREAT).astype(float))
+    sub = supervisor.GetMyContextFromRoot(context)
+    assert supervisor.phase(sub) == Phase.RETREAT
+    assert [supervisor.GetOutputPort(name).Eval(sub)[0] for name in logs] == [6.0, 1.0, 1.0]
