@@ -295,7 +295,6 @@ class ProjectedInverseDynamicsController(LeafSystem):
         c = config
         self._K_list = [float(c.rotational_stiffness)] * 3 + [float(c.translational_stiffness)] * 3
         self._D_list = [float(c.rotational_damping)] * 3 + [float(c.translational_damping)] * 3
-        self._I_box = np.diag(np.asarray(c.box_inertia, dtype=float))
         self._I_box_list = [float(i) for i in c.box_inertia]  # R I R^T on floats (evaluate)
         self._zeros3 = np.zeros(3)
         self._eye = np.eye(NUM_JOINTS)
