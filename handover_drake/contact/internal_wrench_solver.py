@@ -608,7 +608,6 @@ class DedicatedContactSolver:
         self._S_blk[:8, :6] = self._S_blk[8:, 6:] = S
         self._s0_blk = np.concatenate((s_0, s_0))
         self._cone_scale = np.array([limits.mu_eff, 1.0, 1.0] * 2)
-        self._cone_offset = np.array([limits.reserve, 0.0, 0.0] * 2)
         self._warm = None
         self._recent = []  # certified (rows, cones, xi, mult), most recent first, distinct sets
         self._Q = self._b = None

@@ -93,7 +93,7 @@ class HandoverSupervisor(LeafSystem):
         # The phase and its two flags are state output ports: each has its own one-value group,
         # written by the update only when the phase changes, so Drake serves them from the
         # Context without calling back into Python (release_command is read every tick by the
-        # release switch, retreat_command by the planner, phase by its logger).
+        # release switch, retreat_command by the grasp-release planner, phase by its logger).
         self._phase_state = self.DeclareDiscreteState(np.zeros(1))
         self._release_state = self.DeclareDiscreteState(np.zeros(1))
         self._retreat_state = self.DeclareDiscreteState(np.zeros(1))
