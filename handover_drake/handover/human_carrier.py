@@ -138,6 +138,11 @@ class HumanCarrier(LeafSystem):
         self._applied = ExternallyAppliedSpatialForce()  # reused: set_value copies it
         self._applied.body_index = self._body
         self._applied.p_BoBq_B = np.zeros(3)
+        released = ExternallyAppliedSpatialForce()  # the output once let go, outside a push
+        released.body_index = self._body
+        released.p_BoBq_B = np.zeros(3)
+        released.F_Bq_W = SpatialForce(np.zeros(6))
+        self._released_forces = [released]
         self.DeclareAbstractOutputPort(
             "spatial_forces",
             lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
@@ -186,6 +191,11 @@ class HumanCarrier(LeafSystem):
                                lambda: self._mode.Eval(context)[0] >= 0.5, self._release_delay)
 
     def _calc_wrench(self, context, value) -> None:
+        grip = self.grip_scale(context)
+        if grip == 0.0:
+            # Let go (most of a run): the hand's wrench is zero; skip the path and the impedance.
+            value.get_mutable_value().SetZero()
+            return
         x = self._box_state.Eval(context).tolist()
         p_d, v_d, a_d = self._hand_path_floats(context.get_time())
         k, d, m = self._k, self._d, self._mass
@@ -205,7 +215,6 @@ class HumanCarrier(LeafSystem):
             scale = 0.0
         kr, dr = self._kr, self._dr
         torque = [-kr * (scale * q) - dr * x[7 + i] for i, q in enumerate((qx, qy, qz))]
-        grip = self.grip_scale(context)
         value.get_mutable_value().SetFromVector([grip * c for c in torque + force])
 
     def _wrench(self, context) -> np.ndarray:
@@ -225,13 +234,18 @@ class HumanCarrier(LeafSystem):
         output.SetAtIndex(0, 1.0 if end == end and context.get_time() >= end else 0.0)
 
     def _calc_forces(self, context, output):
-        wrench = self._wrench(context)
-        torque, force = wrench[:3], wrench[3:]
+        pushing = False
         if self._has_push:
             end = self.release_end_time(context)
             if end == end:
                 start = end + self._push_delay
-                if start <= context.get_time() < start + self._push_duration:
-                    force = force + self._push
-        self._applied.F_Bq_W = SpatialForce(torque, force)
+                pushing = start <= context.get_time() < start + self._push_duration
+        if not pushing and self.grip_scale(context) == 0.0:
+            output.set_value(self._released_forces)  # let go, no push: a zero wrench, prebuilt
+            return
+        wrench = self._wrench(context)
+        if pushing:
+            wrench = wrench.copy()
+            wrench[3:] += self._push
+        self._applied.F_Bq_W = SpatialForce(wrench)
         output.set_value([self._applied])
