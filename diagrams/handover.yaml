@@ -36,3 +36,4 @@ free_space:
     orientation_tolerance: 0.087  # and within 5 degrees of its orientation
     closing_speed: 0.1          # m/s, slowing to
     touch_speed: 0.05           # m/s over the last touch_zone (8 mm) and into the face
+    dodge_speed: 0.3            # m/s: a faster box's path is cleared sideways (see the docstring)

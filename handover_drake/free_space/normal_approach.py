@@ -42,6 +42,7 @@ is the box's.  Closing both together from the same offset makes them touch toget
 
 # No ``from __future__ import annotations``: NormalApproachParameters is read by yaml_load_typed.
 import math
+from typing import Optional
 from dataclasses import dataclass, field
 
 __all__ = ["NormalApproachParameters", "NormalApproach", "PREGRASP", "CLOSE", "face_errors", "keep_out_offset"]
@@ -116,6 +117,15 @@ class NormalApproachParameters:
     velocity, so a paddle moves aside before a fast box reaches it (and the filter's lag is
     covered) [s]."""
 
+    dodge_speed: Optional[float] = None
+    """None (default): off.  Given [m/s]: while the box moves faster than this, a pre-grasping
+    paddle that lies in the box's path over the next ``dodge_horizon`` seconds has its target
+    moved sideways out of that path (perpendicular to the box's velocity, see
+    :func:`dodge_offset`), instead of along the box's own axes: a box carried fast past a
+    waiting paddle (a walk from behind an arm) otherwise runs into its plate."""
+    dodge_horizon: float = 0.4
+    """How far ahead along its velocity the box's path counts for the dodge [s]."""
+
     def validate(self) -> None:
         """Raise ValueError naming a bad field."""
         if not self.pregrasp_standoff >= 0.05:
@@ -140,6 +150,10 @@ class NormalApproachParameters:
             raise ValueError("approach.box_half_size needs 3 positive values")
         if not self.clearance_normal < self.pregrasp_standoff:
             raise ValueError("approach.clearance_normal must be < approach.pregrasp_standoff")
+        if self.dodge_speed is not None and not self.dodge_speed > 0:
+            raise ValueError(f"approach.dodge_speed must be > 0 or null, got {self.dodge_speed!r}")
+        if not self.dodge_horizon > 0:
+            raise ValueError(f"approach.dodge_horizon must be > 0, got {self.dodge_horizon!r}")
 
 
 def face_errors(p, v, face, normal_in, axis_x, axis_y, v_box):
@@ -177,6 +191,41 @@ def keep_out_offset(paddle, target, half_size):
     shift = [0.0, 0.0, 0.0]
     shift[axis] = side * max(0.0, half_size[axis] - side * target[axis])
     return tuple(shift)
+
+
+def dodge_offset(paddle, target, velocity, axes, half_size, horizon: float, side):
+    """The sideways shift of ``target`` that takes a paddle out of a moving box's path (world
+    3-sequences, both relative to the box centre; ``velocity`` the box's, nonzero).
+
+    ``axes``: the box's x, y, z axes in world (three 3-sequences); ``half_size``: the inflated
+    box's half-extents along them.  The path is the box swept along its velocity from now to
+    ``horizon`` seconds ahead.  When the paddle lies in it (within the box's support along the
+    velocity behind, up to the swept length ahead, and closer to the path's centre line than the
+    box's support across it), the target's component across the path, away from the line, is
+    held at that support; otherwise no shift.  ``side`` (3) picks the direction for a paddle
+    right on the line.  Returns the shift (3).
+    """
+    speed = math.sqrt(sum(c * c for c in velocity))
+    u = [c / speed for c in velocity]
+    along = sum(paddle[k] * u[k] for k in range(3))
+    support = lambda d: sum(h * abs(sum(a[k] * d[k] for k in range(3))) for h, a in zip(half_size, axes))  # noqa: E731
+    if not -support(u) < along < support(u) + speed * horizon:
+        return (0.0, 0.0, 0.0)
+    across = [paddle[k] - along * u[k] for k in range(3)]
+    distance = math.sqrt(sum(c * c for c in across))
+    if distance < 1e-6:
+        along_side = sum(side[k] * u[k] for k in range(3))
+        across = [side[k] - along_side * u[k] for k in range(3)]
+        distance = math.sqrt(sum(c * c for c in across))
+        if distance < 1e-9:
+            return (0.0, 0.0, 0.0)
+    n = [c / distance for c in across]
+    width = support(n)
+    if distance >= width:
+        return (0.0, 0.0, 0.0)
+    target_across = sum(target[k] * n[k] for k in range(3))
+    push = max(0.0, width - target_across)
+    return tuple(push * n[k] for k in range(3))
 
 
 class NormalApproach:

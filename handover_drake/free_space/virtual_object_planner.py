@@ -19,6 +19,7 @@ from handover_drake.free_space.normal_approach import (
     NormalApproach,
     NormalApproachParameters,
     face_errors,
+    dodge_offset,
     keep_out_offset,
 )
 
@@ -617,6 +618,7 @@ class VirtualObjectPlanner(LeafSystem):
         h = self._h
         k = self._approach.parameters.clearance_gain
         ahead = self._approach.parameters.clearance_lookahead
+        dodge = self._approach.parameters.dodge_speed
         x_box = [x_e[j] + ahead * v_e[j] for j in range(3)]  # where the box will be
         kk, k2 = k * k, 2.0 * k
         state = discrete_state.get_mutable_value(self._keep_out_idx)
@@ -629,10 +631,18 @@ class VirtualObjectPlanner(LeafSystem):
             desired = (0.0, 0.0, 0.0)
             if seen and not closing:
                 r = grasps[i][0]
-                paddle = to_box([ee_p[3 * i + j] - self._x_i_f[j] - x_box[j] for j in range(3)])
-                target = to_box([x_v[j] + r[j] - x_box[j] for j in range(3)])
-                shift_box = keep_out_offset(paddle, target, self._keep_out_half)
-                desired = tuple(R[j][0] * shift_box[0] + R[j][1] * shift_box[1] + R[j][2] * shift_box[2] for j in range(3))
+                if dodge is not None and v_e[0] * v_e[0] + v_e[1] * v_e[1] + v_e[2] * v_e[2] > dodge * dodge:
+                    # Fast: out of the box's path, sideways (box axes = the columns of R).
+                    axes = [(R[0][c], R[1][c], R[2][c]) for c in range(3)]
+                    paddle_w = [ee_p[3 * i + j] - self._x_i_f[j] - x_e[j] for j in range(3)]
+                    target_w = [x_v[j] + r[j] - x_e[j] for j in range(3)]
+                    desired = dodge_offset(paddle_w, target_w, v_e, axes, self._keep_out_half,
+                                           self._approach.parameters.dodge_horizon, r)
+                else:
+                    paddle = to_box([ee_p[3 * i + j] - self._x_i_f[j] - x_box[j] for j in range(3)])
+                    target = to_box([x_v[j] + r[j] - x_box[j] for j in range(3)])
+                    shift_box = keep_out_offset(paddle, target, self._keep_out_half)
+                    desired = tuple(R[j][0] * shift_box[0] + R[j][1] * shift_box[1] + R[j][2] * shift_box[2] for j in range(3))
             pos, rate = f[3 * i : 3 * i + 3], f[6 + 3 * i : 9 + 3 * i]
             acc = [kk * (desired[j] - pos[j]) - k2 * rate[j] for j in range(3)]
             rate1 = [rate[j] + h * acc[j] for j in range(3)]

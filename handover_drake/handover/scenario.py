@@ -34,10 +34,11 @@ def _default_free_space() -> FreeSpaceConfig:
     # the box, and close only once aligned with it, at 5 cm/s over the last 8 mm, to 4 mm inside
     # the faces (a light press; u1 squeezes after the switch).  At 5 cm/s the 62 ms window mean
     # still lags the approach when the paddles touch (no early switch); slower would switch
-    # before the second paddle touches.  The near-rigid pad contact still gives a 1-2 ms impact
-    # peak of roughly 2 kN per m/s of touch speed at each touch.
+    # before the second paddle touches.  While the box moves faster than 0.3 m/s, a waiting
+    # paddle in its path steps sideways out of it (a fast walk from behind an arm otherwise runs
+    # the box into that arm's plate: 117-291 N in the robustness matrix without it).
     return FreeSpaceConfig(coordination_radius=0.08, coordination_sharpness=30.0, standoff=-0.004,
-                           approach=NormalApproachParameters())
+                           approach=NormalApproachParameters(dodge_speed=0.3))
 
 
 @dataclass
