@@ -20,6 +20,7 @@ from handover_drake.free_space.normal_approach import (
     PREGRASP,
     NormalApproach,
     NormalApproachParameters,
+    dodge_offset,
     keep_out_offset,
 )
 from handover_drake.free_space.virtual_object_planner import VirtualObjectPlanner
@@ -100,6 +101,10 @@ def test_parameters_reject_a_short_standoff_and_missing_hysteresis():
         NormalApproachParameters(pregrasp_standoff=0.03).validate()
     with pytest.raises(ValueError, match="backoff_lateral"):
         NormalApproachParameters(backoff_lateral=0.005).validate()
+    with pytest.raises(ValueError, match="dodge_speed"):
+        NormalApproachParameters(dodge_speed=0.0).validate()
+    with pytest.raises(ValueError, match="dodge_horizon"):
+        NormalApproachParameters(dodge_speed=0.3, dodge_horizon=-1.0).validate()
 
 
 def test_keep_out_holds_the_target_outside_the_face_the_paddle_is_nearest():
@@ -112,6 +117,32 @@ def test_keep_out_holds_the_target_outside_the_face_the_paddle_is_nearest():
     assert keep_out_offset((-0.24, 0.01, 0.0), (-0.3, 0.0, 0.0), half) == (0.0, 0.0, 0.0)
     # Outside the inflated box: no shift.
     assert keep_out_offset((-0.26, 0.0, 0.0), (0.0, 0.0, 0.0), half) == (0.0, 0.0, 0.0)
+
+
+def test_dodge_offset_clears_the_path_sideways():
+    """A box (unrotated, half-extents 0.25 x 0.30 x 0.25 inflated) moving +x at 1 m/s, 0.4 s
+    horizon: its path is x in (-0.25, 0.65), and across it the support is 0.30 along y."""
+    axes = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    half, v, side = (0.25, 0.30, 0.25), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)
+    # Ahead of the box, 0.2 m off its centre line in y: the target is held 0.30 m off, away from
+    # the line (only across it; along the velocity it is free).
+    shift = dodge_offset((0.5, 0.2, 0.0), (0.5, 0.2, 0.0), v, axes, half, 0.4, side)
+    assert shift == pytest.approx((0.0, 0.1, 0.0))
+    # The support across the path is the box's along that direction: 45 deg between y and z.
+    n = np.array([0.0, 1.0, 1.0]) / math.sqrt(2.0)
+    shift = dodge_offset(tuple(0.2 * n), tuple(0.2 * n), v, axes, half, 0.4, side)
+    assert np.array(shift) == pytest.approx((np.dot(np.abs(n), half[:3] * np.array([0, 1, 1])) - 0.2) * n)
+    # A target already clear across the path is not moved; nor is a paddle out of the path:
+    # beside it, behind the box, or beyond the horizon.
+    assert dodge_offset((0.5, 0.2, 0.0), (0.5, 0.35, 0.0), v, axes, half, 0.4, side) == (0.0, 0.0, 0.0)
+    for paddle in ((0.5, 0.31, 0.0), (-0.26, 0.0, 0.0), (0.66, 0.0, 0.0)):
+        assert dodge_offset(paddle, paddle, v, axes, half, 0.4, side) == (0.0, 0.0, 0.0)
+    # Right on the centre line: it steps to ``side``.
+    assert dodge_offset((0.3, 0.0, 0.0), (0.3, 0.0, 0.0), v, axes, half, 0.4, side) == pytest.approx((0.0, 0.3, 0.0))
+    # A rotated box: the support follows its axes (yawed 90 deg, y across becomes its x).
+    yawed = ((0.0, 1.0, 0.0), (-1.0, 0.0, 0.0), (0.0, 0.0, 1.0))
+    shift = dodge_offset((0.3, 0.1, 0.0), (0.3, 0.1, 0.0), v, yawed, half, 0.4, side)
+    assert shift == pytest.approx((0.0, 0.25 - 0.1, 0.0))
 
 
 # ---------------------------------------------------------------------------------------------

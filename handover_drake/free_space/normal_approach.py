@@ -213,13 +213,14 @@ def dodge_offset(paddle, target, velocity, axes, half_size, horizon: float, side
         return (0.0, 0.0, 0.0)
     across = [paddle[k] - along * u[k] for k in range(3)]
     distance = math.sqrt(sum(c * c for c in across))
-    if distance < 1e-6:
+    direction, length = across, distance
+    if distance < 1e-6:  # on the centre line: the side of ``side``
         along_side = sum(side[k] * u[k] for k in range(3))
-        across = [side[k] - along_side * u[k] for k in range(3)]
-        distance = math.sqrt(sum(c * c for c in across))
-        if distance < 1e-9:
+        direction = [side[k] - along_side * u[k] for k in range(3)]
+        length = math.sqrt(sum(c * c for c in direction))
+        if length < 1e-9:
             return (0.0, 0.0, 0.0)
-    n = [c / distance for c in across]
+    n = [c / length for c in direction]
     width = support(n)
     if distance >= width:
         return (0.0, 0.0, 0.0)
