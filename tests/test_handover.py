@@ -57,8 +57,13 @@ def other_runs(default_runs):
     jobs = [(THRESHOLD, seed, {}) for seed in SEEDS]
     jobs += [(DEFAULT, 0, {"carrier.push_force": [0.0, 20.0, 0.0]})]
     jobs += [(DEFAULT, 0, faults), (DEFAULT, 3, faults)]
+    # A 1.5 s walk from 1.0 m at -50 deg (behind the right arm; robustness.yaml's
+    # fast_side_az-50_1.0m): without the dodge its box hit the waiting right paddle at ~290 N.
+    jobs += [(DEFAULT, 5, {"carrier.approach_duration": 1.5, "carrier.start_position": [1.189566, -0.762205, 0.35]})]
     runs = _run_all(jobs)
-    return {"threshold": runs[: len(SEEDS)], "push": runs[len(SEEDS)], "faults": runs[len(SEEDS) + 1 :], "t_touch": t_touch}
+    n = len(SEEDS)
+    return {"threshold": runs[:n], "push": runs[n], "faults": runs[n + 1:n + 3], "fast_side": runs[n + 3],
+            "t_touch": t_touch}
 
 
 def _assert_good_handover(metrics, t, logs, label):
@@ -95,6 +100,11 @@ def test_a_push_during_the_carry_does_not_drop_the_box(other_runs):
     phase, touching = logs["phase"][0], logs["paddle_in_contact"]
     carrying = (phase >= Phase.CARRY) & (phase <= Phase.SETTLE)
     assert np.all(touching[:, carrying] > 0.5)
+
+
+def test_a_fast_walk_from_behind_an_arm_is_dodged(other_runs):
+    metrics, t, logs = other_runs["fast_side"]
+    _assert_good_handover(metrics, t, logs, f"fast side walk: {metrics}")
 
 
 def test_dropout_at_touch_and_outliers(other_runs):

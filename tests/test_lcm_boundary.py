@@ -401,7 +401,17 @@ def test_a_mocap_blackout_in_contact_keeps_the_squeeze_and_the_box(contact_black
     start, (metrics, t, logs) = contact_blackout_run
     _, (_, t_nominal, nominal) = full_runs
     held = _hold_window(t, logs["holding"])
-    assert held.size and start + 0.049 <= held[0] <= start + 0.06 and held[-1] <= start + 0.11
+    # Stale 50 ms after the last frame sent before the blackout (the 240 Hz grid's last sample
+    # before ``start``, which the run's contact time places anywhere within a period), seen
+    # within three periods after that: the frame's hop over the bus, the controller's check of
+    # its age at its next frame time, and the 240 Hz log.
+    period = 1.0 / 240.0
+    last_frame = (math.ceil(start / period - 1e-9) - 1) * period
+    assert held.size and last_frame + 0.05 <= held[0] <= last_frame + 0.05 + 3.5 * period
+    # ... and released once frames arrive again: the first after the blackout, within the same
+    # periods.
+    first_frame_after = math.ceil((start + 0.1) / period - 1e-9) * period
+    assert held[-1] <= first_frame_after + 2.5 * period
     mode = logs["mode"][0]
     assert np.all(mode[(t >= start) & (t <= start + 0.2)] > 0.5)  # still in contact mode
     assert metrics["switches_to_contact"] == 1 and metrics["switches_to_free"] == 0
