@@ -626,14 +626,15 @@ class VirtualObjectPlanner(LeafSystem):
         closing = discrete_state.get_value(self._approach_idx)[0] == CLOSE
         R = _fmatrix(q_e)
         to_box = lambda w: tuple(R[0][r] * w[0] + R[1][r] * w[1] + R[2][r] * w[2] for r in range(3))  # noqa: E731
+        # A fast box: both paddles clear its path sideways (the box's axes: the columns of R).
+        fast = dodge is not None and v_e[0] * v_e[0] + v_e[1] * v_e[1] + v_e[2] * v_e[2] > dodge * dodge
+        axes = [(R[0][c], R[1][c], R[2][c]) for c in range(3)] if fast else None
         out = []
         for i in range(2):
             desired = (0.0, 0.0, 0.0)
             if seen and not closing:
                 r = grasps[i][0]
-                if dodge is not None and v_e[0] * v_e[0] + v_e[1] * v_e[1] + v_e[2] * v_e[2] > dodge * dodge:
-                    # Fast: out of the box's path, sideways (box axes = the columns of R).
-                    axes = [(R[0][c], R[1][c], R[2][c]) for c in range(3)]
+                if fast:
                     paddle_w = [ee_p[3 * i + j] - self._x_i_f[j] - x_e[j] for j in range(3)]
                     target_w = [x_v[j] + r[j] - x_e[j] for j in range(3)]
                     desired = dodge_offset(paddle_w, target_w, v_e, axes, self._keep_out_half,

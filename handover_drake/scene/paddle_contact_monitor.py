@@ -67,8 +67,10 @@ class PaddleContactMonitor(LeafSystem):
                 raise ValueError(f"need 0 < time_step <= peak_window, got {time_step} and {peak_window}")
             # A ring of the last n per-step forces (left, right), n steps spanning the window plus
             # the step the window starts in; the output is its maximum.
+            # The slot of a step is its index modulo n (from the time: no stored cursor).
+            self._time_step = float(time_step)
             self._ring_steps = int(math.ceil(peak_window / time_step - 1e-9)) + 1
-            self._ring = self.DeclareDiscreteState(np.zeros(2 * self._ring_steps + 1))
+            self._ring = self.DeclareDiscreteState(np.zeros(2 * self._ring_steps))
             self._mode = self.DeclareVectorInputPort("mode", 1)
             self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._record_step)
             self.DeclareVectorOutputPort("paddle_normal_force_peak", 2, self._calc_peak,
@@ -79,15 +81,14 @@ class PaddleContactMonitor(LeafSystem):
         force = (0.0, 0.0) if in_contact_mode else self._summary(context)[2:4]
         ring = discrete_state.get_mutable_vector(self._ring).get_mutable_value()
         n = self._ring_steps
-        slot = int(ring[-1])
+        slot = int(round(context.get_time() / self._time_step)) % n
         ring[slot] = force[0]
         ring[n + slot] = force[1]
-        ring[-1] = (slot + 1) % n
 
     def _calc_peak(self, context, output) -> None:
         ring = context.get_discrete_state(self._ring).get_value()
         n = self._ring_steps
-        output.SetFromVector([ring[:n].max(), ring[n:2 * n].max()])
+        output.SetFromVector([ring[:n].max(), ring[n:].max()])
 
     def _summary(self, context) -> np.ndarray:
         return self._cache.Eval(context).get_value()
