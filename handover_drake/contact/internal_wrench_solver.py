@@ -45,7 +45,8 @@ polish cannot certify (a degenerate, weakly active constraint), the barrier poin
 Infeasible programs return ``ok = False`` (the controller's ``solver_ok`` = 0), as Clarabel's
 unsuccessful result does.
 
-Pure numpy: no Drake import.  :class:`MathematicalProgramContactSolver` (below) poses the same
+Numpy, and Numba for the fast path's kernel (:mod:`~handover_drake.contact.fast_path_kernel`);
+no Drake import.  :class:`MathematicalProgramContactSolver` (below) poses the same
 program to Clarabel (or the OSQP inscribed-pyramid variant) through Drake's MathematicalProgram;
 the tests use it as the oracle and the controller keeps it selectable.
 """
@@ -57,6 +58,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from handover_drake.contact.fast_path_kernel import pack_constants, solve_fast_path
 from handover_drake.contact.grasp import solve as _lu_solve, solve_spd as _spd_solve
 
 __all__ = [
@@ -440,128 +442,6 @@ def _solve(p: _Program, warm, candidates=()):
     x, rows, cones, mult, certified = _phase_two(p, x)
     return True, x, rows, cones, mult, "barrier+newton" if certified else "barrier"
 
-# ----------------------------------------------------------------------------------------------
-# Fast path: no linear row active, cones inactive or on their boundary.  The cones read the
-# internal force xi_f only (the controller's A has zero moment columns in the cone rows), so the
-# moment part is eliminated, xi_m = -Q_mm^-1 (Q_mf xi_f + b_m), and Newton runs on the 3 force
-# variables and <= 2 multipliers in Python floats (a 5 x 5 solve by Schur complement): a few
-# microseconds, where a numpy call costs about one.
-
-
-def _inverse_3x3_symmetric(a, b, c, d, e, f):
-    """Inverse of [[a, b, c], [b, d, e], [c, e, f]] as its 6 entries (or None if singular)."""
-    A, B, C = d * f - e * e, c * e - b * f, b * e - c * d
-    det = a * A + b * B + c * C
-    if not abs(det) > 1e-300:
-        return None
-    s = 1.0 / det
-    return A * s, B * s, C * s, (a * f - c * c) * s, (b * c - a * e) * s, (a * d - b * b) * s
-
-
-def _fast_newton(Hs, gs, Uf, v, cones, y, beta, scale, max_steps=12):
-    """Newton on the reduced KKT system; Hs (3x3, 6 entries), gs (3), Uf cone rows (6 x 3 as
-    lists), v (6), cones (states, INACTIVE or BOUNDARY), y (3), beta (per cone).  Returns
-    (y, beta) or None.
-
-    Each pass first evaluates the KKT residual at the current point (stationarity r, boundary
-    gaps phi) and stops when both are at rounding level (``1e-12 scale``): a point is accepted
-    on its own residual, so the last pass costs only that evaluation, not a solve whose step
-    would merely confirm convergence (warm starts converge in 2-3 solves).  All arithmetic on
-    Python floats: a numpy call costs about a microsecond, the whole pass a few."""
-    h11, h12, h13, h22, h23, h33 = Hs
-    g1, g2, g3 = gs
-    y1, y2, y3 = y
-    b = list(beta)
-    tol = 1e-12 * scale
-    # The boundary cones' rows, once: (k, a (normal row), p, q (tangential rows), v_k).
-    active = [(k, Uf[3 * k], Uf[3 * k + 1], Uf[3 * k + 2], v[3 * k], v[3 * k + 1], v[3 * k + 2])
-              for k in (0, 1) if cones[k] == BOUNDARY]
-    for _ in range(max_steps + 1):
-        L11, L12, L13, L22, L23, L33 = h11, h12, h13, h22, h23, h33
-        r1 = h11 * y1 + h12 * y2 + h13 * y3 + g1
-        r2 = h12 * y1 + h22 * y2 + h23 * y3 + g2
-        r3 = h13 * y1 + h23 * y2 + h33 * y3 + g3
-        grads = []
-        converged = True
-        for k, (a1, a2, a3), (p1, p2, p3), (q1, q2, q3), v0, v1, v2 in active:
-            u0 = a1 * y1 + a2 * y2 + a3 * y3 + v0
-            u1 = p1 * y1 + p2 * y2 + p3 * y3 + v1
-            u2 = q1 * y1 + q2 * y2 + q3 * y3 + v2
-            nt = math.hypot(u1, u2)
-            if nt < 1e-12 * scale:
-                return None  # on the cone's axis: phi is not smooth there
-            t1, t2 = u1 / nt, u2 / nt
-            e1, e2, e3 = a1 - t1 * p1 - t2 * q1, a2 - t1 * p2 - t2 * q2, a3 - t1 * p3 - t2 * q3
-            c1, c2, c3 = t1 * q1 - t2 * p1, t1 * q2 - t2 * p2, t1 * q3 - t2 * p3
-            bk = b[k]
-            w = bk / nt
-            L11 += w * c1 * c1
-            L12 += w * c1 * c2
-            L13 += w * c1 * c3
-            L22 += w * c2 * c2
-            L23 += w * c2 * c3
-            L33 += w * c3 * c3
-            r1 -= bk * e1
-            r2 -= bk * e2
-            r3 -= bk * e3
-            phi = u0 - nt
-            if not abs(phi) <= tol:
-                converged = False
-            grads.append((k, e1, e2, e3, phi))
-        if converged and abs(r1) <= tol and abs(r2) <= tol and abs(r3) <= tol:
-            return (y1, y2, y3), b
-        if _ == max_steps:
-            return None
-        inv = _inverse_3x3_symmetric(L11, L12, L13, L22, L23, L33)
-        if inv is None:
-            return None
-        i11, i12, i13, i22, i23, i33 = inv
-        # dy = Li (-r + G db), G^T dy = -phi  =>  (G^T Li G) db = G^T Li r - phi.
-        z1 = i11 * r1 + i12 * r2 + i13 * r3
-        z2 = i12 * r1 + i22 * r2 + i23 * r3
-        z3 = i13 * r1 + i23 * r2 + i33 * r3
-        y1 -= z1
-        y2 -= z2
-        y3 -= z3
-        if len(grads) == 1:
-            k, e1, e2, e3, phi = grads[0]
-            l1 = i11 * e1 + i12 * e2 + i13 * e3
-            l2 = i12 * e1 + i22 * e2 + i23 * e3
-            l3 = i13 * e1 + i23 * e2 + i33 * e3
-            s11 = e1 * l1 + e2 * l2 + e3 * l3
-            if not s11 > 0.0:
-                return None
-            db = (e1 * z1 + e2 * z2 + e3 * z3 - phi) / s11
-            y1 += l1 * db
-            y2 += l2 * db
-            y3 += l3 * db
-            b[k] += db
-        elif grads:
-            (k, e1, e2, e3, phi), (j, f1, f2, f3, psi) = grads
-            l1 = i11 * e1 + i12 * e2 + i13 * e3
-            l2 = i12 * e1 + i22 * e2 + i23 * e3
-            l3 = i13 * e1 + i23 * e2 + i33 * e3
-            m1 = i11 * f1 + i12 * f2 + i13 * f3
-            m2 = i12 * f1 + i22 * f2 + i23 * f3
-            m3 = i13 * f1 + i23 * f2 + i33 * f3
-            s11 = e1 * l1 + e2 * l2 + e3 * l3
-            s12 = e1 * m1 + e2 * m2 + e3 * m3
-            s22 = f1 * m1 + f2 * m2 + f3 * m3
-            det = s11 * s22 - s12 * s12
-            if not det > 1e-14 * (s11 * s22):
-                return None
-            rhs_1 = e1 * z1 + e2 * z2 + e3 * z3 - phi
-            rhs_2 = f1 * z1 + f2 * z2 + f3 * z3 - psi
-            db_1 = (s22 * rhs_1 - s12 * rhs_2) / det
-            db_2 = (s11 * rhs_2 - s12 * rhs_1) / det
-            y1 += l1 * db_1 + m1 * db_2
-            y2 += l2 * db_1 + m2 * db_2
-            y3 += l3 * db_1 + m3 * db_2
-            b[k] += db_1
-            b[j] += db_2
-    return None
-
-
 def solve_internal_wrench(Q, b, A, w0, limits: ContactLimits, warm=None) -> InternalWrenchSolution:
     """Solve the program of the module docstring for one grasp state.
 
@@ -620,85 +500,37 @@ class DedicatedContactSolver:
         self._Q, self._b = np.asarray(Q, float), np.asarray(b, float)
         self._reduction = self._reduce(self._Q, self._b)
 
-    @staticmethod
-    def _reduce(Q, b):
-        """Eliminate xi_m: xi_m = -(K xi_f + k); the reduced cost's Hs (6 entries), gs (3)."""
+    def _reduce(self, Q, b):
+        """Eliminate xi_m for the fast path: xi_m = -(K xi_f + k), the reduced cost's Hessian
+        Hs (its 6 entries) and gradient gs, packed with the limits
+        (:func:`~handover_drake.contact.fast_path_kernel.pack_constants`)."""
         K = np.linalg.solve(Q[:3, :3], np.column_stack((Q[:3, 3:], b[:3])))
         Hs = Q[3:, 3:] - Q[3:, :3] @ K[:, :3]
         gs = b[3:] - Q[3:, :3] @ K[:, 3]
         Hs = 0.5 * (Hs + Hs.T)
         entries = (Hs[0, 0], Hs[0, 1], Hs[0, 2], Hs[1, 1], Hs[1, 2], Hs[2, 2])
-        return [float(h) for h in entries], gs.tolist(), K[:, :3].tolist(), K[:, 3].tolist()
+        return pack_constants(entries, gs, K[:, :3], K[:, 3], self._limits)
 
-    def _fast(self, Q, b, A, w0, reduction, warm):
-        """An active set ``warm`` = (rows, cones, xi, mult) on the fast path: the certified
-        (rows, cones, xi, mult), or None if it does not apply or certify.
-
-        Floats throughout (A and w0 are read once as lists): the structure test, the cone data,
-        Newton, the moment back-substitution and the check of the 16 linear rows (each reads
-        one of m_x, m_y, m_z against f_z of its contact, ``linear_rows``) cost a few float
-        operations each, where the numpy versions cost about a microsecond per call."""
+    def _fast(self, A, w0, reduction, warm):
+        """An active set ``warm`` = (rows, cones, xi, mult) on the fast path
+        (:mod:`~handover_drake.contact.fast_path_kernel`, no linear row active, no cone at its
+        apex): the certified (rows, cones, xi, mult), or None if it does not apply or certify."""
         rows, cones, x, mult = warm
         if rows or APEX in cones:
             return None
-        Al = A.tolist()
-        wl = w0.tolist()
-        # Cone k reads rows (5, 3, 4) + 6k of w: [f_z, f_x, f_y].
-        cone_rows = (Al[5], Al[3], Al[4], Al[11], Al[9], Al[10])
-        for row in cone_rows:
-            if row[0] != 0.0 or row[1] != 0.0 or row[2] != 0.0:
-                return None  # the cones read xi_m: not this program's structure
-        Hs, gs, K, k = reduction
-        mu, reserve = self._limits.mu_eff, self._limits.reserve
-        Uf = [[mu * row[3], mu * row[4], mu * row[5]] if i % 3 == 0 else row[3:]
-              for i, row in enumerate(cone_rows)]
-        v = [mu * wl[5] - reserve, wl[3], wl[4], mu * wl[11] - reserve, wl[9], wl[10]]
-        scale = 1.0 + self._limits.f_max
-        beta = [0.0, 0.0]
-        i = 0
-        for c in (0, 1):
-            if cones[c] == BOUNDARY:
-                beta[c] = float(mult[i])
-                i += 1
-        out = _fast_newton(Hs, gs, Uf, v, cones, x[3:].tolist(), beta, scale)
-        if out is None:
+        first, second = cones
+        beta_1 = beta_2 = 0.0
+        if first == BOUNDARY:
+            beta_1 = float(mult[0])
+            if second == BOUNDARY:
+                beta_2 = float(mult[1])
+        elif second == BOUNDARY:
+            beta_2 = float(mult[0])
+        certified, xi, beta_1, beta_2 = solve_fast_path(A, w0, reduction, first, second, x[3:], beta_1, beta_2)
+        if not certified:
             return None
-        (y1, y2, y3), beta = out
-        tol = 1e-9 * scale
-        for c in (0, 1):
-            if cones[c] == BOUNDARY:
-                if beta[c] < -1e-9 * (1.0 + abs(beta[c])):
-                    return None
-            else:
-                (a1, a2, a3), (p1, p2, p3), (q1, q2, q3) = Uf[3 * c : 3 * c + 3]
-                u0 = a1 * y1 + a2 * y2 + a3 * y3 + v[3 * c]
-                u1 = p1 * y1 + p2 * y2 + p3 * y3 + v[3 * c + 1]
-                u2 = q1 * y1 + q2 * y2 + q3 * y3 + v[3 * c + 2]
-                if u0 - math.hypot(u1, u2) < -tol:
-                    return None
-        # xi_m = -(K xi_f + k)
-        (k11, k12, k13), (k21, k22, k23), (k31, k32, k33) = K
-        x1 = -(k11 * y1 + k12 * y2 + k13 * y3 + k[0])
-        x2 = -(k21 * y1 + k22 * y2 + k23 * y3 + k[1])
-        x3 = -(k31 * y1 + k32 * y2 + k33 * y3 + k[2])
-        xi = (x1, x2, x3, y1, y2, y3)
-        # The linear rows, per contact: f_min <= f_z <= f_max, |m_z| <= gamma f_z,
-        # |m_x| <= d_y f_z, |m_y| <= d_x f_z (linear_rows), on w = A xi + w0.
-        lim = self._limits
-        for base in (0, 6):
-            r = Al[base]
-            m_x = r[0] * x1 + r[1] * x2 + r[2] * x3 + r[3] * y1 + r[4] * y2 + r[5] * y3 + wl[base]
-            r = Al[base + 1]
-            m_y = r[0] * x1 + r[1] * x2 + r[2] * x3 + r[3] * y1 + r[4] * y2 + r[5] * y3 + wl[base + 1]
-            r = Al[base + 2]
-            m_z = r[0] * x1 + r[1] * x2 + r[2] * x3 + r[3] * y1 + r[4] * y2 + r[5] * y3 + wl[base + 2]
-            r = Al[base + 5]
-            f_z = r[0] * x1 + r[1] * x2 + r[2] * x3 + r[3] * y1 + r[4] * y2 + r[5] * y3 + wl[base + 5]
-            if (f_z - lim.f_min < -tol or lim.f_max - f_z < -tol
-                    or lim.gamma * f_z - abs(m_z) < -tol or lim.d_y * f_z - abs(m_x) < -tol
-                    or lim.d_x * f_z - abs(m_y) < -tol):
-                return None
-        return rows, cones, np.array(xi), np.array([beta[c] for c in (0, 1) if cones[c] == BOUNDARY])
+        betas = [beta for beta, state in ((beta_1, first), (beta_2, second)) if state == BOUNDARY]
+        return rows, cones, xi, np.array(betas)
 
     def solve(self, Q, b, A, w0) -> bool:
         """Solve for this tick's data (the constant cost of :meth:`set_cost` if ``Q`` is None);
@@ -711,14 +543,14 @@ class DedicatedContactSolver:
         if warm is not None:
             if reduction is None:
                 reduction = self._reduce(Q, b)
-            found = self._fast(Q, b, A, w0, reduction, warm)
+            found = self._fast(A, w0, reduction, warm)
             if found is not None:
                 return self._accept(found, "fast")
         key = warm[:2] if warm is not None else None
         others = [r for r in self._recent if r[:2] != key]
         general = []  # remembered sets for the general Newton (rows active, or not on the fast path)
         for candidate in others:
-            found = self._fast(Q, b, A, w0, reduction, candidate) if reduction is not None else None
+            found = self._fast(A, w0, reduction, candidate) if reduction is not None else None
             if found is not None:
                 return self._accept(found, "recent")
             if candidate[0] or APEX in candidate[1] or reduction is None:
