@@ -397,8 +397,9 @@ def test_box_slides_when_the_controller_overtrusts_friction():
     assert np.all(slip > 20.0)
 
 
-def test_ports_path_and_float_rotations_match_the_terms():
-    """The ports' path (``evaluate(outputs_only=True)``) gives the terms' tau and planned
+@pytest.mark.parametrize("estimate_external_wrench", [True, False])
+def test_ports_path_and_float_rotations_match_the_terms(estimate_external_wrench):
+    """The ports' path (``evaluate_outputs``, the compiled kernel) gives the terms' tau and planned
     wrenches (to the warm-started solver's rounding), and so does the tau port; the float orientation error is the
     rotation vector of R R_d^T (Drake's AngleAxis), for tilted measured and desired poses."""
     from pydrake.common.eigen_geometry import Quaternion
@@ -408,7 +409,8 @@ def test_ports_path_and_float_rotations_match_the_terms():
 
     scene_config = _zone_scene_config()
     q_grasp = grasp_configuration(scene_config, 0.0015)
-    controller = ProjectedInverseDynamicsController(ContactControllerConfig(), scene_config)
+    controller = ProjectedInverseDynamicsController(
+        ContactControllerConfig(estimate_external_wrench=estimate_external_wrench), scene_config)
     context = controller.CreateDefaultContext()
     box = pose_to_vector(scene_config.box_pose.to_rigid_transform())
     rng = np.random.default_rng(5)
@@ -420,7 +422,7 @@ def test_ports_path_and_float_rotations_match_the_terms():
         measured[4:] += 0.005 * rng.standard_normal(3)
         velocity, acceleration = 0.05 * rng.standard_normal(6), 0.1 * rng.standard_normal(6)
         terms = controller.evaluate(x, measured, desired, velocity, acceleration)
-        tau, wrenches, ok = controller.evaluate(x, measured, desired, velocity, acceleration, outputs_only=True)
+        tau, wrenches, ok = controller.evaluate_outputs(x, measured, desired, velocity, acceleration)
         # The solver is warm-started by the previous call, so compare with the converged terms.
         np.testing.assert_allclose(tau, terms.tau, rtol=0, atol=1e-9 * np.abs(terms.tau).max())
         np.testing.assert_allclose(wrenches, terms.wrenches_contact, rtol=0, atol=1e-9 * np.abs(wrenches).max())

@@ -86,7 +86,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from handover_drake.contact import grasp
+from handover_drake.contact import grasp, projected_id_kernel
 from handover_drake.contact.internal_wrench_solver import (
     ContactLimits,
     DedicatedContactSolver,
@@ -296,6 +296,9 @@ class ProjectedInverseDynamicsController(LeafSystem):
         self._K_list = [float(c.rotational_stiffness)] * 3 + [float(c.translational_stiffness)] * 3
         self._D_list = [float(c.rotational_damping)] * 3 + [float(c.translational_damping)] * 3
         self._I_box_list = [float(i) for i in c.box_inertia]  # R I R^T on floats (evaluate)
+        self._kernel_constants = projected_id_kernel.pack_constants(
+            c.box_inertia, c.box_mass, self._gravity, self._K_list, self._D_list, c.null_space_damping,
+            c.estimate_external_wrench)
         self._zeros3 = np.zeros(3)
         self._eye = np.eye(NUM_JOINTS)
         # Per-tick work buffers and templates (constant entries set here; evaluate() writes only
@@ -304,6 +307,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
         self._T_rel[:3, :3] = self._T_rel[3:, 3:6] = -np.eye(3)
         self._T_rel[:, 6:] = np.eye(6)
         self._q_d, self._R_d = None, None  # last desired quaternion and its rotation matrix
+        self._kernel_q_d, self._R_d_matrix = None, None  # the same, for evaluate_outputs
         self._G = grasp.grasp_matrix((np.zeros(3), np.zeros(3)), np.zeros(3))
         self._N = grasp.internal_wrench_basis(np.zeros(3), np.zeros(3))
         self._M_o = np.zeros((6, 6))
@@ -406,13 +410,12 @@ class ProjectedInverseDynamicsController(LeafSystem):
 
     # ------------------------------------------------------------------------------------------
     def _calc_solution(self, context, abstract_value) -> None:
-        tau, wrenches, ok = self.evaluate(
+        tau, wrenches, ok = self.evaluate_outputs(
             self._arm_state.Eval(context),
             self._box_pose.Eval(context),
             self._pose_desired.Eval(context),
             self._optional(self._velocity_desired, context),
             self._optional(self._acceleration_desired, context),
-            outputs_only=True,
         )
         values = self._values
         values[:14] = tau
@@ -420,12 +423,41 @@ class ProjectedInverseDynamicsController(LeafSystem):
         values[26] = 1.0 if ok else 0.0
         abstract_value.get_mutable_value().SetFromVector(values)
 
-    def evaluate(self, x, box_pose, pose_desired, velocity_desired, acceleration_desired, *,
-                 outputs_only: bool = False):
-        """One controller tick outside a Context (the output ports call this).  Arguments as the
-        input ports; returns :class:`ControllerTerms` with tau and the intermediate terms, or
-        with ``outputs_only`` just ``(tau, wrenches_contact, solver_ok)`` (what the ports need:
-        the terms' private copies of G, N and xi are then skipped)."""
+    def evaluate_outputs(self, x, box_pose, pose_desired, velocity_desired, acceleration_desired):
+        """What the output ports need from one tick, ``(tau, wrenches_contact, solver_ok)``: the
+        same tick as :meth:`evaluate`, with its algebra in the compiled
+        :func:`~handover_drake.contact.projected_id_kernel.projected_id_terms` (the tests hold the
+        two to 1e-9)."""
+        plant, pc = self._arms.plant, self._plant_context
+        plant.SetPositionsAndVelocities(pc, x)
+        M = plant.CalcMassMatrix(pc)
+        h = plant.CalcBiasTerm(pc)
+        h -= plant.CalcGravityGeneralizedForces(pc)
+        kV, f_1, f_2, world, z3 = JacobianWrtVariable.kV, *self._frames, self._world, self._zeros3
+        J = np.empty((12, NUM_JOINTS))
+        J[:6] = plant.CalcJacobianSpatialVelocity(pc, kV, f_1, z3, world, world)
+        J[6:] = plant.CalcJacobianSpatialVelocity(pc, kV, f_2, z3, world, world)
+        bias = np.empty(12)
+        bias[:6] = plant.CalcBiasSpatialAcceleration(pc, kV, f_1, z3, world, world).get_coeffs()
+        bias[6:] = plant.CalcBiasSpatialAcceleration(pc, kV, f_2, z3, world, world).get_coeffs()
+        q_d = pose_desired[:4].tolist()
+        if q_d != self._kernel_q_d:  # piecewise constant (HOLD, SETTLE): converted on change
+            self._kernel_q_d = q_d
+            self._R_d_matrix = np.array(_quaternion_to_rotation_floats(*q_d)).reshape(3, 3)
+        tau_u, a, B, A, w0 = projected_id_kernel.projected_id_terms(
+            M, h, J, bias, f_1.CalcPoseInWorld(pc).GetAsMatrix34(), f_2.CalcPoseInWorld(pc).GetAsMatrix34(),
+            x[NUM_JOINTS:], box_pose, pose_desired, velocity_desired, acceleration_desired,
+            self._R_d_matrix, self._G, self._N, self._kernel_constants)
+        ok = self._solve_contact_program(a, B, A, w0)
+        xi = self._xi
+        # a + B xi is already in range(I - P) (see evaluate).
+        return tau_u + a + B @ xi, w0 + A @ xi, ok
+
+    def evaluate(self, x, box_pose, pose_desired, velocity_desired, acceleration_desired):
+        """One controller tick outside a Context, the readable statement of the controller.
+        Arguments as the input ports; returns :class:`ControllerTerms` with tau and the
+        intermediate terms.  The output ports run the same tick through
+        :meth:`evaluate_outputs` (compiled algebra, the outputs only)."""
         # Written for a ~1 kHz loop in Python: the cost is the number of numpy calls, not the
         # flops, so the small blocks are filled in preallocated templates (only their non-constant
         # entries change), 3-vector algebra is done on Python floats, the small solves go straight
@@ -487,8 +519,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
         G = self._G  # grasp.grasp_matrix: only the two [r_i]x blocks change
         G[0, 4], G[0, 5], G[1, 3], G[1, 5], G[2, 3], G[2, 4] = -r1z, r1y, r1z, -r1x, -r1y, r1x
         G[0, 10], G[0, 11], G[1, 9], G[1, 11], G[2, 9], G[2, 10] = -r2z, r2y, r2z, -r2x, -r2y, r2x
-        if not outputs_only:
-            G = G.copy()  # returned in the terms
+        G = G.copy()  # returned in the terms
         Gt_pinv = grasp.solve_spd(G @ G.T, G)  # (G^T)^+ = (G G^T)^{-1} G, 6 x 12
         J_o = Gt_pinv @ J
         V_o = J_o @ v
@@ -571,8 +602,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
         lam_0 = Gt_pinv.T @ F_box  # G^+ F_box = G^T (G G^T)^{-1} F_box
         N = self._N  # grasp.internal_wrench_basis: only -[p_1 - p_2]x changes
         N[6, 4], N[6, 5], N[7, 3], N[7, 5], N[8, 3], N[8, 4] = -dz, dy, dz, -dx, -dy, dx
-        if not outputs_only:
-            N = N.copy()  # returned in the terms
+        N = N.copy()  # returned in the terms
         a = I_P @ (M @ qdd + h + J.T @ lam_0)
         B = J.T @ N
 
@@ -588,8 +618,6 @@ class ProjectedInverseDynamicsController(LeafSystem):
         tau = tau_u + tau_c
 
         lam = lam_0 + N @ xi
-        if outputs_only:
-            return tau, Rt @ lam, ok
         return ControllerTerms(
             tau=tau, tau_unconstrained=tau_u, tau_constrained=tau_c, P=P, J=J, G=G, N=N,
             M_c=M_c, J_o=J_o, F_box=F_box, xi=xi.copy(), wrenches_world=lam,
