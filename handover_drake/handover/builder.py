@@ -113,9 +113,11 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
         system_position=paddle_positions, agent_position=mocap.GetOutputPort("marker_positions_measured"),
         replace=replace)
     mode = selector.GetOutputPort("mode")
-    carrier = add_carrier(builder, scene, s.carrier, start, box_state, mode, replace)
+    # The person and the supervisor watch the mode (and the supervisor the held pose) at the
+    # motion capture's rate, at which both change.
+    carrier = add_carrier(builder, scene, s.carrier, start, box_state, mode, replace, period=period)
     supervisor = add_supervisor(builder, s.task, mode, carrier.GetOutputPort("released"),
-                                held_pose.GetOutputPort("held"), replace)
+                                held_pose.GetOutputPort("held"), replace, period=period)
 
     home = np.concatenate([frame.CalcPoseInWorld(plant.CreateDefaultContext()).translation() for frame in scene.paddle_frames])
     t = s.task
@@ -178,10 +180,11 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     return HandoverDiagram(diagram, scene, systems, loggers, visualizer, scenario)
 
 
-def add_carrier(builder, scene, c: CarrierConfig, start, box_state, mode, replace=None):
+def add_carrier(builder, scene, c: CarrierConfig, start, box_state, mode, replace=None, period=1e-3):
     """Add the ``carrier`` slot: the person's hand (a :class:`HumanCarrier` unless replaced),
     pushing the box through the plant's applied forces.  ``start`` is where the person picks the
-    box up; ``box_state`` (13) and ``mode`` (1) are the output ports it reads."""
+    box up; ``box_state`` (13) and ``mode`` (1) are the output ports it reads; ``period`` is how
+    often the person looks at the mode (the hand's force itself is computed at every step)."""
     plant = scene.plant
     box_body = plant.GetBodyByName("box", scene.box)
     carrier = pick("carrier", replace, lambda: HumanCarrier(
@@ -189,7 +192,7 @@ def add_carrier(builder, scene, c: CarrierConfig, start, box_state, mode, replac
         start_time=c.start_time, approach_duration=c.approach_duration, sway_amplitude=c.sway_amplitude,
         sway_frequency=c.sway_frequency, stiffness=c.stiffness, rotational_stiffness=c.rotational_stiffness,
         release_delay=c.release_delay, release_duration=c.release_duration, push_force=c.push_force,
-        push_delay=c.push_delay, push_duration=c.push_duration,
+        push_delay=c.push_delay, push_duration=c.push_duration, update_period=period,
     ))
     builder.AddNamedSystem("carrier", carrier)
     require_ports("carrier", carrier, inputs={"box_state": 13, "mode": 1}, outputs={"released": 1})
@@ -202,14 +205,15 @@ def add_carrier(builder, scene, c: CarrierConfig, start, box_state, mode, replac
     return carrier
 
 
-def add_supervisor(builder, t: TaskConfig, mode, carrier_released, box_pose_held, replace=None):
+def add_supervisor(builder, t: TaskConfig, mode, carrier_released, box_pose_held, replace=None, period=1e-3):
     """Add the ``supervisor`` slot: the task's phases and the box pose the robots should hold (a
     :class:`HandoverSupervisor` unless replaced), reading the output ports ``mode`` (1),
-    ``carrier_released`` (1) and ``box_pose_held`` (7)."""
+    ``carrier_released`` (1) and ``box_pose_held`` (7); ``period`` is its phase logic's tick (the
+    reference it outputs is a function of time, read at every step)."""
     supervisor = pick("supervisor", replace, lambda: HandoverSupervisor(
         t.place_position, lift_clearance=t.lift_clearance, load_delay=t.load_delay,
         carry_duration=t.carry_duration, lower_duration=t.lower_duration,
-        settle_duration=t.settle_duration, press_depth=t.press_depth,
+        settle_duration=t.settle_duration, press_depth=t.press_depth, period=period,
     ))
     builder.AddNamedSystem("supervisor", supervisor)
     require_ports("supervisor", supervisor, inputs={"mode": 1, "carrier_released": 1, "box_pose_measured": 7},
