@@ -43,6 +43,13 @@ def pack_constants(Hs, gs, K, k, limits) -> np.ndarray:
 
 
 @njit(cache=True)
+def _symmetric_product(i11, i12, i13, i22, i23, i33, x1, x2, x3):  # pragma: no cover (compiled)
+    """[[i11, i12, i13], [i12, i22, i23], [i13, i23, i33]] @ (x1, x2, x3)."""
+    return (i11 * x1 + i12 * x2 + i13 * x3, i12 * x1 + i22 * x2 + i23 * x3,
+            i13 * x1 + i23 * x2 + i33 * x3)
+
+
+@njit(cache=True)
 def solve_fast_path(A, w0, const, cone_1, cone_2, y0, beta_1, beta_2):  # pragma: no cover (compiled)
     """The program's optimum on the fast path from a warm start, or a failure.
 
@@ -142,17 +149,14 @@ def solve_fast_path(A, w0, const, cone_1, cone_2, y0, beta_1, beta_2):  # pragma
         i11, i12, i13 = A11 * s, A12 * s, A13 * s
         i22, i23, i33 = (L11 * L33 - L13 * L13) * s, (L12 * L13 - L11 * L23) * s, (L11 * L22 - L12 * L12) * s
         # dy = Li (-r + G db), G^T dy = -phi  =>  (G^T Li G) db = G^T Li r - phi.
-        z1 = i11 * r1 + i12 * r2 + i13 * r3
-        z2 = i12 * r1 + i22 * r2 + i23 * r3
-        z3 = i13 * r1 + i23 * r2 + i33 * r3
+        Li = (i11, i12, i13, i22, i23, i33)
+        z1, z2, z3 = _symmetric_product(*Li, r1, r2, r3)
         y1 -= z1
         y2 -= z2
         y3 -= z3
         if n_grads == 1:
             e1, e2, e3, phi = grad_e[0, 0], grad_e[0, 1], grad_e[0, 2], grad_phi[0]
-            l1 = i11 * e1 + i12 * e2 + i13 * e3
-            l2 = i12 * e1 + i22 * e2 + i23 * e3
-            l3 = i13 * e1 + i23 * e2 + i33 * e3
+            l1, l2, l3 = _symmetric_product(*Li, e1, e2, e3)
             s11 = e1 * l1 + e2 * l2 + e3 * l3
             if not s11 > 0.0:
                 return False, xi, 0.0, 0.0
@@ -164,12 +168,8 @@ def solve_fast_path(A, w0, const, cone_1, cone_2, y0, beta_1, beta_2):  # pragma
         elif n_grads == 2:
             e1, e2, e3, phi = grad_e[0, 0], grad_e[0, 1], grad_e[0, 2], grad_phi[0]
             f1, f2, f3, psi = grad_e[1, 0], grad_e[1, 1], grad_e[1, 2], grad_phi[1]
-            l1 = i11 * e1 + i12 * e2 + i13 * e3
-            l2 = i12 * e1 + i22 * e2 + i23 * e3
-            l3 = i13 * e1 + i23 * e2 + i33 * e3
-            m1 = i11 * f1 + i12 * f2 + i13 * f3
-            m2 = i12 * f1 + i22 * f2 + i23 * f3
-            m3 = i13 * f1 + i23 * f2 + i33 * f3
+            l1, l2, l3 = _symmetric_product(*Li, e1, e2, e3)
+            m1, m2, m3 = _symmetric_product(*Li, f1, f2, f3)
             s11 = e1 * l1 + e2 * l2 + e3 * l3
             s12 = e1 * m1 + e2 * m2 + e3 * m3
             s22 = f1 * m1 + f2 * m2 + f3 * m3
