@@ -274,3 +274,40 @@ def test_solver_config_is_validated_and_loads_from_yaml():
     with pytest.raises(ValueError, match="contact solver must be one of dedicated, clarabel, osqp") as error:
         ProjectedInverseDynamicsController(ContactControllerConfig(solver="ecos"))
     assert "\n" not in str(error.value)
+
+
+def test_fast_path_kernel_certifies_only_the_optimum_and_refuses_other_structures():
+    """The compiled fast path (fast_path_kernel.solve_fast_path), given every cone active set it
+    handles ((inactive | boundary)^2, no linear row) on random grasp states: whenever it
+    certifies a point, that point is the program's optimum (the general solver's, to 1e-8 of
+    the force scale), it certifies the optimum's own set when that set is of its kind, and it
+    refuses a program whose cones read the internal moment (not the controller's structure)."""
+    from handover_drake.contact.fast_path_kernel import solve_fast_path
+    from handover_drake.contact.internal_wrench_solver import BOUNDARY, INACTIVE
+
+    rng = np.random.default_rng(3)
+    solver = DedicatedContactSolver(LIMITS)
+    constants = solver._reduce(Q_INTERNAL, ZEROS)
+    certified = own_set_certified = own_set_cases = 0
+    for _ in range(300):
+        A, w0, _ = random_grasp_state(rng)
+        exact = solve_internal_wrench(Q_INTERNAL, ZEROS, A, w0, LIMITS)
+        if not exact.ok or exact.method == "barrier":
+            continue
+        scale = 1.0 + LIMITS.f_max
+        for cones in ((INACTIVE, INACTIVE), (INACTIVE, BOUNDARY), (BOUNDARY, INACTIVE), (BOUNDARY, BOUNDARY)):
+            start = exact.xi[3:] + 0.5 * rng.standard_normal(3)  # a warm start off the optimum
+            ok, xi, beta_1, beta_2 = solve_fast_path(A, w0, constants, cones[0], cones[1], start, 1.0, 1.0)
+            own = not exact.active_rows and cones == exact.cone_states
+            own_set_cases += own
+            if ok:
+                certified += 1
+                np.testing.assert_allclose(xi, exact.xi, rtol=0, atol=1e-8 * scale)
+                assert min(beta_1, beta_2) >= -1e-9 * scale
+            own_set_certified += own and ok
+        bent = A.copy()
+        bent[5, 0] = 1e-3  # the first cone's normal force now reads xi_m
+        assert not solve_fast_path(bent, w0, constants, exact.cone_states[0] % 2, exact.cone_states[1] % 2,
+                                   exact.xi[3:], 1.0, 1.0)[0]
+    assert own_set_cases >= 30 and own_set_certified >= 0.9 * own_set_cases, (own_set_certified, own_set_cases)
+    assert certified >= own_set_certified
