@@ -32,7 +32,10 @@ from handover_drake.free_space.builder import FreeSpaceConfig, simulate_free_spa
 from handover_drake.scene.plant import SceneConfig
 from handover_drake.free_space.box_path_follower import ScriptedBoxPath
 from handover_drake.free_space.centralized_ik import CentralizedIK
-from handover_drake.free_space.joint_impedance_controller import JointImpedanceController
+from handover_drake.free_space.joint_impedance_controller import (
+    JointImpedanceController,
+    make_inverse_dynamics_joint_impedance,
+)
 from handover_drake.free_space.virtual_object_planner import (
     AlphaBetaGammaFilter,
     PlannerParameters,
@@ -63,7 +66,8 @@ def test_joint_impedance_equals_inverse_dynamics_controller(arms):
     kd = rng.uniform(5.0, 60.0, n)
     ours = JointImpedanceController(plant, kp, kd)
     ref = InverseDynamicsController(plant, kp, np.zeros(n), kd, True)
-    c_ours, c_ref = ours.CreateDefaultContext(), ref.CreateDefaultContext()
+    composite = make_inverse_dynamics_joint_impedance(plant, kp, kd)  # the C++-only eq. (18)
+    c_ours, c_ref, c_composite = ours.CreateDefaultContext(), ref.CreateDefaultContext(), composite.CreateDefaultContext()
     lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
     vmax = plant.GetVelocityUpperLimits()
     worst = 0.0
@@ -73,6 +77,7 @@ def test_joint_impedance_equals_inverse_dynamics_controller(arms):
         a_d = rng.uniform(-10.0, 10.0, n)
         for port, value in zip(("arm_state", "desired_state", "desired_acceleration"), (x, x_d, a_d)):
             ours.GetInputPort(port).FixValue(c_ours, value)
+            composite.GetInputPort(port).FixValue(c_composite, value)
         ref.get_input_port_estimated_state().FixValue(c_ref, x)
         ref.get_input_port_desired_state().FixValue(c_ref, x_d)
         ref.get_input_port_desired_acceleration().FixValue(c_ref, a_d)
@@ -88,12 +93,17 @@ def test_joint_impedance_equals_inverse_dynamics_controller(arms):
         worst = max(worst, np.abs(tau - tau_ref).max() / scale)
         np.testing.assert_allclose(tau, tau_ref, rtol=0, atol=1e-8 * scale)
         np.testing.assert_allclose(tau, tau_formula, rtol=0, atol=1e-8 * scale)
+        np.testing.assert_allclose(composite.GetOutputPort("tau").Eval(c_composite), tau_formula,
+                                   rtol=0, atol=1e-8 * scale)
+    assert composite.CreateDefaultContext().num_continuous_states() == 0  # no integrator
     print(f"eq. (18) vs InverseDynamicsController: worst relative difference {worst:.2e}")
 
 
 def test_joint_impedance_rejects_non_positive_gains(arms):
     with pytest.raises(ValueError):
         JointImpedanceController(arms.plant, 0.0, 10.0)
+    with pytest.raises(ValueError, match="kp and kd must be > 0"):
+        make_inverse_dynamics_joint_impedance(arms.plant, 100.0, -1.0)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -222,7 +232,9 @@ def test_centralized_ik_respects_joint_limits_for_an_unreachable_target(arms):
     plant = arms.plant
     q0 = np.asarray(SceneConfig().left_arm_q0 + SceneConfig().right_arm_q0)
     builder = DiagramBuilder()
-    ik = builder.AddSystem(CentralizedIK(plant, arms.paddle_frames, 0.001, q0, accel_limit=40.0))
+    # The IK's own translational gains default to 0 (eq. 16 closes that loop in u2); give it some.
+    ik = builder.AddSystem(CentralizedIK(plant, arms.paddle_frames, 0.001, q0, accel_limit=40.0,
+                                         position_gains=(100.0, 20.0)))
     far = np.array([1.6, 1.0, 1.2, 1.6, -1.0, -0.4])  # out of reach for both arms
     for name, value in (
         ("grasp_position_desired", far),
@@ -234,8 +246,6 @@ def test_centralized_ik_respects_joint_limits_for_an_unreachable_target(arms):
         builder.Connect(source.get_output_port(), ik.GetInputPort(name))
     log = LogVectorOutput(ik.GetOutputPort("desired_state"), builder, 0.001)
     diagram = builder.Build()
-    # The IK's own translational gains default to 0 (eq. 16 closes that loop in u2); give it some.
-    ik._kp_pos, ik._kd_pos = 100.0, 20.0
     simulator = Simulator(diagram)
     simulator.AdvanceTo(2.0)
     x = log.FindLog(simulator.get_context()).data()
@@ -297,6 +307,30 @@ def clean_reach():
 @pytest.fixture(scope="module")
 def noisy_reach():
     return simulate_free_space_reach(FreeSpaceConfig(standoff=0.004), noise_std=0.005, seed=3)
+
+
+def test_compiled_ik_tick_matches_the_numpy_statement(arms):
+    """CentralizedIK.solve_compiled (the periodic tick's path, ik_kernel) gives solve's joint
+    acceleration to 1e-9 on random states near the joint limits and at speed, so that the
+    acceleration, velocity and position bounds are active on many joints in many of them."""
+    plant = arms.plant
+    q0 = np.asarray(SceneConfig().left_arm_q0 + SceneConfig().right_arm_q0)
+    ik = CentralizedIK(plant, arms.paddle_frames, 0.001, q0, accel_limit=40.0, position_gains=(100.0, 20.0))
+    rng = np.random.default_rng(4)
+    q_lo, q_hi = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    v_max = plant.GetVelocityUpperLimits()
+    clipped_states = 0
+    for _ in range(200):
+        q = np.clip(q0 + rng.uniform(-1.0, 1.0, 14), q_lo + 0.01, q_hi - 0.01)
+        v = rng.uniform(-0.9, 0.9, 14) * v_max
+        p_d = rng.uniform(-1.0, 1.0, 6)
+        quat_d = rng.standard_normal(8)
+        V_d, A_d = rng.standard_normal(12), 10.0 * rng.standard_normal(12)
+        expected = ik.solve(q, v, p_d, quat_d, V_d, A_d)
+        got = ik.solve_compiled(q, v, p_d, quat_d, V_d, A_d)
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * max(1.0, np.abs(expected).max()))
+        clipped_states += int(np.sum(np.isclose(np.abs(expected), 40.0)) >= 2)
+    assert clipped_states >= 50, clipped_states
 
 
 def test_paddles_reach_the_moving_box_together(clean_reach):

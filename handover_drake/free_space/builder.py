@@ -42,7 +42,10 @@ from handover_drake.scene.controller_plant import ArmsPlant, make_arms_plant
 from handover_drake.scene.plant import Scene, SceneConfig, arm_actuation_matrix, arm_state_selector, build_scene
 from handover_drake.free_space.box_path_follower import BoxPathFollower, ScriptedBoxPath
 from handover_drake.free_space.centralized_ik import CentralizedIK
-from handover_drake.free_space.joint_impedance_controller import JointImpedanceController
+from handover_drake.free_space.joint_impedance_controller import (
+    JointImpedanceController,
+    make_inverse_dynamics_joint_impedance,
+)
 from handover_drake.sensing.noisy_sensor import NoisySensor
 from handover_drake.free_space.normal_approach import NormalApproachParameters
 from handover_drake.free_space.virtual_object_planner import PlannerParameters, VirtualObjectPlanner
@@ -81,16 +84,20 @@ class FreeSpaceConfig:
     measurement_delay: Optional[float] = None
     """Age of a motion-capture sample when the planner reads it [s]; None: one
     measurement_period, right for a sampler on the same grid (see PlannerParameters)."""
-    joint_impedance: str = "python"
-    """Who computes eq. (18): ``python``, :class:`JointImpedanceController` (one reused plant
-    context, one inverse-dynamics pass), or ``drake``, Drake's C++ ``InverseDynamicsController``
-    (reference acceleration, no integral gain), which evaluates exactly the same
-    M (qdd_d - D_d e_v - K_d e_q) + H (tests/test_free_space.py checks the two against the
-    formula to 1e-8; the hand-over's results are identical).  ``python`` is the default because
-    it is faster *in the diagram*: the C++ one is a Diagram of four systems (PID, adder,
-    inverse dynamics, actuation gain), and the whole default hand-over ran 0.77 s per simulated
-    second with ``python`` against 0.89 s with ``drake`` (same session, interleaved), although
-    alone, with its inputs fixed, the C++ one is faster (``bench controllers``)."""
+    joint_impedance: str = "inverse_dynamics"
+    """Who computes eq. (18), M (qdd_d - D_d e_v - K_d e_q) + H; all three agree to 1e-8
+    (tests/test_free_space.py, against the formula) and give the hand-over the same metrics:
+
+    - ``inverse_dynamics`` (default): Drake's C++ ``InverseDynamics`` on a ``MatrixGain`` of the
+      inputs (:func:`~handover_drake.free_space.joint_impedance_controller.make_inverse_dynamics_joint_impedance`):
+      no Python call at 1 kHz (the default hand-over's wall time is ~1 % lower than with
+      ``python``, the best of four interleaved runs each);
+    - ``python``: :class:`JointImpedanceController` (one reused plant context, one
+      inverse-dynamics pass), the readable statement;
+    - ``drake``: Drake's ``InverseDynamicsController`` (reference acceleration, no integral
+      gain).  Its PID keeps an integrator's continuous state even with a zero gain, so the
+      simulator integrates it every step: the default hand-over ran 0.77 s per simulated second
+      with ``python`` against 0.89 s with ``drake`` (c40111c, interleaved)."""
     filter_bandwidth: float = 8.0
     """Bandwidth of the planner's alpha-beta-gamma filter on the measured box position [rad/s]:
     a triple error pole at exp(-bandwidth * measurement_period).  Lower rejects more noise,
@@ -224,12 +231,15 @@ def make_free_space_controller(
         controller_ports = (controller.get_input_port_estimated_state(), controller.get_input_port_desired_state(),
                             controller.get_input_port_desired_acceleration(),
                             controller.get_output_port_generalized_force())
-    elif config.joint_impedance == "python":
-        controller = builder.AddNamedSystem("joint_impedance_controller", JointImpedanceController(arms.plant, kp, kd))
+    elif config.joint_impedance in ("python", "inverse_dynamics"):
+        system = (JointImpedanceController(arms.plant, kp, kd) if config.joint_impedance == "python"
+                  else make_inverse_dynamics_joint_impedance(arms.plant, kp, kd))
+        controller = builder.AddNamedSystem("joint_impedance_controller", system)
         controller_ports = tuple(controller.GetInputPort(name) for name in
                                  ("arm_state", "desired_state", "desired_acceleration")) + (controller.GetOutputPort("tau"),)
     else:
-        raise ValueError(f"free_space.joint_impedance must be 'drake' or 'python', got {config.joint_impedance!r}")
+        raise ValueError("free_space.joint_impedance must be 'python', 'inverse_dynamics' or 'drake', "
+                         f"got {config.joint_impedance!r}")
     arm_state_in, desired_state_in, desired_acceleration_in, tau_out = controller_ports
     targets = [f"grasp_{name}_desired" for name in ("position", "orientation", "velocity", "acceleration")]
     if target_filter is None:

@@ -10,6 +10,8 @@ from pydrake.multibody.tree import Frame, JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem
 from scipy.linalg import lapack as _lapack
 
+from handover_drake.free_space import ik_kernel
+
 __all__ = ["CentralizedIK", "rotation_error"]
 
 
@@ -198,8 +200,12 @@ class CentralizedIK(LeafSystem):
         self._zeros_n = np.zeros(n)
         self._J = np.zeros((12, n))
         self._jdotv = np.zeros(12)
-        self._R = [np.eye(3), np.eye(3)]
-        self._p = [np.zeros(3), np.zeros(3)]
+        self._R = np.stack((np.eye(3), np.eye(3)))  # (2, 3, 3), as the compiled tick reads them
+        self._p = np.zeros((2, 3))
+        self._kernel_constants = ik_kernel.pack_constants(
+            self._kp_rot, self._kd_rot, self._kp_pos, self._kd_pos, self._k_null, self._d_null,
+            self._lambda2, self._a_max, self._dt, self._w2, self._q_posture, self._q_lo, self._q_hi,
+            self._v_max)
         self._quat = [np.array([1.0, 0.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0, 0.0])]
 
         self._pos_d = self.DeclareVectorInputPort("grasp_position_desired", 6)
@@ -298,7 +304,8 @@ class CentralizedIK(LeafSystem):
 
     def solve(self, q, v, p_d, quat_d, V_d, A_d) -> np.ndarray:
         """The joint acceleration x of one tick at (q_d, v_d) = (q, v); also leaves the
-        kinematics at (q, v) in self._J, self._jdotv, self._p."""
+        kinematics at (q, v) in self._J, self._jdotv, self._p.  The readable statement of the
+        tick; the periodic update runs the same through :meth:`solve_compiled`."""
         n, dt = self._n, self._dt
         self._kinematics(q, v)
         J = self._J
@@ -355,6 +362,14 @@ class CentralizedIK(LeafSystem):
             x[free] = _solve_spd(H[np.ix_(free, free)], g[free] - H[np.ix_(free, fixed)] @ x[fixed])
         return x
 
+    def solve_compiled(self, q, v, p_d, quat_d, V_d, A_d) -> np.ndarray:
+        """:meth:`solve` with the algebra after Drake's kinematics in the compiled
+        :func:`~handover_drake.free_space.ik_kernel.ik_acceleration` (the tests hold the two to
+        1e-9)."""
+        self._kinematics(q, v)
+        return ik_kernel.ik_acceleration(self._J, self._jdotv, self._R, self._p, q, v, p_d, quat_d,
+                                         V_d, A_d, self._kernel_constants)
+
     def _tracking(self, context) -> bool:
         return self._track.HasValue(context) and self._track.Eval(context)[0] >= 0.5
 
@@ -383,7 +398,7 @@ class CentralizedIK(LeafSystem):
         n, dt = self._n, self._dt
         xs = context.get_discrete_state(self._x_idx).get_value()
         q, v = xs[:n], xs[n:]
-        a = self.solve(
+        a = self.solve_compiled(
             q,
             v,
             self._pos_d.Eval(context),

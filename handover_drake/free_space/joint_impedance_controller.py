@@ -92,3 +92,44 @@ class JointImpedanceController(LeafSystem):
         output.SetFromVector(
             self.compute(self._state.Eval(context), self._desired.Eval(context), self._accel.Eval(context))
         )
+
+
+def make_inverse_dynamics_joint_impedance(plant: MultibodyPlant, kp, kd):
+    """Eq. (18) from Drake's C++ systems only: a Diagram with the ports of
+    :class:`JointImpedanceController` (``arm_state``, ``desired_state``, ``desired_acceleration``
+    in; ``tau`` out).
+
+    The reference acceleration qdd_d - D_d (qd - qd_d) - K_d (q - q_d) is linear in the inputs:
+    one ``MatrixGain`` on their concatenation (a ``Multiplexer``); ``InverseDynamics`` (mode
+    ``kInverseDynamics``) turns it into M vdot + C v - tau_g, the same recursive Newton-Euler pass
+    as :meth:`JointImpedanceController.compute`.  Unlike ``InverseDynamicsController`` there is
+    no PID system, whose integrator adds continuous state (and with it the integrator's
+    evaluations at every step) even with a zero integral gain.  Every tick runs in C++: no
+    Python call."""
+    from pydrake.systems.controllers import InverseDynamics
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import MatrixGain, Multiplexer
+
+    n = plant.num_velocities()
+    if plant.num_positions() != n:
+        raise ValueError("make_inverse_dynamics_joint_impedance: plant must have nq == nv (no quaternions)")
+    kp = np.broadcast_to(np.asarray(kp, dtype=float), (n,))
+    kd = np.broadcast_to(np.asarray(kd, dtype=float), (n,))
+    if np.any(kp <= 0) or np.any(kd <= 0):
+        raise ValueError("make_inverse_dynamics_joint_impedance: kp and kd must be > 0 (positive definite)")
+    builder = DiagramBuilder()
+    inputs = builder.AddNamedSystem("inputs", Multiplexer([2 * n, 2 * n, n]))
+    # [q; qd; q_d; qd_d; qdd_d] -> qdd_d + K_d (q_d - q) + D_d (qd_d - qd)
+    gain = np.hstack((-np.diag(kp), -np.diag(kd), np.diag(kp), np.diag(kd), np.eye(n)))
+    reference = builder.AddNamedSystem("reference_acceleration", MatrixGain(gain))
+    dynamics = builder.AddNamedSystem("inverse_dynamics", InverseDynamics(
+        plant, InverseDynamics.InverseDynamicsMode.kInverseDynamics))
+    builder.Connect(inputs.get_output_port(), reference.get_input_port())
+    builder.Connect(reference.get_output_port(), dynamics.get_input_port_desired_acceleration())
+    for index, name in enumerate(("arm_state", "desired_state", "desired_acceleration")):
+        builder.ExportInput(inputs.get_input_port(index), name)
+    builder.ConnectInput("arm_state", dynamics.get_input_port_estimated_state())
+    builder.ExportOutput(dynamics.get_output_port_generalized_force(), "tau")
+    diagram = builder.Build()
+    diagram.set_name("joint_impedance_controller")
+    return diagram
