@@ -84,16 +84,18 @@ class FreeSpaceConfig:
     measurement_delay: Optional[float] = None
     """Age of a motion-capture sample when the planner reads it [s]; None: one
     measurement_period, right for a sampler on the same grid (see PlannerParameters)."""
-    joint_impedance: str = "inverse_dynamics"
+    joint_impedance: str = "python"
     """Who computes eq. (18), M (qdd_d - D_d e_v - K_d e_q) + H; all three agree to 1e-8
     (tests/test_free_space.py, against the formula) and give the hand-over the same metrics:
 
-    - ``inverse_dynamics`` (default): Drake's C++ ``InverseDynamics`` on a ``MatrixGain`` of the
-      inputs (:func:`~handover_drake.free_space.joint_impedance_controller.make_inverse_dynamics_joint_impedance`):
-      no Python call at 1 kHz (the default hand-over's wall time is ~1 % lower than with
-      ``python``, the best of four interleaved runs each);
-    - ``python``: :class:`JointImpedanceController` (one reused plant context, one
-      inverse-dynamics pass), the readable statement;
+    - ``python`` (default): :class:`JointImpedanceController` (one reused plant context, one
+      inverse-dynamics pass);
+    - ``inverse_dynamics``: Drake's C++ ``InverseDynamics`` on a ``MatrixGain`` of the inputs
+      (:func:`~handover_drake.free_space.joint_impedance_controller.make_inverse_dynamics_joint_impedance`),
+      no Python call at 1 kHz.  Not faster here: alone, on the breakdown's logged inputs, its
+      three systems cost ~39 µs a tick against the Python system's ~25 (``InverseDynamics``
+      copies its input state into its own plant context every evaluation); whole default
+      hand-overs were within 1 % of each other (best of four interleaved runs each, 8081f6d);
     - ``drake``: Drake's ``InverseDynamicsController`` (reference acceleration, no integral
       gain).  Its PID keeps an integrator's continuous state even with a zero gain, so the
       simulator integrates it every step: the default hand-over ran 0.77 s per simulated second
