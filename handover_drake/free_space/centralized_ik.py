@@ -37,25 +37,6 @@ def _rotation_error_floats(R_desired: np.ndarray, R: np.ndarray) -> list:
     return [k * w[0], k * w[1], k * w[2]]
 
 
-def _quaternion_matrix(qw, qx, qy, qz) -> np.ndarray:
-    """RotationMatrix(Quaternion(q / |q|)).matrix() without the pydrake objects (~20 us each):
-    normalise as before, then Drake's QuaternionToRotationMatrix formula."""
-    n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-    w, x, y, z = qw / n, qx / n, qy / n, qz / n
-    two = 2.0 / (w * w + x * x + y * y + z * z)
-    sx, sy, sz = two * x, two * y, two * z
-    swx, swy, swz = sx * w, sy * w, sz * w
-    sxx, sxy, sxz = sx * x, sy * x, sz * x
-    syy, syz, szz = sy * y, sz * y, sz * z
-    return np.array(
-        [
-            [1.0 - syy - szz, sxy - swz, sxz + swy],
-            [sxy + swz, 1.0 - sxx - szz, syz - swx],
-            [sxz - swy, syz + swx, 1.0 - sxx - syy],
-        ]
-    )
-
-
 class CentralizedIK(LeafSystem):
     """Desired end-effector motion of both arms -> q_d, qd_d, qdd_d of all n joints at once.
 
@@ -316,7 +297,7 @@ class CentralizedIK(LeafSystem):
         kp_rot, kd_rot, kp_pos, kd_pos = self._kp_rot, self._kd_rot, self._kp_pos, self._kd_pos
         for i in range(2):
             r = 6 * i
-            R_d = _quaternion_matrix(*quat_d[4 * i : 4 * i + 4])
+            R_d = ik_kernel.quaternion_matrix(*quat_d[4 * i : 4 * i + 4])
             e = _rotation_error_floats(R_d, self._R[i])
             for k in range(3):
                 a_task[r + k] += kd_rot * (V_d[r + k] - V[r + k]) + kp_rot * e[k]

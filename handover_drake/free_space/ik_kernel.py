@@ -70,8 +70,10 @@ def _rotation_error(R_d, R):  # pragma: no cover (compiled)
 
 
 @njit(cache=True)
-def _quaternion_matrix(qw, qx, qy, qz):  # pragma: no cover (compiled)
-    """Rotation matrix of a quaternion (normalised first; as ``centralized_ik``)."""
+def quaternion_matrix(qw, qx, qy, qz):  # pragma: no cover (compiled)
+    """RotationMatrix(Quaternion(q / |q|)).matrix() without the pydrake objects (~20 µs each):
+    normalise, then Drake's QuaternionToRotationMatrix formula.  Compiled, and callable from
+    Python too (``CentralizedIK.solve`` uses it)."""
     n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
     w, x, y, z = qw / n, qx / n, qy / n, qz / n
     two = 2.0 / (w * w + x * x + y * y + z * z)
@@ -111,7 +113,7 @@ def ik_acceleration(J, jdotv, R, p, q, v, p_d, quat_d, V_d, A_d, const):  # prag
     b = A_d.copy()
     for i in range(2):
         r = 6 * i
-        R_d = _quaternion_matrix(quat_d[4 * i], quat_d[4 * i + 1], quat_d[4 * i + 2], quat_d[4 * i + 3])
+        R_d = quaternion_matrix(quat_d[4 * i], quat_d[4 * i + 1], quat_d[4 * i + 2], quat_d[4 * i + 3])
         e = _rotation_error(R_d, R[i])
         for k in range(3):
             b[r + k] += kd_rot * (V_d[r + k] - V[r + k]) + kp_rot * e[k]
