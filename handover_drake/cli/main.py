@@ -31,6 +31,7 @@ from handover_drake.errors import InputError
 # Modules providing ``register(subparsers)``.  Keep alphabetical.
 COMMAND_MODULES = [
     "handover_drake.cli.bench",
+    "handover_drake.cli.compile",
     "handover_drake.cli.control",
     "handover_drake.cli.demo",
     "handover_drake.cli.draw",

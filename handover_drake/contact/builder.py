@@ -318,3 +318,23 @@ def bench_controllers_contact(quick: bool = False) -> dict:
     figures["contact_program_speedup"] = (figures["contact_program_clarabel_us"]
                                           / figures["contact_program_us"])
     return figures
+
+
+def compile_contact_kernels() -> None:
+    """Compile, or load from Numba's cache, the contact branch's compiled kernels (the
+    controller's tick algebra and the solver's fast path) by running a few controller ticks at
+    a grasp: the same code path as in a diagram, so the same argument types and the same
+    machine code.  A simulation would otherwise compile them at its first contact tick (about
+    15 s, once per install; ``handover-drake compile``)."""
+    scene_config = SceneConfig()
+    scene_config.box_pose = PoseConfig(xyz=list(scene_config.handover_zone_centre))
+    q = grasp_configuration(scene_config, 0.0015)
+    controller = ProjectedInverseDynamicsController(ContactControllerConfig(), scene_config)
+    context = controller.CreateDefaultContext()
+    box = pose_to_vector(scene_config.box_pose.to_rigid_transform())
+    controller.GetInputPort("box_pose_desired").FixValue(context, box)
+    controller.GetInputPort("box_pose_measured").FixValue(context, box)
+    # The first tick has no warm start (interior point); the later ones take the fast path.
+    for k in range(3):
+        controller.GetInputPort("arm_state").FixValue(context, np.concatenate((q, np.full(14, 1e-4 * k))))
+        controller.GetOutputPort("tau").Eval(context)

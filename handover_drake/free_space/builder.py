@@ -591,3 +591,19 @@ def bench_controllers_free_space(quick: bool = False) -> dict:
         samples.append(time.perf_counter() - start)
     figures["virtual_object_planner_us"] = _median_us(samples)
     return figures
+
+
+def compile_ik_kernel() -> None:
+    """Compile, or load from Numba's cache, the IK's compiled acceleration solve by running one
+    IK tick (the same code path as in a diagram; ``handover-drake compile``)."""
+    scene_config = SceneConfig()
+    arms = make_arms_plant(scene_config)
+    q0 = np.asarray(scene_config.left_arm_q0 + scene_config.right_arm_q0)
+    ik = CentralizedIK(arms.plant, arms.paddle_frames, 0.001, q0)
+    context = ik.CreateDefaultContext()
+    p0 = ik.GetOutputPort("end_effector_position").Eval(context).copy()
+    ik.GetInputPort("grasp_position_desired").FixValue(context, p0 + 0.01)
+    ik.GetInputPort("grasp_orientation_desired").FixValue(context, np.tile([1.0, 0.0, 0.0, 0.0], 2))
+    ik.GetInputPort("grasp_velocity_desired").FixValue(context, np.zeros(12))
+    ik.GetInputPort("grasp_acceleration_desired").FixValue(context, np.zeros(12))
+    ik.EvalUniquePeriodicDiscreteUpdate(context)
