@@ -63,16 +63,16 @@ Clarabel, an inscribed pyramid for OSQP); ``|m_z| <= gamma f_z``; ``|m_x| <= d_y
 inside the ``d_x x d_y`` half-size rectangle).
 
 Cost per tick: one arms-plant evaluation in a reused Context (M, bias, gravity, two Jacobians,
-two bias accelerations), one 14 x 14 LU solve with 8 right-hand sides, two 6 x 6 Cholesky solves
-and one 6 x 6 LU solve (straight to LAPACK), and one solve of the 6-variable program: by default the dedicated solver of
-``internal_wrench_solver`` (warm-started active set, Newton in floats), or Drake's Clarabel/OSQP
-on a program built once in ``__init__`` whose coefficients are updated in place.  The Python
-side is kept to about seventy numpy calls: preallocated templates (only their changing entries
-are written), float arithmetic for everything of size 3 (the box inertia in world axes, the
-orientation error, the bias corrections, the impedance wrench), and two identities that save a
-round trip: with the push estimated the predicted box acceleration *is* the commanded one, and
-``J^T N xi`` already lies in the range of ``I - P``.  About 35 us of a tick are the plant queries
-and 20-30 us the program.
+two bias accelerations), one 14 x 14 LU solve with 8 right-hand sides, three 6 x 6 solves, and
+one solve of the 6-variable program: by default the dedicated solver of
+``internal_wrench_solver`` (warm-started active set; the steady grasp's case compiled), or
+Drake's Clarabel/OSQP on a program built once in ``__init__`` whose coefficients are updated in
+place.  The output ports run the algebra compiled with Numba
+(:mod:`~handover_drake.contact.projected_id_kernel`, through :meth:`evaluate_outputs`);
+:meth:`evaluate` is the same tick in numpy, every term returned, for reading and for the tests.
+Two identities save a round trip: with the push estimated the predicted box acceleration *is*
+the commanded one, and ``J^T N xi`` already lies in the range of ``I - P``.  About 72 us a tick
+in all (``bench controllers``), of which ~35 us are the plant queries and ~4 us the program.
 """
 
 # No ``from __future__ import annotations``: yaml_load_typed reads the dataclass field types at
@@ -458,10 +458,10 @@ class ProjectedInverseDynamicsController(LeafSystem):
         Arguments as the input ports; returns :class:`ControllerTerms` with tau and the
         intermediate terms.  The output ports run the same tick through
         :meth:`evaluate_outputs` (compiled algebra, the outputs only)."""
-        # Written for a ~1 kHz loop in Python: the cost is the number of numpy calls, not the
-        # flops, so the small blocks are filled in preallocated templates (only their non-constant
-        # entries change), 3-vector algebra is done on Python floats, the small solves go straight
-        # to LAPACK (grasp.solve / solve_spd), and products that share a factor are batched.
+        # Kept close to the compiled kernel's order of operations (so the tests can hold the two
+        # to 1e-9): the small blocks are filled in preallocated templates, 3-vector algebra is
+        # done on Python floats, the small solves go straight to LAPACK (grasp.solve /
+        # solve_spd), and products that share a factor are batched.
         c = self._config
         plant, pc = self._arms.plant, self._plant_context
         v = x[NUM_JOINTS:]
