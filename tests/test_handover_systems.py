@@ -247,23 +247,42 @@ def test_supervisor_phase_flags_are_state_and_follow_the_phase():
     assert [supervisor.GetOutputPort(name).Eval(sub)[0] for name in logs] == [6.0, 1.0, 1.0]
 
 
-def test_compile_command_prepares_exactly_the_kernels_a_hand_over_runs(capsys):
+_COMPILE_THEN_RUN = """
+import dataclasses, json, sys
+from handover_drake.cli.main import main
+from handover_drake.contact import fast_path_kernel, projected_id_kernel
+from handover_drake.free_space import ik_kernel
+from handover_drake.handover.builder import simulate_handover
+from handover_drake.handover.scenario import load_handover
+
+status = main(["compile"])
+kernels = (projected_id_kernel.projected_id_terms, fast_path_kernel.solve_fast_path, ik_kernel.ik_acceleration)
+prepared = [[str(sig) for sig in kernel.signatures] for kernel in kernels]
+result = simulate_handover(dataclasses.replace(load_handover(), duration=4.0), show_progress=False)
+after = [[str(sig) for sig in kernel.signatures] for kernel in kernels]
+print(json.dumps({"status": status, "prepared": prepared, "after": after,
+                  "switches_to_contact": result.metrics["switches_to_contact"]}))
+"""
+
+
+def test_compile_command_prepares_exactly_the_kernels_a_hand_over_runs():
     """``handover-drake compile`` runs each compiled kernel through its system, so a hand-over
     run afterwards (free space, the first contact and the hold) needs no new specialization:
-    no compile mid-run."""
-    import dataclasses
+    no compile mid-run.  In a fresh interpreter: in this one, earlier tests have already used
+    the kernels."""
+    import json
+    import os
+    import subprocess
+    import sys
 
-    from handover_drake.cli.main import main
-    from handover_drake.contact import fast_path_kernel, projected_id_kernel
-    from handover_drake.free_space import ik_kernel
-    from handover_drake.handover.builder import simulate_handover
-    from handover_drake.handover.scenario import load_handover
-
-    assert main(["compile"]) == 0
-    assert "controller kernels ready" in capsys.readouterr().out
-    kernels = (projected_id_kernel.projected_id_terms, fast_path_kernel.solve_fast_path, ik_kernel.ik_acceleration)
-    prepared = [list(kernel.signatures) for kernel in kernels]
-    assert all(prepared)
-    result = simulate_handover(dataclasses.replace(load_handover(), duration=4.0), show_progress=False)
-    assert result.metrics["switches_to_contact"] == 1  # the run reached the contact controller
-    assert [list(kernel.signatures) for kernel in kernels] == prepared
+    env = dict(os.environ, DRAKE_ALLOW_NETWORK="none")
+    run = subprocess.run([sys.executable, "-c", _COMPILE_THEN_RUN], capture_output=True, text=True, env=env,
+                         timeout=600)
+    assert run.returncode == 0, run.stderr
+    lines = run.stdout.strip().splitlines()
+    assert "controller kernels ready" in lines[0]
+    report = json.loads(lines[-1])
+    assert report["status"] == 0
+    assert all(report["prepared"])
+    assert report["switches_to_contact"] == 1  # the run reached the contact controller
+    assert report["after"] == report["prepared"]

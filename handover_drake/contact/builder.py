@@ -249,6 +249,16 @@ def build_contact_simulation(
                              np.asarray(q_grasp))
 
 
+def _held_box_at_the_zone():
+    """(scene_config, q, box): the box at the hand-over zone, the arms' grasp of it (1.5 mm
+    into the faces) and the box pose as a 7-vector: the state the controller benches and the
+    kernels' compile tick at."""
+    scene_config = SceneConfig()
+    scene_config.box_pose = PoseConfig(xyz=list(scene_config.handover_zone_centre))
+    q = grasp_configuration(scene_config, 0.0015)
+    return scene_config, q, pose_to_vector(scene_config.box_pose.to_rigid_transform())
+
+
 def bench_controllers_contact(quick: bool = False) -> dict:
     """µs per tick of :class:`ProjectedInverseDynamicsController` (dynamics terms, projections,
     impedance and the contact program), evaluated on its own at a grasp configuration with
@@ -260,11 +270,8 @@ def bench_controllers_contact(quick: bool = False) -> dict:
     (the Clarabel controller's ticks, in order, each solver warm-started by its previous
     tick as in the controller), and their ratio."""
     ticks = 200 if quick else 2000
-    scene_config = SceneConfig()
-    scene_config.box_pose = PoseConfig(xyz=list(scene_config.handover_zone_centre))
-    q = grasp_configuration(scene_config, 0.0015)
+    scene_config, q, box = _held_box_at_the_zone()
     arms = make_arms_plant(scene_config)
-    box = pose_to_vector(scene_config.box_pose.to_rigid_transform())
     figures = {}
     programs = []  # (A, w0) of every Clarabel tick
     for solver, key in (("dedicated", "projected_id"), ("clarabel", "projected_id_clarabel"),
@@ -326,12 +333,9 @@ def compile_contact_kernels() -> None:
     a grasp: the same code path as in a diagram, so the same argument types and the same
     machine code.  A simulation would otherwise compile them at its first contact tick (about
     15 s, once per install; ``handover-drake compile``)."""
-    scene_config = SceneConfig()
-    scene_config.box_pose = PoseConfig(xyz=list(scene_config.handover_zone_centre))
-    q = grasp_configuration(scene_config, 0.0015)
+    scene_config, q, box = _held_box_at_the_zone()
     controller = ProjectedInverseDynamicsController(ContactControllerConfig(), scene_config)
     context = controller.CreateDefaultContext()
-    box = pose_to_vector(scene_config.box_pose.to_rigid_transform())
     controller.GetInputPort("box_pose_desired").FixValue(context, box)
     controller.GetInputPort("box_pose_measured").FixValue(context, box)
     # The first tick has no warm start (interior point); the later ones take the fast path.

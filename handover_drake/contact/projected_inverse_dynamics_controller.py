@@ -306,8 +306,8 @@ class ProjectedInverseDynamicsController(LeafSystem):
         self._T_rel = np.zeros((6, 12))  # J_rel = T J (evaluate)
         self._T_rel[:3, :3] = self._T_rel[3:, 3:6] = -np.eye(3)
         self._T_rel[:, 6:] = np.eye(6)
-        self._q_d, self._R_d = None, None  # last desired quaternion and its rotation matrix
-        self._kernel_q_d, self._R_d_matrix = None, None  # the same, for evaluate_outputs
+        # The last desired quaternion, and its rotation as 9 floats and as a 3 x 3 array.
+        self._q_d, self._R_d, self._R_d_matrix = None, None, None
         self._G = grasp.grasp_matrix((np.zeros(3), np.zeros(3)), np.zeros(3))
         self._N = grasp.internal_wrench_basis(np.zeros(3), np.zeros(3))
         self._M_o = np.zeros((6, 6))
@@ -440,10 +440,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
         bias = np.empty(12)
         bias[:6] = plant.CalcBiasSpatialAcceleration(pc, kV, f_1, z3, world, world).get_coeffs()
         bias[6:] = plant.CalcBiasSpatialAcceleration(pc, kV, f_2, z3, world, world).get_coeffs()
-        q_d = pose_desired[:4].tolist()
-        if q_d != self._kernel_q_d:  # piecewise constant (HOLD, SETTLE): converted on change
-            self._kernel_q_d = q_d
-            self._R_d_matrix = np.array(_quaternion_to_rotation_floats(*q_d)).reshape(3, 3)
+        self._update_desired_rotation(pose_desired[:4].tolist())
         tau_u, a, B, A, w0 = projected_id_kernel.projected_id_terms(
             M, h, J, bias, f_1.CalcPoseInWorld(pc).GetAsMatrix34(), f_2.CalcPoseInWorld(pc).GetAsMatrix34(),
             x[NUM_JOINTS:], box_pose, pose_desired, velocity_desired, acceleration_desired,
@@ -570,9 +567,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
         JX = J_o @ X  # [Lambda_c^{-1}, J_o M_c^{-1} (P h_a - Pdot v), J_o M_c^{-1} P tau_0]
 
         pose_d = pose_desired.tolist()
-        q_d = pose_d[:4]
-        if q_d != self._q_d:  # the desired orientation is piecewise constant (HOLD, SETTLE)
-            self._q_d, self._R_d = q_d, _quaternion_to_rotation_floats(*q_d)
+        self._update_desired_rotation(pose_d[:4])
         # K e + D (V_o - V_d) on floats (one array at the end).
         e = _rotation_error_floats(R_box, self._R_d) + (
             pOx - pose_d[4], pOy - pose_d[5], pOz - pose_d[6])
@@ -623,6 +618,13 @@ class ProjectedInverseDynamicsController(LeafSystem):
             M_c=M_c, J_o=J_o, F_box=F_box, xi=xi.copy(), wrenches_world=lam,
             wrenches_contact=Rt @ lam, solver_ok=ok,
         )
+
+    def _update_desired_rotation(self, q_d: list) -> None:
+        """Convert the desired quaternion when it changes (it is piecewise constant: HOLD,
+        SETTLE), for both tick paths."""
+        if q_d != self._q_d:
+            self._q_d, self._R_d = q_d, _quaternion_to_rotation_floats(*q_d)
+            self._R_d_matrix = np.array(self._R_d).reshape(3, 3)
 
     @staticmethod
     def _optional(port, context) -> np.ndarray:

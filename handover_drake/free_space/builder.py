@@ -559,13 +559,7 @@ def bench_controllers_free_space(quick: bool = False) -> dict:
 
     # One IK tick at the default posture, desired = a small offset (the solve path is the same
     # at every tick; clamping passes are the exception).
-    ik = CentralizedIK(arms.plant, arms.paddle_frames, 0.001, scene.q0)
-    context = ik.CreateDefaultContext()
-    p0 = ik.GetOutputPort("end_effector_position").Eval(context).copy()
-    ik.GetInputPort("grasp_position_desired").FixValue(context, p0 + 0.01)
-    ik.GetInputPort("grasp_orientation_desired").FixValue(context, np.tile([1.0, 0.0, 0.0, 0.0], 2))
-    ik.GetInputPort("grasp_velocity_desired").FixValue(context, np.zeros(12))
-    ik.GetInputPort("grasp_acceleration_desired").FixValue(context, rng.uniform(-1, 1, 12))
+    ik, context = _ik_reaching_from(arms, scene.q0, rng.uniform(-1, 1, 12))
     samples = []
     for _ in range(ticks):
         start = time.perf_counter()
@@ -593,17 +587,24 @@ def bench_controllers_free_space(quick: bool = False) -> dict:
     return figures
 
 
-def compile_ik_kernel() -> None:
-    """Compile, or load from Numba's cache, the IK's compiled acceleration solve by running one
-    IK tick (the same code path as in a diagram; ``handover-drake compile``)."""
-    scene_config = SceneConfig()
-    arms = make_arms_plant(scene_config)
-    q0 = np.asarray(scene_config.left_arm_q0 + scene_config.right_arm_q0)
+def _ik_reaching_from(arms, q0, acceleration_desired):
+    """A 1 kHz CentralizedIK at posture q0 and its Context, its inputs fixed: the paddles'
+    targets 1 cm off in x, y and z, upright orientations, zero velocity and the given
+    acceleration (12)."""
     ik = CentralizedIK(arms.plant, arms.paddle_frames, 0.001, q0)
     context = ik.CreateDefaultContext()
     p0 = ik.GetOutputPort("end_effector_position").Eval(context).copy()
     ik.GetInputPort("grasp_position_desired").FixValue(context, p0 + 0.01)
     ik.GetInputPort("grasp_orientation_desired").FixValue(context, np.tile([1.0, 0.0, 0.0, 0.0], 2))
     ik.GetInputPort("grasp_velocity_desired").FixValue(context, np.zeros(12))
-    ik.GetInputPort("grasp_acceleration_desired").FixValue(context, np.zeros(12))
+    ik.GetInputPort("grasp_acceleration_desired").FixValue(context, acceleration_desired)
+    return ik, context
+
+
+def compile_ik_kernel() -> None:
+    """Compile, or load from Numba's cache, the IK's compiled acceleration solve by running one
+    IK tick (the same code path as in a diagram; ``handover-drake compile``)."""
+    scene_config = SceneConfig()
+    q0 = np.asarray(scene_config.left_arm_q0 + scene_config.right_arm_q0)
+    ik, context = _ik_reaching_from(make_arms_plant(scene_config), q0, np.zeros(12))
     ik.EvalUniquePeriodicDiscreteUpdate(context)

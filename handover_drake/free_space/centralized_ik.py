@@ -229,14 +229,15 @@ class CentralizedIK(LeafSystem):
     # -- kinematics -----------------------------------------------------------------------------
 
     def _kinematics(self, q: np.ndarray, v: np.ndarray) -> None:
-        """Fill self._J, self._jdotv, self._R, self._p at (q, v)."""
+        """Fill self._J, self._jdotv, self._R, self._quat, self._p at (q, v)."""
         plant, ctx, world, z3, kV = self._plant, self._ctx, self._world, self._zeros3, JacobianWrtVariable.kV
         plant.SetPositions(ctx, q)
         plant.SetVelocities(ctx, v)
         for i, frame in enumerate(self._frames):
             X = frame.CalcPoseInWorld(ctx)
-            self._R[i] = X.rotation().matrix()
-            self._quat[i] = X.rotation().ToQuaternion().wxyz()
+            R = X.rotation()
+            self._R[i] = R.matrix()
+            self._quat[i] = R.ToQuaternion().wxyz()
             self._p[i] = X.translation()
             self._J[6 * i : 6 * i + 6] = plant.CalcJacobianSpatialVelocity(ctx, kV, frame, z3, world, world)
             self._jdotv[6 * i : 6 * i + 6] = plant.CalcBiasSpatialAcceleration(

@@ -170,14 +170,30 @@ class AlphaBetaGammaFilter:
         c0 = charpoly(np.zeros(3))
         A = np.column_stack([charpoly(e) - c0 for e in np.eye(3)])
         self.K = np.linalg.solve(A[1:], (target - c0)[1:])
+        self._gains = tuple(float(k) for k in self.K)
         self.closed_loop = (np.eye(3) - np.outer(self.K, H)) @ self.F
 
     def step(self, state: np.ndarray, y: np.ndarray) -> None:
         """Advance ``state`` (3 x 3 array, rows p, v, a; columns x, y, z) in place by one sample
         ``y`` (3,); NaN entries of ``y`` mean no measurement."""
-        state[:] = self.F @ state
-        if not np.any(np.isnan(y)):
-            state += np.outer(self.K, y - state[0])
+        state.flat[:] = self.step_floats(state.ravel().tolist(), None if np.any(np.isnan(y)) else list(y))
+
+    def step_floats(self, f, y):
+        """:meth:`step` on floats, the planner's per-sample path: ``f`` the 9 values
+        [p (3), v (3), a (3)], ``y`` the sample (3) or None; returns the new 9 as a list.  Predict
+        with F, then correct by K (y - p) (numpy on 3 x 3 arrays costs more than the arithmetic)."""
+        T = self.period
+        half_T2 = 0.5 * T * T
+        p = [f[k] + T * f[3 + k] + half_T2 * f[6 + k] for k in range(3)]
+        v = [f[3 + k] + T * f[6 + k] for k in range(3)]
+        a = list(f[6:9])
+        if y is not None:
+            k0, k1, k2 = self._gains
+            r = [y[k] - p[k] for k in range(3)]
+            p = [p[k] + k0 * r[k] for k in range(3)]
+            v = [v[k] + k1 * r[k] for k in range(3)]
+            a = [a[k] + k2 * r[k] for k in range(3)]
+        return p + v + a
 
 
 # ---------------------------------------------------------------------------------------------
@@ -363,7 +379,6 @@ class VirtualObjectPlanner(LeafSystem):
         self._params = p
         self._h = float(p.period)
         self._filter = AlphaBetaGammaFilter(p.measurement_period, p.filter_bandwidth)
-        self._filter_gains = tuple(float(k) for k in self._filter.K)
         self._delay = float(p.measurement_period if p.measurement_delay is None else p.measurement_delay)
         if not self._delay >= 0.0:
             raise ValueError(f"PlannerParameters.measurement_delay must be >= 0, got {p.measurement_delay!r}")
@@ -456,8 +471,6 @@ class VirtualObjectPlanner(LeafSystem):
     # -- motion capture --------------------------------------------------------------------------
 
     def _measure(self, context, discrete_state):
-        # AlphaBetaGammaFilter.step written out on floats (the same operations: predict with F,
-        # correct by K (y - p)); numpy on 3 x 3 arrays costs more than the arithmetic.
         y = self._pose_in.Eval(context).tolist()
         meta = discrete_state.get_mutable_value(self._filt_meta_idx)
         filt = discrete_state.get_mutable_value(self._filt_idx)
@@ -468,19 +481,7 @@ class VirtualObjectPlanner(LeafSystem):
             filt[:] = y[4:7] + [0.0] * 6
             meta[1] = 1.0
         else:
-            f = filt.tolist()
-            T = self._filter.period
-            half_T2 = 0.5 * T * T
-            p = [f[k] + T * f[3 + k] + half_T2 * f[6 + k] for k in range(3)]
-            v = [f[3 + k] + T * f[6 + k] for k in range(3)]
-            a = f[6:9]
-            if valid:
-                k0, k1, k2 = self._filter_gains
-                r = [y[4 + k] - p[k] for k in range(3)]
-                p = [p[k] + k0 * r[k] for k in range(3)]
-                v = [v[k] + k1 * r[k] for k in range(3)]
-                a = [a[k] + k2 * r[k] for k in range(3)]
-            filt[:] = p + v + a
+            filt[:] = self._filter.step_floats(filt.tolist(), y[4:7] if valid else None)
         meta[0] = context.get_time() - self._delay  # the sample's capture time
         if valid:
             qw, qx, qy, qz = y[0:4]

@@ -119,11 +119,7 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     supervisor = add_supervisor(builder, s.task, mode, carrier.GetOutputPort("released"),
                                 held_pose.GetOutputPort("held"), replace, period=period)
 
-    home = np.concatenate([frame.CalcPoseInWorld(plant.CreateDefaultContext()).translation() for frame in scene.paddle_frames])
-    t = s.task
-    # At the IK's tick: it only ever reads these targets there.
-    release_planner = GraspReleasePlanner(home, opening=t.opening, opening_duration=t.opening_duration,
-                                          retreat_duration=t.retreat_duration, period=s.free_space.ik_period)
+    release_planner = make_release_planner(scene, s.task, s.free_space.ik_period)
     free = add_free_space_branch(builder, scene, arms, s.free_space, release_planner, plant_state,
                                  mocap.GetOutputPort("box_pose_measured"), supervisor, replace)
     contact = add_contact_branch(builder, scene, arms, s.contact, plant_state, held_pose.GetOutputPort("held"),
@@ -180,7 +176,7 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     return HandoverDiagram(diagram, scene, systems, loggers, visualizer, scenario)
 
 
-def add_carrier(builder, scene, c: CarrierConfig, start, box_state, mode, replace=None, period=1e-3):
+def add_carrier(builder, scene, c: CarrierConfig, start, box_state, mode, replace=None, *, period: float):
     """Add the ``carrier`` slot: the person's hand (a :class:`HumanCarrier` unless replaced),
     pushing the box through the plant's applied forces.  ``start`` is where the person picks the
     box up; ``box_state`` (13) and ``mode`` (1) are the output ports it reads; ``period`` is how
@@ -205,7 +201,7 @@ def add_carrier(builder, scene, c: CarrierConfig, start, box_state, mode, replac
     return carrier
 
 
-def add_supervisor(builder, t: TaskConfig, mode, carrier_released, box_pose_held, replace=None, period=1e-3):
+def add_supervisor(builder, t: TaskConfig, mode, carrier_released, box_pose_held, replace=None, *, period: float):
     """Add the ``supervisor`` slot: the task's phases and the box pose the robots should hold (a
     :class:`HandoverSupervisor` unless replaced), reading the output ports ``mode`` (1),
     ``carrier_released`` (1) and ``box_pose_held`` (7); ``period`` is its phase logic's tick (the
@@ -223,6 +219,16 @@ def add_supervisor(builder, t: TaskConfig, mode, carrier_released, box_pose_held
     builder.Connect(carrier_released, supervisor.GetInputPort("carrier_released"))
     builder.Connect(box_pose_held, supervisor.GetInputPort("box_pose_measured"))
     return supervisor
+
+
+def make_release_planner(scene, t: TaskConfig, ik_period: float) -> GraspReleasePlanner:
+    """The :class:`GraspReleasePlanner` of the task ``t``, sending the paddles home to where the
+    scene's default context has them, ticking at the IK's period (the IK only reads its targets
+    there)."""
+    home = np.concatenate([frame.CalcPoseInWorld(scene.plant.CreateDefaultContext()).translation()
+                           for frame in scene.paddle_frames])
+    return GraspReleasePlanner(home, opening=t.opening, opening_duration=t.opening_duration,
+                               retreat_duration=t.retreat_duration, period=ik_period)
 
 
 def add_mode_switches(builder, free, contact, supervisor, mode):

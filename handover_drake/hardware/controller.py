@@ -44,8 +44,7 @@ from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 from handover_drake.contact.builder import add_contact_branch
 from handover_drake.criterion.builder import add_criterion
 from handover_drake.free_space.builder import add_free_space_branch
-from handover_drake.handover.grasp_release_planner import GraspReleasePlanner
-from handover_drake.handover.builder import add_mode_switches, add_supervisor
+from handover_drake.handover.builder import add_mode_switches, add_supervisor, make_release_planner
 from handover_drake.handover.scenario import HandoverScenario
 from handover_drake.hardware.assumed_release import AssumedRelease
 from handover_drake.hardware.command_guard import CommandGuard
@@ -150,13 +149,9 @@ def build_controller(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig 
     release = builder.AddNamedSystem("assumed_release", AssumedRelease(c.release_delay, c.release_duration))
     builder.Connect(mode, release.GetInputPort("mode"))
     supervisor = add_supervisor(builder, t, mode, release.GetOutputPort("carrier_released"),
-                                held_pose.GetOutputPort("held"))
-    home = np.concatenate([frame.CalcPoseInWorld(scene.plant.CreateDefaultContext()).translation()
-                           for frame in scene.paddle_frames])
+                                held_pose.GetOutputPort("held"), period=period)
     free = add_free_space_branch(
-        builder, scene, arms, s.free_space,
-        GraspReleasePlanner(home, opening=t.opening, opening_duration=t.opening_duration,
-                            retreat_duration=t.retreat_duration, period=s.free_space.ik_period),
+        builder, scene, arms, s.free_space, make_release_planner(scene, t, s.free_space.ik_period),
         plant_state, mocap.GetOutputPort("box_pose_measured"), supervisor)
     contact = add_contact_branch(builder, scene, arms, s.contact, plant_state, held_pose.GetOutputPort("held"),
                                  supervisor)

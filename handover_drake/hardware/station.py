@@ -129,7 +129,8 @@ def build_station(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig | N
     mode_subscriber = builder.AddNamedSystem("mode_subscriber", LcmSubscriberSystem.Make(config.mode_channel, lcmt_scope, lcm))
     mode = builder.AddNamedSystem("mode_receiver", ScopeReceiver(1))
     builder.Connect(mode_subscriber.get_output_port(), mode.get_input_port())
-    carrier = add_carrier(builder, scene, s.carrier, start, box_state, mode.get_output_port())
+    carrier = add_carrier(builder, scene, s.carrier, start, box_state, mode.get_output_port(),
+                          period=1.0 / s.mocap.rate)  # as in the in-process hand-over
     box_body = plant.GetBodyByName("box", scene.box)
 
     monitor = builder.AddNamedSystem("contact_monitor", PaddleContactMonitor(
