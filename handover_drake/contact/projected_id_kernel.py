@@ -7,7 +7,8 @@ is the readable statement of the controller: numpy, one named term per equation,
 returned (``ControllerTerms``) for the tests.  Its output ports, called at 1 kHz, use
 :func:`projected_id_terms` instead: the same operations in the same order, on the dynamics terms
 Drake computes (M, h, the paddles' Jacobians, biases and poses), but compiled, so the ~40 small
-numpy calls of a tick (a microsecond or more each, whatever their size) become one call.  The
+numpy calls of a tick (a microsecond or more each, whatever their size) become one call; its
+products and solves are the loops of :mod:`handover_drake.small_linalg`.  The
 tests hold the two to 1e-9 on random grasp states, and the closed loop on the hand-over's
 metrics.
 
@@ -23,6 +24,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from handover_drake.small_linalg import matmul, matvec, solve, solve_vector
 
 CONST_SIZE = 21
 """Length of :func:`pack_constants`: box inertia (3, principal, body axes), box mass, gravity (3),
@@ -74,7 +77,7 @@ def projected_id_terms(M, h, J, bias, X_1, X_2, v, box_pose, pose_desired, veloc
     null_damping, estimate = const[19], const[20] != 0.0
     p1x, p1y, p1z = X_1[0, 3], X_1[1, 3], X_1[2, 3]
     p2x, p2y, p2z = X_2[0, 3], X_2[1, 3], X_2[2, 3]
-    V = J @ v
+    V = matvec(J, v)
     w1x, w1y, w1z = V[0], V[1], V[2]
     v1x, v1y, v1z = V[3], V[4], V[5]
     v2x, v2y, v2z = V[9], V[10], V[11]
@@ -89,9 +92,9 @@ def projected_id_terms(M, h, J, bias, X_1, X_2, v, box_pose, pose_desired, veloc
     for i in range(6):
         T[i, 6 + i] = 1.0
     _skew_into(T, 3, 0, dx, dy, dz)
-    J_rel = T @ J
-    J_rel_pinv = np.ascontiguousarray(np.linalg.solve(J_rel @ J_rel.T, J_rel).T)
-    I_P = J_rel_pinv @ J_rel
+    J_rel = matmul(T, J)
+    J_rel_pinv = np.ascontiguousarray(solve(matmul(J_rel, J_rel.T), J_rel).T)
+    I_P = matmul(J_rel_pinv, J_rel)
     P = np.eye(n) - I_P
     # Jdot_rel v = b_2 - b_1 - alpha_1 x d - w_1 x (v_2 - v_1) (linear rows).
     a1x, a1y, a1z = bias[0], bias[1], bias[2]
@@ -101,7 +104,7 @@ def projected_id_terms(M, h, J, bias, X_1, X_2, v, box_pose, pose_desired, veloc
     rel_bias[3] = (bias[9] - bias[3]) - ((a1y * dz - a1z * dy) + (w1y * uz - w1z * uy))
     rel_bias[4] = (bias[10] - bias[4]) - ((a1z * dx - a1x * dz) + (w1z * ux - w1x * uz))
     rel_bias[5] = (bias[11] - bias[5]) - ((a1x * dy - a1y * dx) + (w1x * uy - w1y * ux))
-    minus_Pdot_v = J_rel_pinv @ rel_bias
+    minus_Pdot_v = matvec(J_rel_pinv, rel_bias)
 
     # Box task: G, J_o = (G^T)^+ J, Jdot_o v, the box's inertia in world axes.
     qw, qx, qy, qz = box_pose[0], box_pose[1], box_pose[2], box_pose[3]
@@ -117,9 +120,9 @@ def projected_id_terms(M, h, J, bias, X_1, X_2, v, box_pose, pose_desired, veloc
     G = G_template.copy()
     _skew_into(G, 0, 3, r1x, r1y, r1z)
     _skew_into(G, 0, 9, r2x, r2y, r2z)
-    Gt_pinv = np.linalg.solve(G @ G.T, G)  # (G^T)^+ = (G G^T)^{-1} G, 6 x 12
-    J_o = Gt_pinv @ J
-    V_o = J_o @ v
+    Gt_pinv = solve(matmul(G, G.T), G)  # (G^T)^+ = (G G^T)^{-1} G, 6 x 12
+    J_o = matmul(Gt_pinv, J)
+    V_o = matvec(J_o, v)
     wx, wy, wz = V_o[0], V_o[1], V_o[2]
     # d/dt (G^T)^+ on a rigid twist field: + [0; (w x r_i) x w] per contact.
     corrected = bias.copy()
@@ -132,7 +135,7 @@ def projected_id_terms(M, h, J, bias, X_1, X_2, v, box_pose, pose_desired, veloc
         corrected[k] += cy * wz - cz * wy
         corrected[k + 1] += cz * wx - cx * wz
         corrected[k + 2] += cx * wy - cy * wx
-    Jdot_o_v = Gt_pinv @ corrected
+    Jdot_o_v = matvec(Gt_pinv, corrected)
     M_o = np.zeros((6, 6))
     inertia = (I0, I1, I2)
     for i in range(3):
@@ -149,23 +152,23 @@ def projected_id_terms(M, h, J, bias, X_1, X_2, v, box_pose, pose_desired, veloc
     b_o[0], b_o[1], b_o[2] = wy * Iwz - wz * Iwy, wz * Iwx - wx * Iwz, wx * Iwy - wy * Iwx
     b_o[3], b_o[4], b_o[5] = -mass * g[0], -mass * g[1], -mass * g[2]
     J_o_T = np.ascontiguousarray(J_o.T)
-    M_a = M + J_o_T @ (M_o @ J_o)
-    h_a = h + J_o_T @ (M_o @ Jdot_o_v + b_o)
+    M_a = M + matmul(J_o_T, matmul(M_o, J_o))
+    h_a = h + matvec(J_o_T, matvec(M_o, Jdot_o_v) + b_o)
 
     # Unconstrained part u1^u (eqs. 22, 23, 26).
-    M_c = P @ M_a + I_P
+    M_c = matmul(P, M_a) + I_P
     tau_0 = h_a - null_damping * v
     rhs = np.empty((n, 8))
     rhs[:, :6] = J_o_T
     rhs[:, 6] = h_a
     rhs[:, 7] = tau_0
-    rhs = P @ rhs
+    rhs = matmul(P, rhs)
     rhs[:, 6] += minus_Pdot_v
-    X = np.linalg.solve(M_c, rhs)  # M_c^{-1} [P J_o^T, P h_a - Pdot v, P tau_0]
+    X = solve(M_c, rhs)  # M_c^{-1} [P J_o^T, P h_a - Pdot v, P tau_0]
     X_J = np.ascontiguousarray(X[:, :6])
-    JX = J_o @ X
+    JX = matmul(J_o, X)
     # The box impedance: K e + D (V_o - V_d), e = [rotation vector of R R_d^T; p_O - p_d].
-    E = R @ R_d.T
+    E = matmul(R, R_d.T)
     ex, ey, ez = 0.5 * (E[2, 1] - E[1, 2]), 0.5 * (E[0, 2] - E[2, 0]), 0.5 * (E[1, 0] - E[0, 1])
     s = math.sqrt(ex * ex + ey * ey + ez * ez)
     if s > 1e-12:
@@ -174,25 +177,24 @@ def projected_id_terms(M, h, J, bias, X_1, X_2, v, box_pose, pose_desired, veloc
     e = np.array((ex, ey, ez, pOx - pose_desired[4], pOy - pose_desired[5], pOz - pose_desired[6]))
     restoring = K * e + D * (V_o - velocity_desired)
     # Eq. (26) and the null-space damping through Lambda_c, in one solve.
-    task = np.linalg.solve(np.ascontiguousarray(JX[:, :6]),
-                           JX[:, 6] - Jdot_o_v + acceleration_desired - JX[:, 7])
+    task = solve_vector(np.ascontiguousarray(JX[:, :6]), JX[:, 6] - Jdot_o_v + acceleration_desired - JX[:, 7])
     F_total = task - restoring
-    u_u = J_o_T @ F_total + tau_0
-    tau_u = P @ u_u
+    u_u = matvec(J_o_T, F_total) + tau_0
+    tau_u = matvec(P, u_u)
 
     # Predicted motion and contact load (no force sensor).
     if estimate:
-        qdd = X_J @ task + X[:, 7] - X[:, 6]
-        F_box = M_o @ acceleration_desired + b_o - restoring
+        qdd = matvec(X_J, task) + X[:, 7] - X[:, 6]
+        F_box = matvec(M_o, acceleration_desired) + b_o - restoring
     else:
-        qdd = X_J @ F_total + X[:, 7] - X[:, 6]
-        F_box = M_o @ (J_o @ qdd + Jdot_o_v) + b_o
-    lam_0 = np.ascontiguousarray(Gt_pinv.T) @ F_box
+        qdd = matvec(X_J, F_total) + X[:, 7] - X[:, 6]
+        F_box = matvec(M_o, matvec(J_o, qdd) + Jdot_o_v) + b_o
+    lam_0 = matvec(Gt_pinv.T, F_box)
     N = N_template.copy()
     N[6, 4], N[6, 5], N[7, 3], N[7, 5], N[8, 3], N[8, 4] = -dz, dy, dz, -dx, -dy, dx
     J_T = np.ascontiguousarray(J.T)
-    a = I_P @ (M @ qdd + h + J_T @ lam_0)
-    B = J_T @ N
+    a = matvec(I_P, matvec(M, qdd) + h + matvec(J_T, lam_0))
+    B = matmul(J_T, N)
     # World -> contact-frame axes: blkdiag(R_1^T, R_1^T, R_2^T, R_2^T).
     A = np.empty((12, 6))
     w0 = np.empty(12)
@@ -210,3 +212,10 @@ def projected_id_terms(M, h, J, bias, X_1, X_2, v, box_pose, pose_desired, veloc
                     s += X_c[l, i] * N[r0 + l, j]
                 A[r0 + i, j] = s
     return tau_u, a, B, A, w0
+
+
+@njit(cache=True)
+def torque_and_wrenches(tau_u, a, B, A, w0, xi):  # pragma: no cover (compiled)
+    """After eq. (27) gave xi: (tau_u + a + B xi, w0 + A xi), the torque and the contact-frame
+    wrenches.  One call instead of four numpy operations a tick."""
+    return tau_u + a + matvec(B, xi), w0 + matvec(A, xi)

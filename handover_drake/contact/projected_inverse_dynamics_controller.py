@@ -446,9 +446,9 @@ class ProjectedInverseDynamicsController(LeafSystem):
             x[NUM_JOINTS:], box_pose, pose_desired, velocity_desired, acceleration_desired,
             self._R_d_matrix, self._G, self._N, self._kernel_constants)
         ok = self._solve_contact_program(a, B, A, w0)
-        xi = self._xi
         # a + B xi is already in range(I - P) (see evaluate).
-        return tau_u + a + B @ xi, w0 + A @ xi, ok
+        tau, wrenches = projected_id_kernel.torque_and_wrenches(tau_u, a, B, A, w0, self._xi)
+        return tau, wrenches, ok
 
     def evaluate(self, x, box_pose, pose_desired, velocity_desired, acceleration_desired):
         """One controller tick outside a Context, the readable statement of the controller.

@@ -77,8 +77,14 @@ class PaddleContactMonitor(LeafSystem):
                                          {self.discrete_state_ticket(self._ring)})
 
     def _record_step(self, context, discrete_state) -> None:
-        in_contact_mode = self._mode.HasValue(context) and self._mode.Eval(context)[0] >= 0.5
-        force = (0.0, 0.0) if in_contact_mode else self._summary(context)[2:4]
+        # Most free-space steps have no contact at all: then the count is all that is read (the
+        # summary's cache entry and its pass cost ~40 µs a step inside the running hand-over).
+        if self._mode.HasValue(context) and self._mode.Eval(context)[0] >= 0.5:
+            force = (0.0, 0.0)
+        elif self._results.Eval(context).num_point_pair_contacts() == 0:
+            force = (0.0, 0.0)
+        else:
+            force = self._summary(context)[2:4]
         ring = discrete_state.get_mutable_vector(self._ring).get_mutable_value()
         n = self._ring_steps
         slot = int(round(context.get_time() / self._time_step)) % n
