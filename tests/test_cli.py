@@ -47,6 +47,20 @@ def test_bench_estimator_json_keys():
         assert figures[key] > 0
 
 
+def test_bench_controllers_json_reports_every_controller():
+    # Each of the benchmark's functions must run to the end (one of them once failed on a name
+    # its shared setup no longer defined, and nothing ran it); every figure is a positive time.
+    result = _run("bench", "controllers", "--quick", "--json")
+    assert result.returncode == 0, result.stderr
+    figures = json.loads(result.stdout)
+    for key in ("joint_impedance_us", "inverse_dynamics_controller_us", "centralized_ik_us",
+                "virtual_object_planner_us", "projected_id_us_median", "projected_id_clarabel_us_median",
+                "contact_program_us", "contact_program_clarabel_us"):
+        assert figures[key] > 0.0, key
+    assert figures["contact_program_speedup"] == pytest.approx(
+        figures["contact_program_clarabel_us"] / figures["contact_program_us"])
+
+
 def test_demo_writes_the_figure(tmp_path):
     out = _run("demo", "--skip-handover", "--out", str(tmp_path))
     assert out.returncode == 0, out.stderr

@@ -560,6 +560,7 @@ def bench_controllers_free_space(quick: bool = False) -> dict:
     # One IK tick at the default posture, desired = a small offset (the solve path is the same
     # at every tick; clamping passes are the exception).
     ik, context = _ik_reaching_from(arms, scene.q0, rng.uniform(-1, 1, 12))
+    p0 = ik.GetOutputPort("end_effector_position").Eval(context).copy()  # the planner's start below
     samples = []
     for _ in range(ticks):
         start = time.perf_counter()
