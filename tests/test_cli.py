@@ -76,3 +76,25 @@ def test_draw_writes_the_handover_block_diagram(tmp_path):
     assert dot.startswith("digraph")
     for system in ("estimator", "selector", "mocap", "free_space", "contact", "switch"):
         assert system in dot
+
+
+def test_speed_figures_name_the_malloc_they_ran_on(tmp_path):
+    import glob
+    import os
+
+    from handover_drake.evaluation.benchmarks import malloc_in_use
+
+    maps = tmp_path / "maps"
+    maps.write_text("7f0 r-xp 00000000 08:01 1 /usr/lib/x86_64-linux-gnu/libjemalloc.so.2\n")
+    assert malloc_in_use(str(maps)) == "jemalloc"
+    maps.write_text("7f0 r-xp 00000000 08:01 1 /usr/lib/x86_64-linux-gnu/libc.so.6\n")
+    assert malloc_in_use(str(maps)) == "system"
+    assert malloc_in_use(str(tmp_path / "missing")) == "system"
+    # In a real process: what LD_PRELOAD loads is what it reports.
+    probe = [sys.executable, "-c", "from handover_drake.evaluation.benchmarks import malloc_in_use; print(malloc_in_use())"]
+    plain = {k: v for k, v in os.environ.items() if k != "LD_PRELOAD"}
+    assert subprocess.run(probe, env=plain, capture_output=True, text=True).stdout.strip() == "system"
+    libraries = glob.glob("/usr/lib/*/libjemalloc.so.2")
+    if libraries:
+        preloaded = {**plain, "LD_PRELOAD": libraries[0]}
+        assert subprocess.run(probe, env=preloaded, capture_output=True, text=True).stdout.strip() == "jemalloc"

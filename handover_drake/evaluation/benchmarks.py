@@ -21,6 +21,22 @@ from handover_drake.criterion.contact_probability_estimator import ContactProbab
 PERIOD = 1.0 / 240.0  # the motion-capture rate of the paper's experiment
 
 
+def malloc_in_use(maps_path: str = "/proc/self/maps") -> str:
+    """Which malloc this process runs on: ``jemalloc`` or ``tcmalloc`` when one is loaded (by
+    ``LD_PRELOAD``; ``make`` preloads jemalloc where Debian's libjemalloc2 is installed), else
+    ``system`` (glibc's, or wherever /proc is missing).  Drake allocates on every plant step and
+    the hand-over runs ~10 % faster on jemalloc, so speed figures say which one they ran on."""
+    try:
+        with open(maps_path) as maps:
+            text = maps.read()
+    except OSError:
+        return "system"
+    for name in ("jemalloc", "tcmalloc"):
+        if f"lib{name}" in text:
+            return name
+    return "system"
+
+
 class PassThroughSampler(LeafSystem):
     """The cheapest useful Python LeafSystem: copies its input into its state every tick."""
 
@@ -119,6 +135,7 @@ def bench_handover(quick: bool = False) -> dict:
         "plant_only_wall_per_sim_s": plant,
         "systems_over_plant": full / plant,
         "real_time_factor": 1.0 / full,
+        "malloc": malloc_in_use(),
     }
 
 
