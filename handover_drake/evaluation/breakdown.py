@@ -191,6 +191,10 @@ def bench_handover_breakdown(quick: bool = False) -> dict:
     active = {built.systems["contact"].GetSystemPathname(): contact_branch_used,
               built.systems["paddles"].GetSystemPathname(): mocap_tick,
               built.systems["monitor"].GetSystemPathname(): mocap_tick}
+    # A switch's port index is recomputed only when its mode input may have changed: the
+    # selector's and the supervisor's states move at the motion capture's rate.
+    for name in ("switch", "release_switch"):
+        active[built.systems[name].GetSystemPathname() + "::mode_to_port_index"] = mocap_tick
     rows, diagram_us, extra = breakdown(built.diagram, duration, 100 if quick else 400, tick, active=active)
     plant_us = plant_only_wall_per_sim_s(scenario, duration) * tick * 1e6
     figures = {
