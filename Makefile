@@ -8,7 +8,7 @@ STAMP   = $(VENV)/.installed
 # Meshcat may serve on localhost; any remote fetch (e.g. Drake's remote drake_models package) fails fast.
 ENV     = DRAKE_ALLOW_NETWORK=meshcat MPLBACKEND=Agg
 # Drake allocates at every plant step; on jemalloc (Debian: apt install libjemalloc2) the hand-over
-# runs ~10 % faster with identical results.  Preloaded when installed; JEMALLOC= turns it off.
+# takes ~16 % less wall time, with identical results.  Preloaded when installed; JEMALLOC= turns it off.
 JEMALLOC ?= $(firstword $(wildcard /usr/lib/*/libjemalloc.so.2))
 ifneq ($(JEMALLOC),)
 ENV    += LD_PRELOAD=$(JEMALLOC)

@@ -25,7 +25,7 @@ def malloc_in_use(maps_path: str = "/proc/self/maps") -> str:
     """Which malloc this process runs on: ``jemalloc`` or ``tcmalloc`` when one is loaded (by
     ``LD_PRELOAD``; ``make`` preloads jemalloc where Debian's libjemalloc2 is installed), else
     ``system`` (glibc's, or wherever /proc is missing).  Drake allocates on every plant step and
-    the hand-over runs ~10 % faster on jemalloc, so speed figures say which one they ran on."""
+    the hand-over takes ~16 % less wall time on jemalloc, so speed figures say which one they ran on."""
     try:
         with open(maps_path) as maps:
             text = maps.read()
