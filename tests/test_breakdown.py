@@ -1,8 +1,11 @@
 """The per-system breakdown (``bench handover --breakdown``): snapshots reproduce the diagram."""
 
+import time
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import InitializeParams, Simulator
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from handover_drake import example_1d
 from handover_drake.evaluation import breakdown as bd
@@ -81,3 +84,66 @@ def test_format_breakdown_has_a_row_per_system_and_the_totals():
     text = bd.format_breakdown(figures)
     assert "| `a` | python | 10.0 / 12.0 | 50 % | 5.0 |" in text
     assert "300" in text and "200" in text
+
+
+class _Spinner(LeafSystem):
+    """Spins for a known time in its update every 10 ms (``update_s``) and in its output
+    (``output_s``); with ``reads``, its update first evaluates its input (another system's
+    output).  Milliseconds, so that a preemption on a loaded machine moves a figure by little."""
+
+    def __init__(self, update_s=0.0, output_s=0.0, reads=False):
+        super().__init__()
+        self._update_s, self._output_s = update_s, output_s
+        self._input = self.DeclareVectorInputPort("x", 1) if reads else None
+        self.DeclareDiscreteState(1)
+        self.DeclarePeriodicDiscreteUpdateEvent(1e-2, 0.0, self._update)
+        self.DeclareVectorOutputPort("y", 1, self._output)
+
+    @staticmethod
+    def _spin(seconds):
+        end = time.perf_counter() + seconds
+        while time.perf_counter() < end:
+            pass
+
+    def _update(self, context, state):
+        if self._input is not None:
+            self._input.Eval(context)
+        self._spin(self._update_s)
+
+    def _output(self, context, output):
+        self._spin(self._output_s)
+        output.SetAtIndex(0, context.get_time())
+
+
+def test_in_place_time_goes_to_the_system_that_spends_it():
+    # The reader's update pulls the source's output (recomputed every tick: it depends on the
+    # time), so an inclusive timer would give the reader >= 3 ms a tick; exclusive gives ~1 ms.
+    def make():
+        builder = DiagramBuilder()
+        source = builder.AddNamedSystem("source", _Spinner(output_s=2e-3))
+        reader = builder.AddNamedSystem("reader", _Spinner(update_s=1e-3, reads=True))
+        builder.AddNamedSystem("idle", _Spinner())
+        builder.Connect(source.get_output_port(), reader.get_input_port())
+        return builder.Build()
+
+    original = _Spinner._update
+    costs = bd.in_place_us_per_tick(make, 0.5, 1e-2)
+    by_name = {path.rsplit("::", 1)[-1]: us for path, us in costs.items()}
+    assert set(by_name) == {"source", "reader", "idle"}
+    assert 1950 <= by_name["source"] <= 2900
+    assert 975 <= by_name["reader"] <= 1900, "the source's time must not be counted in its reader"
+    assert by_name["idle"] < 200
+    assert _Spinner._update is original  # the classes are restored on exit
+
+
+def test_format_breakdown_shows_the_in_place_column_when_measured():
+    figures = {"rows": [{"path": "::handover::a", "kind": "python", "mean_us": 10.0, "p95_us": 12.0,
+                         "active_fraction": 0.5, "average_us": 5.0, "samples": 3, "in_place_us": 7.5},
+                        {"path": "::handover::b", "kind": "c++", "mean_us": 2.0, "p95_us": 3.0,
+                         "active_fraction": 1.0, "average_us": 2.0, "samples": 3, "in_place_us": None}],
+               "systems_sum_us_per_tick": 7.0, "plant_only_us_per_tick": 200.0, "diagram_us_per_tick": 300.0,
+               "idle_system_us": 3.0, "in_place_python_us_per_tick": 7.5, "in_place_rest_us_per_tick": 292.5}
+    text = bd.format_breakdown(figures)
+    assert "| `a` | python | 10.0 / 12.0 | 50 % | 5.0 | 7.5 |" in text
+    assert "| `b` | c++ | 2.0 / 3.0 | 100 % | 2.0 | – |" in text
+    assert "| the rest: plant, C++ systems, framework | | | | | 292 |" in text

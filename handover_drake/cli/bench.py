@@ -30,7 +30,7 @@ def register(subparsers):
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--breakdown", action="store_true",
-                        help="with 'handover': µs per tick of every system, each alone on logged inputs")
+                        help="with 'handover': µs per tick of every system, alone on logged inputs and (Python systems) in place")
     parser.add_argument("--executor", choices=("processes", "dask"), default=None,
                         help="with 'evaluation' and dask: also hand-overs per minute on Dask "
                         "(a 2-worker LocalCluster, or the cluster at --scheduler)")

@@ -8,7 +8,9 @@ logged inputs frozen.  After the run, each snapshot is stepped alone for one tic
 step) by a Simulator of that system only, and then every output port is evaluated once, as the
 diagram's consumers would.  The wall time of that is the system's cost in that tick; the mean
 and p95 over the samples go in the table, next to the whole diagram's wall time per tick and
-the plant stepped alone.
+the plant stepped alone.  Next to it, a second run times every Python system in place
+(:mod:`~handover_drake.evaluation.in_place`): what it costs inside the running diagram, where
+the caches are cold, which alone and hot it does not show.
 
 What a row means: "µs per tick" is events + outputs of one system over one tick of the plant.
 Drake evaluates outputs on demand, so some systems are computed in fewer ticks than the plant
@@ -51,6 +53,9 @@ class SystemCost:
     average_us: float
     """``mean_us * active_fraction``: what the system costs the diagram per tick, on average [µs]."""
     samples: int
+    in_place_us: float | None = None
+    """Wall time per tick of the system's own Python inside the running diagram, the Drake calls
+    it makes included (:mod:`~handover_drake.evaluation.in_place`); None for a C++ system."""
 
 
 def leaf_systems(diagram: Diagram, skip=(MultibodyPlant, SceneGraph)) -> list:
@@ -196,28 +201,64 @@ def bench_handover_breakdown(quick: bool = False) -> dict:
     for name in ("switch", "release_switch"):
         active[built.systems[name].GetSystemPathname() + "::mode_to_port_index"] = mocap_tick
     rows, diagram_us, extra = breakdown(built.diagram, duration, 100 if quick else 400, tick, active=active)
+    in_place = in_place_us_per_tick(lambda: build_handover(scenario).diagram, duration, tick)
+    for row in rows:
+        row.in_place_us = in_place.get(row.path)
     plant_us = plant_only_wall_per_sim_s(scenario, duration) * tick * 1e6
+    python_in_place = float(sum(in_place.values()))
     figures = {
         "diagram_us_per_tick": diagram_us,
         "plant_only_us_per_tick": plant_us,
         "systems_sum_us_per_tick": float(sum(row.average_us for row in rows)),
+        "in_place_python_us_per_tick": python_in_place,
+        "in_place_rest_us_per_tick": diagram_us - python_in_place,
         **extra,
         "rows": [dataclasses.asdict(row) for row in rows],
     }
     return figures
 
 
+def in_place_us_per_tick(make_diagram, duration: float, tick: float) -> dict:
+    """``{path: µs per tick}`` of every Python leaf system of ``make_diagram()``, timed in place
+    (:class:`~handover_drake.evaluation.in_place.InPlaceTimer`) over ``duration`` s."""
+    from handover_drake.evaluation.in_place import InPlaceTimer
+
+    with InPlaceTimer() as timer:
+        diagram = make_diagram()
+        simulator = Simulator(diagram)
+        simulator.Initialize()
+        timer.reset()
+        simulator.AdvanceTo(duration)
+        python = [system for system in leaf_systems(diagram) if _is_python(system)]
+        costs = timer.costs(python)
+    steps = duration / tick
+    return {system.GetSystemPathname(): seconds / steps * 1e6 for system, (seconds, _) in costs.items()}
+
+
 def format_breakdown(figures: dict) -> str:
     """The breakdown as a markdown table (what ``bench handover --breakdown`` prints)."""
-    lines = ["| system | kind | µs per tick (mean / p95, when computed) | computed in | µs per tick, average |",
-             "|---|---|---|---|---|"]
+    in_place = "in_place_python_us_per_tick" in figures
+    lines = ["| system | kind | µs per tick (mean / p95, when computed) | computed in | µs per tick, average |"
+             + (" in place, µs per tick |" if in_place else ""),
+             "|---|---|---|---|---|" + ("---|" if in_place else "")]
+
+    def place(value) -> str:
+        return "" if not in_place else (" – |" if value is None else f" {value:.1f} |")
+
     for row in figures["rows"]:
         lines.append(f"| `{row['path'].removeprefix('::handover::')}` | {row['kind']} | "
                      f"{row['mean_us']:.1f} / {row['p95_us']:.1f} | {100 * row['active_fraction']:.0f} % | "
-                     f"{row['average_us']:.1f} |")
-    lines.append(f"| **sum of the systems** | | | | **{figures['systems_sum_us_per_tick']:.0f}** |")
-    lines.append(f"| plant stepped alone (zero torques) | c++ | | | {figures['plant_only_us_per_tick']:.0f} |")
-    lines.append(f"| **the whole diagram** | | | | **{figures['diagram_us_per_tick']:.0f}** |")
+                     f"{row['average_us']:.1f} |" + place(row.get("in_place_us")))
+    lines.append(f"| **sum of the systems** | | | | **{figures['systems_sum_us_per_tick']:.0f}** |"
+                 + (f" **{figures['in_place_python_us_per_tick']:.0f}** (Python) |" if in_place else ""))
+    if in_place:
+        lines.append(f"| the rest: plant, C++ systems, framework | | | | | {figures['in_place_rest_us_per_tick']:.0f} |")
+    lines.append(f"| plant stepped alone (zero torques) | c++ | | | {figures['plant_only_us_per_tick']:.0f} |"
+                 + place(None))
+    lines.append(f"| **the whole diagram** | | | | **{figures['diagram_us_per_tick']:.0f}** |"
+                 + (f" **{figures['diagram_us_per_tick']:.0f}** |" if in_place else ""))
     lines.append(f"\nEach row includes a Simulator step's overhead, {figures['idle_system_us']:.1f} µs on a system that "
-                 "does nothing; one tick is one plant step (1 ms).")
+                 "does nothing; one tick is one plant step (1 ms)."
+                 + (" \"In place\" is each Python system's own wall time inside the running diagram, the "
+                    "Drake calls it makes included and the Python systems it reads from excluded." if in_place else ""))
     return "\n".join(lines)
