@@ -8,6 +8,9 @@ of the diagram keeps evicting the libraries' code from the cache, from about 55 
 
 The results equal numpy's to rounding (the tests hold them to 1e-12 relative), not bit for bit:
 sums are taken in a different order.
+
+Numba caches a kernel by its own file only: after editing this module, delete the callers'
+``__pycache__/*.nbi``/``*.nbc`` files (or touch the callers' sources) so they recompile with it.
 """
 
 from __future__ import annotations

@@ -77,11 +77,10 @@ class PaddleContactMonitor(LeafSystem):
                                          {self.discrete_state_ticket(self._ring)})
 
     def _record_step(self, context, discrete_state) -> None:
-        # Most free-space steps have no contact at all: then the count is all that is read (the
-        # summary's cache entry and its pass cost ~40 µs a step inside the running hand-over).
-        if self._mode.HasValue(context) and self._mode.Eval(context)[0] >= 0.5:
-            force = (0.0, 0.0)
-        elif self._results.Eval(context).num_point_pair_contacts() == 0:
+        # Zero while u1 holds the box, and on the free-space steps where nothing touches (most of
+        # them: then the count is all that is read; the summary costs ~40 µs a step in place).
+        in_contact_mode = self._mode.HasValue(context) and self._mode.Eval(context)[0] >= 0.5
+        if in_contact_mode or self._results.Eval(context).num_point_pair_contacts() == 0:
             force = (0.0, 0.0)
         else:
             force = self._summary(context)[2:4]
