@@ -26,6 +26,7 @@ from pydrake.systems.primitives import (
 from pydrake.trajectories import PiecewisePolynomial
 
 from handover_drake.scene import iiwa_facts
+from handover_drake.scene.arms_dynamics_kernel import arms_dynamics_model_of
 from handover_drake.scene.controller_plant import make_arms_plant
 from handover_drake.free_space.normal_approach import NormalApproachParameters
 from handover_drake.free_space.builder import FreeSpaceConfig, simulate_free_space_reach
@@ -58,13 +59,17 @@ def arms():
 # Eq. (18)
 
 
-def test_joint_impedance_equals_inverse_dynamics_controller(arms):
+@pytest.mark.parametrize("dynamics", ["plant", "compiled"])
+def test_joint_impedance_equals_inverse_dynamics_controller(arms, dynamics):
+    """Both of our eq. (18) paths (the plant's inverse dynamics; the compiled arms dynamics
+    terms, as the builders use it) against Drake's C++ InverseDynamicsController."""
     plant = arms.plant
     n = plant.num_velocities()
     rng = np.random.default_rng(18)
     kp = rng.uniform(50.0, 900.0, n)
     kd = rng.uniform(5.0, 60.0, n)
-    ours = JointImpedanceController(plant, kp, kd)
+    model = arms_dynamics_model_of(arms) if dynamics == "compiled" else None
+    ours = JointImpedanceController(plant, kp, kd, model)
     ref = InverseDynamicsController(plant, kp, np.zeros(n), kd, True)
     composite = make_inverse_dynamics_joint_impedance(plant, kp, kd)  # the C++-only eq. (18)
     c_ours, c_ref, c_composite = ours.CreateDefaultContext(), ref.CreateDefaultContext(), composite.CreateDefaultContext()

@@ -67,12 +67,14 @@ two bias accelerations), one 14 x 14 LU solve with 8 right-hand sides, three 6 x
 one solve of the 6-variable program: by default the dedicated solver of
 ``internal_wrench_solver`` (warm-started active set; the steady grasp's case compiled), or
 Drake's Clarabel/OSQP on a program built once in ``__init__`` whose coefficients are updated in
-place.  The output ports run the algebra compiled with Numba
-(:mod:`~handover_drake.contact.projected_id_kernel`, through :meth:`evaluate_outputs`);
-:meth:`evaluate` is the same tick in numpy, every term returned, for reading and for the tests.
+place.  The output ports run the tick compiled with Numba (through :meth:`evaluate_outputs`):
+the arms' dynamics terms in one call of :mod:`~handover_drake.scene.arms_dynamics_kernel`
+instead of the plant's queries, then the algebra in
+:mod:`~handover_drake.contact.projected_id_kernel`; :meth:`evaluate` is the same tick on the
+plant's queries and numpy, every term returned, for reading and for the tests.
 Two identities save a round trip: with the push estimated the predicted box acceleration *is*
-the commanded one, and ``J^T N xi`` already lies in the range of ``I - P``.  About 72 us a tick
-in all (``bench controllers``), of which ~35 us are the plant queries and ~4 us the program.
+the commanded one, and ``J^T N xi`` already lies in the range of ``I - P``.  The plant's queries
+cost ~33 us hot, the compiled dynamics terms ~3.5; the program ~4 (``bench controllers``).
 """
 
 # No ``from __future__ import annotations``: yaml_load_typed reads the dataclass field types at
@@ -93,6 +95,7 @@ from handover_drake.contact.internal_wrench_solver import (
     MathematicalProgramContactSolver,
 )
 from handover_drake.scene.controller_plant import ArmsPlant, make_arms_plant
+from handover_drake.scene.arms_dynamics_kernel import arms_dynamics_model, arms_terms
 from handover_drake.scene.plant import SceneConfig
 
 __all__ = [
@@ -315,6 +318,10 @@ class ProjectedInverseDynamicsController(LeafSystem):
         self._b_o = np.zeros(6)
         self._b_o[3:] = -c.box_mass * self._gravity
         self._rhs = np.empty((NUM_JOINTS, 8))
+        # The output ports' dynamics terms (evaluate_outputs): the model and the buffers, once.
+        self._dynamics_model = arms_dynamics_model(plant, self._frames, self._arms.arm_instances).packed()
+        self._M, self._h = np.empty((NUM_JOINTS, NUM_JOINTS)), np.empty(NUM_JOINTS)
+        self._J, self._bias, self._X = np.empty((12, NUM_JOINTS)), np.empty(12), np.empty((2, 3, 4))
         self._values = np.empty(NUM_JOINTS + 13)  # the cache entry's layout (_calc_solution)
         self._Rt = np.zeros((12, 12))
 
@@ -425,24 +432,17 @@ class ProjectedInverseDynamicsController(LeafSystem):
 
     def evaluate_outputs(self, x, box_pose, pose_desired, velocity_desired, acceleration_desired):
         """What the output ports need from one tick, ``(tau, wrenches_contact, solver_ok)``: the
-        same tick as :meth:`evaluate`, with its algebra in the compiled
-        :func:`~handover_drake.contact.projected_id_kernel.projected_id_terms` (the tests hold the
-        two to 1e-9)."""
-        plant, pc = self._arms.plant, self._plant_context
-        plant.SetPositionsAndVelocities(pc, x)
-        M = plant.CalcMassMatrix(pc)
-        h = plant.CalcBiasTerm(pc)
-        h -= plant.CalcGravityGeneralizedForces(pc)
-        kV, f_1, f_2, world, z3 = JacobianWrtVariable.kV, *self._frames, self._world, self._zeros3
-        J = np.empty((12, NUM_JOINTS))
-        J[:6] = plant.CalcJacobianSpatialVelocity(pc, kV, f_1, z3, world, world)
-        J[6:] = plant.CalcJacobianSpatialVelocity(pc, kV, f_2, z3, world, world)
-        bias = np.empty(12)
-        bias[:6] = plant.CalcBiasSpatialAcceleration(pc, kV, f_1, z3, world, world).get_coeffs()
-        bias[6:] = plant.CalcBiasSpatialAcceleration(pc, kV, f_2, z3, world, world).get_coeffs()
+        same tick as :meth:`evaluate`, with the dynamics terms from the compiled
+        :func:`~handover_drake.scene.arms_dynamics_kernel.arms_terms` and the algebra in the
+        compiled :func:`~handover_drake.contact.projected_id_kernel.projected_id_terms` (the tests
+        hold the two to 1e-9)."""
+        # The arms' dynamics terms from one compiled call, not ten Drake calls (equal to Drake's
+        # to rounding: arms_dynamics_kernel and its tests).
+        M, h, J, bias, X = self._M, self._h, self._J, self._bias, self._X
+        arms_terms(self._dynamics_model, x[:NUM_JOINTS], x[NUM_JOINTS:], M, h, J, bias, X)
         self._update_desired_rotation(pose_desired[:4].tolist())
         tau_u, a, B, A, w0 = projected_id_kernel.projected_id_terms(
-            M, h, J, bias, f_1.CalcPoseInWorld(pc).GetAsMatrix34(), f_2.CalcPoseInWorld(pc).GetAsMatrix34(),
+            M, h, J, bias, X[0], X[1],
             x[NUM_JOINTS:], box_pose, pose_desired, velocity_desired, acceleration_desired,
             self._R_d_matrix, self._G, self._N, self._kernel_constants)
         ok = self._solve_contact_program(a, B, A, w0)

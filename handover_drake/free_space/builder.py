@@ -39,6 +39,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import LogVectorOutput, MatrixGain
 
 from handover_drake.scene.controller_plant import ArmsPlant, make_arms_plant
+from handover_drake.scene.arms_dynamics_kernel import arms_dynamics_model_of
 from handover_drake.scene.plant import Scene, SceneConfig, arm_actuation_matrix, arm_state_selector, build_scene
 from handover_drake.free_space.box_path_follower import BoxPathFollower, ScriptedBoxPath
 from handover_drake.free_space.centralized_ik import CentralizedIK
@@ -234,7 +235,8 @@ def make_free_space_controller(
                             controller.get_input_port_desired_acceleration(),
                             controller.get_output_port_generalized_force())
     elif config.joint_impedance in ("python", "inverse_dynamics"):
-        system = (JointImpedanceController(arms.plant, kp, kd) if config.joint_impedance == "python"
+        system = (JointImpedanceController(arms.plant, kp, kd, arms_dynamics_model_of(arms))
+                  if config.joint_impedance == "python"
                   else make_inverse_dynamics_joint_impedance(arms.plant, kp, kd))
         controller = builder.AddNamedSystem("joint_impedance_controller", system)
         controller_ports = tuple(controller.GetInputPort(name) for name in
@@ -517,7 +519,7 @@ def bench_controllers_free_space(quick: bool = False) -> dict:
     arms = make_arms_plant(scene.config)
     n = arms.plant.num_velocities()
     kp, kd = np.full(n, 400.0), np.full(n, 40.0)
-    jic = JointImpedanceController(arms.plant, kp, kd)
+    jic = JointImpedanceController(arms.plant, kp, kd, arms_dynamics_model_of(arms))  # as in the diagram
     idc = InverseDynamicsController(arms.plant, kp, np.zeros(n), kd, True)
     lower, upper = arms.plant.GetPositionLowerLimits(), arms.plant.GetPositionUpperLimits()
     inputs = [

@@ -6,11 +6,13 @@ import math
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import Frame, JacobianWrtVariable
+from pydrake.math import RotationMatrix
+from pydrake.multibody.tree import Frame
 from pydrake.systems.framework import LeafSystem
 from scipy.linalg import lapack as _lapack
 
 from handover_drake.free_space import ik_kernel
+from handover_drake.scene.arms_dynamics_kernel import arms_dynamics_model, arms_terms
 
 __all__ = ["CentralizedIK", "rotation_error"]
 
@@ -159,8 +161,6 @@ class CentralizedIK(LeafSystem):
         self._dt = float(period)
         self._plant = plant
         self._frames = tuple(frames)
-        self._world = plant.world_frame()
-        self._ctx = plant.CreateDefaultContext()
         q_default = np.asarray(q_default, dtype=float).reshape(n)
         self._q_posture = q_default.copy() if q_posture is None else np.asarray(q_posture, float).reshape(n)
         self._lambda2 = float(damping) ** 2
@@ -188,6 +188,8 @@ class CentralizedIK(LeafSystem):
             self._lambda2, self._a_max, self._dt, self._w2, self._q_posture, self._q_lo, self._q_hi,
             self._v_max)
         self._quat = [np.array([1.0, 0.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0, 0.0])]
+        self._dynamics_model = arms_dynamics_model(plant, tuple(frames)).packed()
+        self._M, self._h, self._X = np.empty((n, n)), np.empty(n), np.empty((2, 3, 4))  # (M, h unused)
 
         self._pos_d = self.DeclareVectorInputPort("grasp_position_desired", 6)
         self._quat_d = self.DeclareVectorInputPort("grasp_orientation_desired", 8)
@@ -229,20 +231,15 @@ class CentralizedIK(LeafSystem):
     # -- kinematics -----------------------------------------------------------------------------
 
     def _kinematics(self, q: np.ndarray, v: np.ndarray) -> None:
-        """Fill self._J, self._jdotv, self._R, self._quat, self._p at (q, v)."""
-        plant, ctx, world, z3, kV = self._plant, self._ctx, self._world, self._zeros3, JacobianWrtVariable.kV
-        plant.SetPositions(ctx, q)
-        plant.SetVelocities(ctx, v)
-        for i, frame in enumerate(self._frames):
-            X = frame.CalcPoseInWorld(ctx)
-            R = X.rotation()
-            self._R[i] = R.matrix()
-            self._quat[i] = R.ToQuaternion().wxyz()
-            self._p[i] = X.translation()
-            self._J[6 * i : 6 * i + 6] = plant.CalcJacobianSpatialVelocity(ctx, kV, frame, z3, world, world)
-            self._jdotv[6 * i : 6 * i + 6] = plant.CalcBiasSpatialAcceleration(
-                ctx, kV, frame, z3, world, world
-            ).get_coeffs()
+        """Fill self._J, self._jdotv, self._R, self._quat, self._p at (q, v): the paddle frames'
+        terms from one compiled call (:mod:`~handover_drake.scene.arms_dynamics_kernel`, equal
+        to the plant's queries to rounding), the quaternions from Drake's conversion."""
+        X = self._X
+        arms_terms(self._dynamics_model, q, v, self._M, self._h, self._J, self._jdotv, X)
+        for i in range(2):
+            self._R[i] = X[i, :, :3]
+            self._quat[i] = RotationMatrix(self._R[i]).ToQuaternion().wxyz()
+            self._p[i] = X[i, :, 3]
 
     def _ee_state(self, q, v, a):
         self._kinematics(q, v)

@@ -7,6 +7,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import MultibodyForces
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from handover_drake.scene.arms_dynamics_kernel import arms_terms
+
 
 class JointImpedanceController(LeafSystem):
     """tau = M(q) (qdd_d - D_d (qd - qd_d) - K_d (q - q_d)) + H(q, qd)   (paper eq. 18).
@@ -35,12 +37,18 @@ class JointImpedanceController(LeafSystem):
         kp: K_d, diagonal stiffness [1/s^2], scalar or n values (> 0).
         kd: D_d, diagonal damping [1/s], scalar or n values (> 0).
 
+        dynamics_model: optional ``ArmsDynamicsModel.packed()`` of ``plant``
+            (:mod:`handover_drake.scene.arms_dynamics_kernel`): then M and H come from one
+            compiled call instead of the plant's inverse dynamics (equal to rounding; ~4 us
+            against ~12 hot, and less of the caches at 1 kHz). The builders pass it for the
+            arms plant.
+
     Speed (DESIGN §5): one plant Context and one MultibodyForces are allocated here and reused;
     the output's prerequisites are the three input ports only (not "all sources"), so changing a
     parameter or time does not recompute it.
     """
 
-    def __init__(self, plant: MultibodyPlant, kp, kd):
+    def __init__(self, plant: MultibodyPlant, kp, kd, dynamics_model: np.ndarray | None = None):
         super().__init__()
         n = plant.num_velocities()
         if plant.num_positions() != n:
@@ -53,6 +61,10 @@ class JointImpedanceController(LeafSystem):
         self._plant = plant
         self._plant_context = plant.CreateDefaultContext()
         self._forces = MultibodyForces(plant)
+        self._dynamics_model = dynamics_model
+        if dynamics_model is not None:
+            self._M, self._H = np.empty((n, n)), np.empty(n)
+            self._J, self._bias, self._X = np.empty((12, n)), np.empty(12), np.empty((2, 3, 4))
         self._state = self.DeclareVectorInputPort("arm_state", 2 * n)
         self._desired = self.DeclareVectorInputPort("desired_state", 2 * n)
         self._accel = self.DeclareVectorInputPort("desired_acceleration", n)
@@ -81,6 +93,9 @@ class JointImpedanceController(LeafSystem):
         """Eq. (18) for arm state ``x`` (2n), desired state ``x_d`` (2n), acceleration ``a_d`` (n)."""
         n = self._n
         vdot = a_d - self._kd * (x[n:] - x_d[n:]) - self._kp * (x[:n] - x_d[:n])
+        if self._dynamics_model is not None:
+            arms_terms(self._dynamics_model, x[:n], x[n:], self._M, self._H, self._J, self._bias, self._X)
+            return self._M @ vdot + self._H
         plant, context = self._plant, self._plant_context
         plant.SetPositionsAndVelocities(context, x)
         # Force elements (gravity) enter as applied forces, so inverse dynamics returns

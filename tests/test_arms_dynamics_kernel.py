@@ -1,0 +1,110 @@
+"""The compiled arms dynamics terms against Drake's MultibodyPlant (the oracle), term by term."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable, RevoluteJoint, SpatialInertia, UnitInertia
+
+from handover_drake.scene.arms_dynamics_kernel import arms_dynamics_model, arms_terms
+from handover_drake.scene.controller_plant import make_arms_plant
+from handover_drake.scene.plant import PoseConfig, SceneConfig
+
+
+def drake_terms(plant, context, frames):
+    """M, C v - tau_g, the frames' Jacobians [w; v], Jdot v and poses [R | p] from Drake."""
+    world, kV, origin = plant.world_frame(), JacobianWrtVariable.kV, np.zeros(3)
+    M = plant.CalcMassMatrix(context)
+    h = plant.CalcBiasTerm(context) - plant.CalcGravityGeneralizedForces(context)
+    J = np.vstack([plant.CalcJacobianSpatialVelocity(context, kV, f, origin, world, world) for f in frames])
+    bias = np.concatenate([plant.CalcBiasSpatialAcceleration(context, kV, f, origin, world, world).get_coeffs()
+                           for f in frames])
+    X = np.stack([f.CalcPoseInWorld(context).GetAsMatrix34() for f in frames])
+    return M, h, J, bias, X
+
+
+def kernel_terms(model, q, v):
+    M, h, J, bias, X = np.full((14, 14), np.nan), np.full(14, np.nan), np.full((12, 14), np.nan), \
+        np.full(12, np.nan), np.full((2, 3, 4), np.nan)
+    arms_terms(model, q, v, M, h, J, bias, X)
+    return M, h, J, bias, X
+
+
+@pytest.mark.parametrize("bases", ["default", "tilted"])
+def test_terms_equal_drakes_on_random_states(bases):
+    """Every term to 1e-12 (relative to its largest entry) at 200 random states, also with the
+    arms' bases rotated off the scene's (so no axis is world-aligned by construction), with
+    gravity off (h is then C v alone) and at rest (h is then -tau_g alone)."""
+    config = SceneConfig()
+    if bases == "tilted":
+        config = SceneConfig(left_arm_base=PoseConfig(xyz=[0.1, 0.5, 0.2], rpy=[0.3, -0.2, 1.1]),
+                             right_arm_base=PoseConfig(xyz=[-0.2, -0.4, 0.0], rpy=[-0.5, 0.4, -2.0]))
+    rng = np.random.default_rng(7)
+    for gravity in (True, False):
+        arms = make_arms_plant(dataclasses.replace(config, gravity=gravity))
+        model = arms_dynamics_model(arms.plant, arms.paddle_frames, arms.arm_instances).packed()
+        context = arms.plant.CreateDefaultContext()
+        for k in range(100):
+            q = rng.uniform(-2.9, 2.9, 14)
+            v = np.zeros(14) if k < 5 else rng.uniform(-3.0, 3.0, 14)
+            arms.plant.SetPositions(context, q)
+            arms.plant.SetVelocities(context, v)
+            expected = drake_terms(arms.plant, context, arms.paddle_frames)
+            got = kernel_terms(model, q, v)
+            for name, a, b in zip(("M", "h", "J", "bias", "X"), got, expected):
+                scale = max(1.0, np.max(np.abs(b)))
+                assert np.max(np.abs(a - b)) <= 1e-12 * scale, (name, gravity, k)
+
+
+def test_model_includes_the_welded_paddle():
+    """The paddle's mass (welded to link 7) is part of the last moving body: with it removed from
+    the model, M no longer matches (so the comparison above can tell)."""
+    arms = make_arms_plant()
+    model = arms_dynamics_model(arms.plant, arms.paddle_frames, arms.arm_instances)
+    paddle_mass = sum(arms.plant.GetBodyByName("paddle", i).default_mass() for i in arms.arm_instances)
+    assert paddle_mass > 0
+    assert model.mass[0, -1] > arms.plant.GetBodyByName("iiwa_link_7", arms.arm_instances[0]).default_mass()
+    lighter = model._replace(mass=model.mass.copy())
+    lighter.mass[:, -1] -= paddle_mass / 2
+    context = arms.plant.CreateDefaultContext()
+    q = np.linspace(-1, 1, 14)
+    arms.plant.SetPositions(context, q)
+    M_drake = arms.plant.CalcMassMatrix(context)
+    assert np.allclose(kernel_terms(model.packed(), q, np.zeros(14))[0], M_drake, atol=1e-12)
+    assert not np.allclose(kernel_terms(lighter.packed(), q, np.zeros(14))[0], M_drake, atol=1e-6)
+
+
+def _one_link_plant(**joint_kwargs):
+    plant = MultibodyPlant(0.0)
+    inertia = SpatialInertia(1.0, np.zeros(3), UnitInertia.SolidBox(0.1, 0.1, 0.1))
+    body = plant.AddRigidBody("link", inertia)
+    joint = plant.AddJoint(RevoluteJoint("joint", plant.world_frame(), body.body_frame(), [0, 0, 1],
+                                         **joint_kwargs))
+    plant.AddJointActuator("motor", joint)
+    return plant, body
+
+
+def test_refuses_what_it_does_not_model():
+    """Joint damping and reflected rotor inertia change M or h; the model refuses them by name."""
+    arms = make_arms_plant()
+    actuator = arms.plant.GetJointActuatorByName("iiwa_joint_1", arms.arm_instances[0])
+    plant, body = _one_link_plant(damping=0.5)
+    plant.Finalize()
+    with pytest.raises(ValueError, match="damping"):
+        arms_dynamics_model(plant, (body.body_frame(), body.body_frame()), (body.model_instance(),) * 2)
+    with pytest.raises(ValueError, match="revolute joints"):
+        plant, body = _one_link_plant()
+        plant.Finalize()
+        arms_dynamics_model(plant, (body.body_frame(), body.body_frame()), (body.model_instance(),) * 2)
+    assert actuator.default_reflected_inertia() == 0.0  # the shipped arms have none
+
+
+def test_rotated_base_moves_every_term():
+    """A sanity check on the test's tilted bases: they change the poses the kernel computes."""
+    a = make_arms_plant()
+    b = make_arms_plant(SceneConfig(left_arm_base=PoseConfig(xyz=[0.1, 0.5, 0.2], rpy=[0.3, -0.2, 1.1])))
+    q = np.full(14, 0.3)
+    Xa = kernel_terms(arms_dynamics_model(a.plant, a.paddle_frames, a.arm_instances).packed(), q, q)[4]
+    Xb = kernel_terms(arms_dynamics_model(b.plant, b.paddle_frames, b.arm_instances).packed(), q, q)[4]
+    assert not np.allclose(Xa[0], Xb[0]) and np.allclose(Xa[1], Xb[1])
