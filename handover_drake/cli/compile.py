@@ -6,10 +6,7 @@ this command the first simulation pays that at its first IK tick and its first c
 which looks like a stall of its progress bar.  ``make`` runs it after installing.
 """
 
-import time
-
-from handover_drake.contact.builder import compile_contact_kernels
-from handover_drake.free_space.builder import compile_ik_kernel
+from handover_drake.kernels import load_compiled_kernels
 
 
 def register(subparsers):
@@ -19,8 +16,6 @@ def register(subparsers):
 
 
 def run(args) -> int:
-    start = time.perf_counter()
-    compile_ik_kernel()
-    compile_contact_kernels()
-    print(f"controller kernels ready in {time.perf_counter() - start:.1f} s (cached for later runs)")
+    seconds = load_compiled_kernels()
+    print(f"controller kernels ready in {seconds:.1f} s (cached for later runs)")
     return 0

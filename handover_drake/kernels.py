@@ -1,0 +1,27 @@
+"""Loading the controllers' compiled kernels before a simulation starts, not at their first tick.
+
+Numba compiles the kernels once per install (``handover-drake compile``) and caches the machine
+code next to the sources; a process still has to load each one at its first call, about 0.2 s
+for all of them. Loaded lazily, that happens inside the simulation: at the first IK tick, and at
+the first contact tick, the moment a live run at real time can least afford a hitch. The
+hand-over's and the LCM controller's builders call :func:`load_compiled_kernels` first.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+
+
+@functools.cache
+def load_compiled_kernels() -> float:
+    """Load (or compile, if the cache is empty) every kernel a hand-over runs, by running the
+    same code paths once (an IK tick, a few contact-controller ticks); once per process.
+    Returns the seconds it took."""
+    from handover_drake.contact.builder import compile_contact_kernels
+    from handover_drake.free_space.builder import compile_ik_kernel
+
+    start = time.perf_counter()
+    compile_ik_kernel()
+    compile_contact_kernels()
+    return time.perf_counter() - start
