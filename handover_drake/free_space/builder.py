@@ -605,9 +605,19 @@ def _ik_reaching_from(arms, q0, acceleration_desired):
 
 
 def compile_ik_kernel() -> None:
-    """Compile, or load from Numba's cache, the IK's compiled acceleration solve by running one
-    IK tick (the same code path as in a diagram; ``handover-drake compile``)."""
+    """Compile, or load from Numba's cache, the free-space branch's compiled kernels (the IK's
+    acceleration solve and the arms' dynamics terms; eq. (18)) by running one IK tick and one
+    eq. (18) evaluation (the same code paths as in a diagram; ``handover-drake compile``)."""
     scene_config = SceneConfig()
     q0 = np.asarray(scene_config.left_arm_q0 + scene_config.right_arm_q0)
-    ik, context = _ik_reaching_from(make_arms_plant(scene_config), q0, np.zeros(12))
+    arms = make_arms_plant(scene_config)
+    ik, context = _ik_reaching_from(arms, q0, np.zeros(12))
     ik.EvalUniquePeriodicDiscreteUpdate(context)
+    config = FreeSpaceConfig()
+    controller = JointImpedanceController(arms.plant, np.tile(config.joint_stiffness, 2),
+                                          np.tile(config.joint_damping, 2), arms_dynamics_model_of(arms))
+    context = controller.CreateDefaultContext()
+    x = np.concatenate((q0, np.zeros(14)))
+    for name, value in (("arm_state", x), ("desired_state", x), ("desired_acceleration", np.zeros(14))):
+        controller.GetInputPort(name).FixValue(context, value)
+    controller.GetOutputPort("tau").Eval(context)

@@ -7,7 +7,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import MultibodyForces
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from handover_drake.scene.arms_dynamics_kernel import arms_terms
+from handover_drake.scene.arms_dynamics_kernel import joint_impedance_torque
 
 
 class JointImpedanceController(LeafSystem):
@@ -92,10 +92,10 @@ class JointImpedanceController(LeafSystem):
     def compute(self, x: np.ndarray, x_d: np.ndarray, a_d: np.ndarray) -> np.ndarray:
         """Eq. (18) for arm state ``x`` (2n), desired state ``x_d`` (2n), acceleration ``a_d`` (n)."""
         n = self._n
+        if self._dynamics_model is not None:  # the same, compiled in one call
+            return joint_impedance_torque(self._dynamics_model, x, x_d, a_d, self._kp, self._kd,
+                                          self._M, self._H, self._J, self._bias, self._X)
         vdot = a_d - self._kd * (x[n:] - x_d[n:]) - self._kp * (x[:n] - x_d[:n])
-        if self._dynamics_model is not None:
-            arms_terms(self._dynamics_model, x[:n], x[n:], self._M, self._H, self._J, self._bias, self._X)
-            return self._M @ vdot + self._H
         plant, context = self._plant, self._plant_context
         plant.SetPositionsAndVelocities(context, x)
         # Force elements (gravity) enter as applied forces, so inverse dynamics returns

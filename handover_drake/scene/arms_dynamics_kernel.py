@@ -35,7 +35,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-__all__ = ["ArmsDynamicsModel", "arms_dynamics_model", "arms_dynamics_model_of", "arms_terms", "NUM_ARM_JOINTS"]
+__all__ = ["ArmsDynamicsModel", "arms_dynamics_model", "arms_dynamics_model_of", "arms_terms", "joint_impedance_torque",
+           "NUM_ARM_JOINTS"]
 
 NUM_ARM_JOINTS = 7
 """Revolute joints per arm."""
@@ -336,3 +337,23 @@ def arms_terms(model, q, v, M, h, J, bias, X):  # pragma: no cover (compiled)
         ww0, ww1, ww2 = _cross(w[0], w[1], w[2], wd0, wd1, wd2)
         bias[row], bias[row + 1], bias[row + 2] = alpha[0], alpha[1], alpha[2]
         bias[row + 3], bias[row + 4], bias[row + 5] = ao[0] + ad0 + ww0, ao[1] + ad1 + ww1, ao[2] + ad2 + ww2
+
+
+@njit(cache=True)
+def joint_impedance_torque(model, x, x_d, a_d, kp, kd, M, h, J, bias, X):  # pragma: no cover
+    """Eq. (18) for the arms: M(q) (a_d - kd (v - v_d) - kp (q - q_d)) + C(q, v) v - tau_g(q),
+    with x = [q; v] and x_d = [q_d; v_d] (28 each), a_d, kp, kd (14); M, h, J, bias, X are the
+    scratch that :func:`arms_terms` fills. Returns tau (14)."""
+    n = kp.shape[0]
+    q, v = x[:n], x[n:]
+    arms_terms(model, q, v, M, h, J, bias, X)
+    vdot = np.empty(n)
+    for i in range(n):
+        vdot[i] = a_d[i] - kd[i] * (x[n + i] - x_d[n + i]) - kp[i] * (x[i] - x_d[i])
+    tau = np.empty(n)
+    for i in range(n):
+        total = h[i]
+        for j in range(n):
+            total += M[i, j] * vdot[j]
+        tau[i] = total
+    return tau
