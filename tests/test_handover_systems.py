@@ -234,10 +234,17 @@ def test_supervisor_phase_flags_are_state_and_follow_the_phase():
     builder.Connect(pose.get_output_port(), supervisor.GetInputPort("box_pose_measured"))
     logs = {name: LogVectorOutput(supervisor.GetOutputPort(name), builder, 1e-3)
             for name in ("phase", "release_command", "retreat_command")}
+    references = {name: LogVectorOutput(supervisor.GetOutputPort(name), builder, 1e-3)
+                  for name in ("box_reference", "box_pose_desired", "box_velocity_desired", "box_acceleration_desired")}
     simulator = Simulator(builder.Build())
     simulator.AdvanceTo(2.0)
     context = simulator.get_context()
     phase, release, retreat = (logs[name].FindLog(context).data()[0] for name in logs)
+    # box_reference (what the hand-over wires to u1) is the three reference outputs stacked, at
+    # every logged tick of every phase, the moving segments included.
+    reference, *three = (references[name].FindLog(context).data() for name in references)
+    np.testing.assert_array_equal(reference, np.vstack(three))
+    assert np.ptp(reference[11:13], axis=1).max() > 0.1  # the reference moved (carry and lower)
     assert phase[0] == Phase.APPROACH and phase[-1] == Phase.RETREAT
     assert set(np.unique(phase)) == set(float(p) for p in Phase)  # every phase visited
     np.testing.assert_array_equal(release, (phase >= Phase.RELEASE).astype(float))

@@ -26,7 +26,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.solvers import Solve
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import MatrixGain
+from pydrake.systems.primitives import Demultiplexer, MatrixGain
 
 from handover_drake.scene.controller_plant import ArmsPlant, make_arms_plant
 from handover_drake.scene.plant import (
@@ -48,7 +48,7 @@ from handover_drake.contact.projected_inverse_dynamics_controller import (
     ProjectedInverseDynamicsController,
 )
 from handover_drake.contact.spatial_force_pulses import ForcePulse, SpatialForcePulses
-from handover_drake.slots import pick, require_ports
+from handover_drake.slots import pick, ports, require_ports
 
 __all__ = [
     "box_pose_selector",
@@ -112,8 +112,10 @@ def add_contact_branch(builder, scene: Scene, arms: ArmsPlant, config: ContactCo
     """Add the ``contact`` slot (u1) of the hand-over and wire it to the task supervisor.
 
     The default is :func:`make_contact_branch`.  It reads the plant state, the last valid box
-    pose (``box_pose_held``), and the supervisor's desired box pose, velocity and acceleration.
-    Returns the branch; its output is ``tau`` (14).
+    pose (``box_pose_held``), and the supervisor's desired box pose, velocity and acceleration:
+    its ``box_reference`` output (19 = pose | velocity | acceleration) through a
+    ``Demultiplexer`` where it has one, else its three outputs of those names.  Returns the
+    branch; its output is ``tau`` (14).
     """
     nx = scene.plant.num_multibody_states()
     contact = pick("contact", replace, lambda: make_contact_branch(scene, config, arms))
@@ -123,8 +125,18 @@ def add_contact_branch(builder, scene: Scene, arms: ArmsPlant, config: ContactCo
                   outputs={"tau": 14})
     builder.Connect(plant_state, contact.GetInputPort("plant_state"))
     builder.Connect(box_pose_held, contact.GetInputPort("box_pose_measured"))
-    for name in ("box_pose_desired", "box_velocity_desired", "box_acceleration_desired"):
-        builder.Connect(supervisor.GetOutputPort(name), contact.GetInputPort(name))
+    names = ("box_pose_desired", "box_velocity_desired", "box_acceleration_desired")
+    reference = ports(supervisor, "output").get("box_reference")
+    if reference is not None and reference.size() == 19:
+        # One Python call a tick for the whole reference, split in C++ (three output ports
+        # were three calls back into Python at every step of the hold, plus the cache's).
+        split = builder.AddNamedSystem("box_reference_split", Demultiplexer([7, 6, 6]))
+        builder.Connect(reference, split.get_input_port())
+        for index, name in enumerate(names):
+            builder.Connect(split.get_output_port(index), contact.GetInputPort(name))
+    else:
+        for name in names:
+            builder.Connect(supervisor.GetOutputPort(name), contact.GetInputPort(name))
     return contact
 
 def grasp_configuration(

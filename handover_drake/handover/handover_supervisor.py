@@ -43,6 +43,8 @@ class HandoverSupervisor(LeafSystem):
         ``box_pose_desired`` (7): [qw qx qy qz x y z].
         ``box_velocity_desired`` (6): [omega; v] in world.
         ``box_acceleration_desired`` (6): [alpha; a] in world.
+        ``box_reference`` (19): the three above in one vector [pose | velocity | acceleration]
+            (what the hand-over wires to u1: one call a step instead of three).
         ``release_command`` (1): 1 from RELEASE on.
         ``retreat_command`` (1): 1 in RETREAT.
         ``phase`` (1): the :class:`Phase`.
@@ -87,6 +89,11 @@ class HandoverSupervisor(LeafSystem):
             {self.time_ticket(), self.discrete_state_ticket(self._state), self._pose.ticket()},
         )
         ref = {self._reference_cache.ticket()}
+        # The same reference as one port, computed directly (no cache in between): the hand-over
+        # reads it at every step of the hold, split into the three in C++.
+        self.DeclareVectorOutputPort(
+            "box_reference", 19, self._calc_reference_port,
+            {self.time_ticket(), self.discrete_state_ticket(self._state), self._pose.ticket()})
         self.DeclareVectorOutputPort("box_pose_desired", 7, lambda c, o: o.SetFromVector(self._reference_vector(c)[:7]), ref)
         self.DeclareVectorOutputPort("box_velocity_desired", 6, lambda c, o: o.SetFromVector(self._reference_vector(c)[7:13]), ref)
         self.DeclareVectorOutputPort("box_acceleration_desired", 6, lambda c, o: o.SetFromVector(self._reference_vector(c)[13:]), ref)
@@ -175,14 +182,20 @@ class HandoverSupervisor(LeafSystem):
         return (q + p + [c * v_scale for c in axis_angle] + [c * v_scale for c in step]
                 + [c * a_scale for c in axis_angle] + [c * a_scale for c in step])
 
-    def _calc_reference(self, context, value) -> None:
+    def _reference_values(self, context):
+        """[pose (7) | velocity (6) | acceleration (6)] desired at the context time."""
         s = context.get_discrete_state(self._state).get_value()
         if int(s[0]) == Phase.APPROACH:
             ref = np.zeros(19)
             ref[:7] = self._pose.Eval(context)
-        else:
-            ref = self._segment_vector(context.get_time(), s)
-        value.get_mutable_value().SetFromVector(ref)
+            return ref
+        return self._segment_vector(context.get_time(), s)
+
+    def _calc_reference(self, context, value) -> None:
+        value.get_mutable_value().SetFromVector(self._reference_values(context))
+
+    def _calc_reference_port(self, context, output) -> None:
+        output.SetFromVector(self._reference_values(context))
 
     def _reference_vector(self, context) -> np.ndarray:
         return self._reference_cache.Eval(context).get_value()

@@ -6,7 +6,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import LeafSystem
 
 
 def advance_release_timers(timers, t: float, in_contact, release_delay: float) -> None:
@@ -126,14 +126,10 @@ class HumanCarrier(LeafSystem):
         self._timers = self.DeclareDiscreteState(np.array([np.nan, np.nan]))
         self.DeclarePeriodicDiscreteUpdateEvent(update_period, 0.0, self._watch_mode)
         # The hand's wrench depends on time, the box state and the release timers only (not on
-        # ``mode``, which only the periodic update reads); computed once per change into a cache
-        # entry [torque (3), force (3)] that both force outputs read.
+        # ``mode``, which only the periodic update reads).  Each output computes it itself: the
+        # plant reads ``spatial_forces`` at every step and ``hand_force`` is only logged, so a
+        # shared cache entry would be one more call back into Python per step, not one less.
         wrench_deps = {self.time_ticket(), self.discrete_state_ticket(self._timers), self._box_state.ticket()}
-        self._wrench_cache = self.DeclareCacheEntry(
-            "hand wrench",
-            ValueProducer(allocate=lambda: AbstractValue.Make(BasicVector(6)), calc=self._calc_wrench),
-            wrench_deps,
-        )
         self._has_push = bool(np.any(self._push))
         self._applied = ExternallyAppliedSpatialForce()  # reused: set_value copies it
         self._applied.body_index = self._body
@@ -147,12 +143,11 @@ class HumanCarrier(LeafSystem):
             "spatial_forces",
             lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
             self._calc_forces,
-            prerequisites_of_calc={self._wrench_cache.ticket()},
+            prerequisites_of_calc=wrench_deps,
         )
         self.DeclareVectorOutputPort("released", 1, self._calc_released,
                                      prerequisites_of_calc={self.time_ticket(), self.discrete_state_ticket(self._timers)})
-        self.DeclareVectorOutputPort("hand_force", 3, self._calc_hand_force,
-                                     prerequisites_of_calc={self._wrench_cache.ticket()})
+        self.DeclareVectorOutputPort("hand_force", 3, self._calc_hand_force, prerequisites_of_calc=wrench_deps)
 
     def hand_path(self, t: float):
         """Position, velocity and acceleration of the hand's target at time t."""
@@ -190,12 +185,12 @@ class HumanCarrier(LeafSystem):
         advance_release_timers(discrete_state.get_mutable_value(self._timers), context.get_time(),
                                lambda: self._mode.Eval(context)[0] >= 0.5, self._release_delay)
 
-    def _calc_wrench(self, context, value) -> None:
+    def _wrench(self, context) -> list:
+        """[torque (3), force (3)] of the hand on the box (push excluded), world [N m, N]."""
         grip = self.grip_scale(context)
         if grip == 0.0:
             # Let go (most of a run): the hand's wrench is zero; skip the path and the impedance.
-            value.get_mutable_value().SetZero()
-            return
+            return [0.0] * 6
         x = self._box_state.Eval(context).tolist()
         p_d, v_d, a_d = self._hand_path_floats(context.get_time())
         k, d, m = self._k, self._d, self._mass
@@ -215,16 +210,12 @@ class HumanCarrier(LeafSystem):
             scale = 0.0
         kr, dr = self._kr, self._dr
         torque = [-kr * (scale * q) - dr * x[7 + i] for i, q in enumerate((qx, qy, qz))]
-        value.get_mutable_value().SetFromVector([grip * c for c in torque + force])
-
-    def _wrench(self, context) -> np.ndarray:
-        """[torque (3), force (3)] of the hand on the box (push excluded), world [N m, N]."""
-        return self._wrench_cache.Eval(context).get_value()
+        return [grip * c for c in torque + force]
 
     def _hand_wrench(self, context):
         """(force, torque) of the hand on the box (push excluded)."""
         wrench = self._wrench(context)
-        return wrench[3:].copy(), wrench[:3].copy()
+        return np.array(wrench[3:]), np.array(wrench[:3])
 
     def _calc_hand_force(self, context, output):
         output.SetFromVector(self._wrench(context)[3:])
@@ -243,9 +234,8 @@ class HumanCarrier(LeafSystem):
         if not pushing and self.grip_scale(context) == 0.0:
             output.set_value(self._released_forces)  # let go, no push: a zero wrench, prebuilt
             return
-        wrench = self._wrench(context)
+        wrench = np.array(self._wrench(context))
         if pushing:
-            wrench = wrench.copy()
             wrench[3:] += self._push
         self._applied.F_Bq_W = SpatialForce(wrench)
         output.set_value([self._applied])
