@@ -591,3 +591,20 @@ def test_show_scene_headless(capsys):
     args = parser.parse_args(["show-scene", "--meshcat", "--duration", "0"])
     assert args.func(args) == 0
     assert "Meshcat: http://" in capsys.readouterr().out
+
+
+def test_arms_generalized_contact_forces_are_exactly_zero_when_only_the_box_touches():
+    """The premise of PaddleContactMonitor's shortcut (``arm_contact_forces``): while the box
+    rests on the table and neither arm touches anything, the plant has contacts but each arm's
+    generalized contact forces are exactly 0.0 (so the monitor may record a zero without reading
+    the contacts one by one); the box's own are not."""
+    diagram, scene = _gravity_hold_diagram(use_controller=True)
+    plant = scene.plant
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(0.2)
+    context = plant.GetMyContextFromRoot(simulator.get_context())
+    assert plant.get_contact_results_output_port().Eval(context).num_point_pair_contacts() > 0
+    for arm in scene.arm_instances:
+        forces = plant.get_generalized_contact_forces_output_port(arm).Eval(context)
+        assert forces.size == 7 and not forces.any()
+    assert plant.get_generalized_contact_forces_output_port(scene.box).Eval(context).any()

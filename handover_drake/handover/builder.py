@@ -37,7 +37,7 @@ import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, PortDataType
-from pydrake.systems.primitives import LogVectorOutput, MatrixGain
+from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer
 
 from handover_drake.contact.builder import add_contact_branch
 from handover_drake.criterion.builder import add_criterion
@@ -133,10 +133,16 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
 
     box_body = plant.GetBodyByName("box", scene.box)
     paddle_bodies = [frame.body().index() for frame in scene.paddle_frames]
+    arm_forces = [plant.get_generalized_contact_forces_output_port(arm) for arm in scene.arm_instances]
     monitor = builder.AddNamedSystem("contact_monitor", PaddleContactMonitor(
-        box_body.index(), paddle_bodies, time_step=plant.time_step(), peak_window=period))
+        box_body.index(), paddle_bodies, time_step=plant.time_step(), peak_window=period,
+        arm_contact_force_size=sum(port.size() for port in arm_forces)))
     builder.Connect(plant.get_contact_results_output_port(), monitor.GetInputPort("contact_results"))
     builder.Connect(mode, monitor.GetInputPort("mode"))
+    stacked = builder.AddNamedSystem("arm_contact_forces", Multiplexer([port.size() for port in arm_forces]))
+    for index, port in enumerate(arm_forces):
+        builder.Connect(port, stacked.get_input_port(index))
+    builder.Connect(stacked.get_output_port(), monitor.GetInputPort("arm_contact_forces"))
 
     systems = {"paddles": paddles, "mocap": mocap, "estimator": estimator, "selector": selector,
                "carrier": carrier, "supervisor": supervisor, "free_space": free, "contact": contact,

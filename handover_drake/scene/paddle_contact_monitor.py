@@ -20,6 +20,12 @@ class PaddleContactMonitor(LeafSystem):
             connected, the per-step read is skipped (a zero is recorded) while u1 holds the box:
             ``paddle_normal_force_peak`` watches what u2 presses with, and reading every contact
             of a held box at 1 kHz in Python costs about as much as a controller.
+        ``arm_contact_forces`` (``arm_contact_force_size``), only with ``time_step`` and that
+            size, optional: the arms' generalized contact forces (the plant's
+            ``generalized_contact_forces`` of each arm, stacked).  When connected and exactly
+            zero (neither arm touches anything, e.g. the box resting on the table after the
+            hand-over), the per-step read records a zero without going through the contacts
+            one by one.
     Output ports:
         ``paddle_in_contact`` (2): 1 where the left / right paddle touches the box.
         ``paddle_normal_force`` (2): magnitude of the normal force of each paddle on the box [N]
@@ -43,7 +49,7 @@ class PaddleContactMonitor(LeafSystem):
     """
 
     def __init__(self, box_body_index, paddle_body_indices, time_step: float | None = None,
-                 peak_window: float = 1.0 / 240.0):
+                 peak_window: float = 1.0 / 240.0, arm_contact_force_size: int | None = None):
         super().__init__()
         self._box = box_body_index
         self._paddles = tuple(paddle_body_indices)
@@ -72,6 +78,8 @@ class PaddleContactMonitor(LeafSystem):
             self._ring_steps = int(math.ceil(peak_window / time_step - 1e-9)) + 1
             self._ring = self.DeclareDiscreteState(np.zeros(2 * self._ring_steps))
             self._mode = self.DeclareVectorInputPort("mode", 1)
+            self._arm_forces = (None if arm_contact_force_size is None else
+                                self.DeclareVectorInputPort("arm_contact_forces", int(arm_contact_force_size)))
             self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._record_step)
             self.DeclareVectorOutputPort("paddle_normal_force_peak", 2, self._calc_peak,
                                          {self.discrete_state_ticket(self._ring)})
@@ -80,7 +88,9 @@ class PaddleContactMonitor(LeafSystem):
         # Zero while u1 holds the box, and on the free-space steps where nothing touches (most of
         # them: then the count is all that is read; the summary costs ~40 µs a step in place).
         in_contact_mode = self._mode.HasValue(context) and self._mode.Eval(context)[0] >= 0.5
-        if in_contact_mode or self._results.Eval(context).num_point_pair_contacts() == 0:
+        if (in_contact_mode or self._results.Eval(context).num_point_pair_contacts() == 0
+                or (self._arm_forces is not None and self._arm_forces.HasValue(context)
+                    and not self._arm_forces.Eval(context).any())):
             force = (0.0, 0.0)
         else:
             force = self._summary(context)[2:4]
