@@ -108,3 +108,56 @@ def test_rotated_base_moves_every_term():
     Xa = kernel_terms(arms_dynamics_model(a.plant, a.paddle_frames, a.arm_instances).packed(), q, q)[4]
     Xb = kernel_terms(arms_dynamics_model(b.plant, b.paddle_frames, b.arm_instances).packed(), q, q)[4]
     assert not np.allclose(Xa[0], Xb[0]) and np.allclose(Xa[1], Xb[1])
+
+
+def test_quaternions_equal_drakes_canonical_ones():
+    """rotation_to_quaternion against RotationMatrix.ToQuaternion (w >= 0) to 1e-15, on random
+    rotations and on the ones that take each branch: near the identity, half turns about each
+    axis (w = 0 and the sign convention), and near-half turns either side of w = 0."""
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.math import RotationMatrix
+
+    from handover_drake.scene.arms_dynamics_kernel import rotation_to_quaternion
+
+    rng = np.random.default_rng(11)
+    quats = [rng.standard_normal(4) for _ in range(2000)]
+    for axis in np.eye(3):
+        for angle in (np.pi, np.pi - 1e-9, np.pi + 1e-9, 1e-9, 2.0):
+            quats.append(np.r_[np.cos(angle / 2), np.sin(angle / 2) * axis])
+    out = np.empty(4)
+    for wxyz in quats:
+        R = RotationMatrix(Quaternion(wxyz / np.linalg.norm(wxyz)))
+        expected = R.ToQuaternion().wxyz()
+        rotation_to_quaternion(np.ascontiguousarray(R.matrix()), out)
+        assert out[0] >= 0.0
+        np.testing.assert_allclose(out, expected, rtol=0, atol=1e-15)
+
+
+def test_paddle_kinematics_match_drakes_frames():
+    """The IK's view (R, p, quaternion, J, Jdot v of both paddle frames) against Drake's frame
+    queries at random states."""
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    from handover_drake.scene.arms_dynamics_kernel import paddle_kinematics
+
+    arms = make_arms_plant()
+    model = arms_dynamics_model(arms.plant, arms.paddle_frames).packed()
+    context = arms.plant.CreateDefaultContext()
+    world, kV = arms.plant.world_frame(), JacobianWrtVariable.kV
+    rng = np.random.default_rng(3)
+    J, bias, R, p, quat = np.empty((12, 14)), np.empty(12), np.empty((2, 3, 3)), np.empty((2, 3)), np.empty((2, 4))
+    M, h, X = np.empty((14, 14)), np.empty(14), np.empty((2, 3, 4))
+    for _ in range(50):
+        q, v = rng.uniform(-2.9, 2.9, 14), rng.uniform(-2, 2, 14)
+        arms.plant.SetPositions(context, q)
+        arms.plant.SetVelocities(context, v)
+        paddle_kinematics(model, q, v, J, bias, R, p, quat, M, h, X)
+        for i, frame in enumerate(arms.paddle_frames):
+            pose = frame.CalcPoseInWorld(context)
+            np.testing.assert_allclose(R[i], pose.rotation().matrix(), atol=1e-14)
+            np.testing.assert_allclose(p[i], pose.translation(), atol=1e-14)
+            np.testing.assert_allclose(quat[i], pose.rotation().ToQuaternion().wxyz(), atol=1e-14)
+            np.testing.assert_allclose(J[6 * i:6 * i + 6], arms.plant.CalcJacobianSpatialVelocity(
+                context, kV, frame, np.zeros(3), world, world), atol=1e-13)
+            np.testing.assert_allclose(bias[6 * i:6 * i + 6], arms.plant.CalcBiasSpatialAcceleration(
+                context, kV, frame, np.zeros(3), world, world).get_coeffs(), atol=1e-12)

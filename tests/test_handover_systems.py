@@ -260,12 +260,14 @@ from handover_drake.cli.main import main
 from handover_drake.contact import fast_path_kernel, projected_id_kernel
 from handover_drake.free_space import ik_kernel
 from handover_drake.scene import arms_dynamics_kernel
+from handover_drake.sensing import tick_generator
 from handover_drake.handover.builder import simulate_handover
 from handover_drake.handover.scenario import load_handover
 
 status = main(["compile"])
 kernels = (projected_id_kernel.projected_id_terms, fast_path_kernel.solve_fast_path, ik_kernel.ik_acceleration,
-           arms_dynamics_kernel.arms_terms, arms_dynamics_kernel.joint_impedance_torque)
+           arms_dynamics_kernel.arms_terms, arms_dynamics_kernel.joint_impedance_torque,
+           arms_dynamics_kernel.paddle_kinematics, tick_generator.seed_sequence_words)
 prepared = [[str(sig) for sig in kernel.signatures] for kernel in kernels]
 result = simulate_handover(dataclasses.replace(load_handover(), duration=4.0), show_progress=False)
 after = [[str(sig) for sig in kernel.signatures] for kernel in kernels]

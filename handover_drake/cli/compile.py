@@ -6,7 +6,7 @@ this command the first simulation pays that at its first IK tick and its first c
 which looks like a stall of its progress bar.  ``make`` runs it after installing.
 """
 
-from handover_drake.kernels import load_compiled_kernels
+from handover_drake.handover.kernels import load_compiled_kernels
 
 
 def register(subparsers):

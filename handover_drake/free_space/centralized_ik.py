@@ -6,13 +6,12 @@ import math
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.math import RotationMatrix
 from pydrake.multibody.tree import Frame
 from pydrake.systems.framework import LeafSystem
 from scipy.linalg import lapack as _lapack
 
 from handover_drake.free_space import ik_kernel
-from handover_drake.scene.arms_dynamics_kernel import arms_dynamics_model, arms_terms
+from handover_drake.scene.arms_dynamics_kernel import arms_dynamics_model, paddle_kinematics
 
 __all__ = ["CentralizedIK", "rotation_error"]
 
@@ -187,7 +186,7 @@ class CentralizedIK(LeafSystem):
             self._kp_rot, self._kd_rot, self._kp_pos, self._kd_pos, self._k_null, self._d_null,
             self._lambda2, self._a_max, self._dt, self._w2, self._q_posture, self._q_lo, self._q_hi,
             self._v_max)
-        self._quat = [np.array([1.0, 0.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0, 0.0])]
+        self._quat = np.array([[1.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]])  # (2, 4), w >= 0
         self._dynamics_model = arms_dynamics_model(plant, tuple(frames)).packed()
         self._M, self._h, self._X = np.empty((n, n)), np.empty(n), np.empty((2, 3, 4))  # (M, h unused)
 
@@ -206,7 +205,7 @@ class CentralizedIK(LeafSystem):
         self._eep_idx = self.DeclareDiscreteState(ee[0])
         self._eev_idx = self.DeclareDiscreteState(ee[1])
         self._eea_idx = self.DeclareDiscreteState(ee[2])
-        self._eeq_idx = self.DeclareDiscreteState(np.concatenate(self._quat))
+        self._eeq_idx = self.DeclareDiscreteState(self._quat.ravel())
         # Read every plant step by the joint impedance controller: a function of the state and
         # the time only (narrow prerequisites, so it is not recomputed for an input change).
         self.DeclareVectorOutputPort(
@@ -233,13 +232,9 @@ class CentralizedIK(LeafSystem):
     def _kinematics(self, q: np.ndarray, v: np.ndarray) -> None:
         """Fill self._J, self._jdotv, self._R, self._quat, self._p at (q, v): the paddle frames'
         terms from one compiled call (:mod:`~handover_drake.scene.arms_dynamics_kernel`, equal
-        to the plant's queries to rounding), the quaternions from Drake's conversion."""
-        X = self._X
-        arms_terms(self._dynamics_model, q, v, self._M, self._h, self._J, self._jdotv, X)
-        for i in range(2):
-            self._R[i] = X[i, :, :3]
-            self._quat[i] = RotationMatrix(self._R[i]).ToQuaternion().wxyz()
-            self._p[i] = X[i, :, 3]
+        to the plant's queries and Drake's quaternions to rounding)."""
+        paddle_kinematics(self._dynamics_model, q, v, self._J, self._jdotv, self._R, self._p, self._quat,
+                          self._M, self._h, self._X)
 
     def _ee_state(self, q, v, a):
         self._kinematics(q, v)
@@ -264,7 +259,7 @@ class CentralizedIK(LeafSystem):
         discrete_state.get_mutable_vector(self._eep_idx).SetFromVector(p)
         discrete_state.get_mutable_vector(self._eev_idx).SetFromVector(v)
         discrete_state.get_mutable_vector(self._eea_idx).SetFromVector(a)
-        discrete_state.get_mutable_vector(self._eeq_idx).SetFromVector(np.concatenate(self._quat))
+        discrete_state.get_mutable_vector(self._eeq_idx).SetFromVector(self._quat.ravel())
         discrete_state.get_mutable_value(self._stamp_idx)[0] = context.get_time()
 
     def _calc_desired_state(self, context, output):
@@ -366,7 +361,7 @@ class CentralizedIK(LeafSystem):
         discrete_state.get_mutable_vector(self._eep_idx).SetFromVector(np.concatenate(self._p))
         discrete_state.get_mutable_vector(self._eev_idx).SetFromVector(np.concatenate([V[3:6], V[9:12]]))
         discrete_state.get_mutable_vector(self._eea_idx).SetFromVector(np.concatenate([jdotv[3:6], jdotv[9:12]]))
-        discrete_state.get_mutable_vector(self._eeq_idx).SetFromVector(np.concatenate(self._quat))
+        discrete_state.get_mutable_vector(self._eeq_idx).SetFromVector(self._quat.ravel())
         # As before this port existed: q_d = q is taken to hold at the end of the tick.
         discrete_state.get_mutable_value(self._stamp_idx)[0] = context.get_time() + self._dt
 

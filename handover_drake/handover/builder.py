@@ -56,7 +56,7 @@ from handover_drake.scene.paddle_positions import PaddlePositions
 from handover_drake.scene.plant import PoseConfig, arm_actuation_matrix, arm_state_selector, build_scene
 from handover_drake.sensing.builder import add_motion_capture
 from handover_drake.slots import check_slot_names, pick, ports, require_ports
-from handover_drake.kernels import load_compiled_kernels
+from handover_drake.handover.kernels import load_compiled_kernels
 
 SLOTS = ("mocap", "estimator", "selector", "carrier", "free_space", "contact", "supervisor")
 """Replaceable components of the hand-over diagram."""
@@ -90,7 +90,7 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     check_slot_names(replace, SLOTS)
     scenario.validate()
     s = scenario
-    load_compiled_kernels()  # now, not at the first IK and contact ticks (handover_drake.kernels)
+    load_compiled_kernels()  # now, not at the first IK and contact ticks (handover_drake.handover.kernels)
     rng = np.random.default_rng(s.seed)
     start = np.asarray(s.carrier.start_position, dtype=float) + rng.uniform(-1, 1, 3) * s.carrier.start_jitter
     scene_config = dataclasses.replace(s.scene, box_pose=PoseConfig(xyz=[float(v) for v in start], rpy=[0.0, 0.0, 0.0]))

@@ -57,7 +57,7 @@ from handover_drake.scene.controller_plant import make_arms_plant
 from handover_drake.scene.paddle_positions import PaddlePositions
 from handover_drake.scene.plant import arm_state_selector, make_scene_diagram
 from handover_drake.sensing.hold_last_valid import HoldLastValid
-from handover_drake.kernels import load_compiled_kernels
+from handover_drake.handover.kernels import load_compiled_kernels
 
 
 @dataclass
@@ -83,7 +83,7 @@ def build_controller(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig 
     config.validate()
     scenario.validate()
     s = scenario
-    load_compiled_kernels()  # now, not at the first IK and contact ticks (handover_drake.kernels)
+    load_compiled_kernels()  # now, not at the first IK and contact ticks (handover_drake.handover.kernels)
     left_suffix, right_suffix = config.suffixes()
     period = 1.0 / s.mocap.rate
     # The controller's model of the work cell: where the arms stand and the box's grasp frames

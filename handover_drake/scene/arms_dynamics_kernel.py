@@ -36,7 +36,7 @@ import numpy as np
 from numba import njit
 
 __all__ = ["ArmsDynamicsModel", "arms_dynamics_model", "arms_dynamics_model_of", "arms_terms", "joint_impedance_torque",
-           "NUM_ARM_JOINTS"]
+           "paddle_kinematics", "rotation_to_quaternion", "NUM_ARM_JOINTS"]
 
 NUM_ARM_JOINTS = 7
 """Revolute joints per arm."""
@@ -357,3 +357,38 @@ def joint_impedance_torque(model, x, x_d, a_d, kp, kd, M, h, J, bias, X):  # pra
             total += M[i, j] * vdot[j]
         tau[i] = total
     return tau
+
+
+@njit(cache=True)
+def rotation_to_quaternion(R, out):  # pragma: no cover (compiled)
+    """The unit quaternion [w, x, y, z] of the rotation matrix R into ``out``, with w >= 0 (the
+    canonical sign Drake's ``RotationMatrix.ToQuaternion`` returns). Of the four ways to read it
+    off R, the one whose component is largest (the trace's, or a diagonal entry's), so that no
+    component is recovered from a small difference."""
+    trace = R[0, 0] + R[1, 1] + R[2, 2]
+    if trace >= R[0, 0] and trace >= R[1, 1] and trace >= R[2, 2]:
+        w, x, y, z = 1.0 + trace, R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]
+    elif R[0, 0] >= R[1, 1] and R[0, 0] >= R[2, 2]:
+        w, x, y, z = R[2, 1] - R[1, 2], 1.0 - (trace - 2.0 * R[0, 0]), R[0, 1] + R[1, 0], R[0, 2] + R[2, 0]
+    elif R[1, 1] >= R[2, 2]:
+        w, x, y, z = R[0, 2] - R[2, 0], R[0, 1] + R[1, 0], 1.0 - (trace - 2.0 * R[1, 1]), R[1, 2] + R[2, 1]
+    else:
+        w, x, y, z = R[1, 0] - R[0, 1], R[0, 2] + R[2, 0], R[1, 2] + R[2, 1], 1.0 - (trace - 2.0 * R[2, 2])
+    scale = 1.0 / np.sqrt(x * x + y * y + z * z + w * w)
+    if w < 0.0:
+        scale = -scale
+    out[0], out[1], out[2], out[3] = w * scale, x * scale, y * scale, z * scale
+
+
+@njit(cache=True)
+def paddle_kinematics(model, q, v, J, bias, R, p, quat, M, h, X):  # pragma: no cover (compiled)
+    """What the IK reads of the paddle frames at (q, v): J (12 x 14) and Jdot v (12) as
+    :func:`arms_terms` gives them, and each frame's rotation R (2, 3, 3), position p (2, 3) and
+    quaternion quat (2, 4) (w >= 0). M, h, X are :func:`arms_terms`' scratch."""
+    arms_terms(model, q, v, M, h, J, bias, X)
+    for i in range(2):
+        for r in range(3):
+            p[i, r] = X[i, r, 3]
+            for c in range(3):
+                R[i, r, c] = X[i, r, c]
+        rotation_to_quaternion(R[i], quat[i])

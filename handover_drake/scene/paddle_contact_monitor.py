@@ -101,9 +101,9 @@ class PaddleContactMonitor(LeafSystem):
         ring[n + slot] = force[1]
 
     def _calc_peak(self, context, output) -> None:
-        ring = context.get_discrete_state(self._ring).get_value()
-        n = self._ring_steps
-        output.SetFromVector([ring[:n].max(), ring[n:].max()])
+        ring = context.get_discrete_state(self._ring).get_value().tolist()  # max of a few floats:
+        n = self._ring_steps                                                # cheaper than numpy's
+        output.SetFromVector([max(ring[:n]), max(ring[n:])])
 
     def _summary(self, context) -> np.ndarray:
         return self._cache.Eval(context).get_value()

@@ -16,12 +16,15 @@ import time
 @functools.cache
 def load_compiled_kernels() -> float:
     """Load (or compile, if the cache is empty) every kernel a hand-over runs, by running the
-    same code paths once (an IK tick, a few contact-controller ticks); once per process.
+    same code paths once (an IK tick, eq. (18), a few contact-controller ticks, a sensor's
+    generator); once per process.
     Returns the seconds it took."""
     from handover_drake.contact.builder import compile_contact_kernels
     from handover_drake.free_space.builder import compile_ik_kernel
+    from handover_drake.sensing.tick_generator import TickGenerator
 
     start = time.perf_counter()
     compile_ik_kernel()
     compile_contact_kernels()
+    TickGenerator().at(0, 0)  # the sensors' per-sample generator
     return time.perf_counter() - start
