@@ -161,3 +161,20 @@ def test_paddle_kinematics_match_drakes_frames():
                 context, kV, frame, np.zeros(3), world, world), atol=1e-13)
             np.testing.assert_allclose(bias[6 * i:6 * i + 6], arms.plant.CalcBiasSpatialAcceleration(
                 context, kV, frame, np.zeros(3), world, world).get_coeffs(), atol=1e-12)
+
+
+def test_paddle_positions_system_equals_drakes_frame_poses():
+    """PaddlePositions (the compiled kinematics) against the plant's frame poses at random arm
+    states, velocities ignored."""
+    from handover_drake.scene.paddle_positions import PaddlePositions
+
+    arms = make_arms_plant()
+    system = PaddlePositions(arms.plant, arms.paddle_frames)
+    context, plant_context = system.CreateDefaultContext(), arms.plant.CreateDefaultContext()
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        x = rng.uniform(-2.9, 2.9, 28)
+        system.get_input_port().FixValue(context, x)
+        arms.plant.SetPositions(plant_context, x[:14])
+        expected = np.concatenate([f.CalcPoseInWorld(plant_context).translation() for f in arms.paddle_frames])
+        np.testing.assert_allclose(system.get_output_port().Eval(context), expected, rtol=0, atol=1e-14)

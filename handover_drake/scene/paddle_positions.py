@@ -3,6 +3,8 @@
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from handover_drake.scene.arms_dynamics_kernel import arms_dynamics_model, paddle_kinematics
+
 
 class PaddlePositions(LeafSystem):
     """Forward kinematics of the two ``paddle_contact`` frames: the robot's grasp points x.
@@ -10,25 +12,30 @@ class PaddlePositions(LeafSystem):
     Input ports:
         ``arm_state`` (28): [q (14), v (14)], left joints 1..7 then right.
     Output ports:
-        ``paddle_positions`` (6): left then right contact point in world [m].
+        ``paddle_positions`` (6): left then right contact point in world [m]; depends on
+            ``arm_state`` only.
 
     Parameters:
         arms_plant: the arms-only plant (``controller_plant.make_arms_plant``).
         paddle_frames: its (left, right) ``paddle_contact`` frames.
+
+    The kinematics are the compiled ones of :mod:`~handover_drake.scene.arms_dynamics_kernel`
+    (equal to the plant's frame poses to rounding), not three plant queries.
     """
 
     def __init__(self, arms_plant, paddle_frames):
         super().__init__()
-        self._plant = arms_plant
-        self._context = arms_plant.CreateDefaultContext()
         self._frames = tuple(paddle_frames)
         n = arms_plant.num_positions()
+        self._model = arms_dynamics_model(arms_plant, self._frames).packed()
+        self._zeros = np.zeros(n)
+        self._scratch = (np.empty((12, n)), np.empty(12), np.empty((2, 3, 3)), np.empty((2, 3)), np.empty((2, 4)),
+                         np.empty((n, n)), np.empty(n), np.empty((2, 3, 4)))
         self._state = self.DeclareVectorInputPort("arm_state", 2 * n)
         self._n = n
-        self.DeclareVectorOutputPort("paddle_positions", 6, self._calc)
+        self.DeclareVectorOutputPort("paddle_positions", 6, self._calc, {self._state.ticket()})
 
     def _calc(self, context, output):
-        self._plant.SetPositions(self._context, self._state.Eval(context)[: self._n])
-        output.SetFromVector(
-            np.concatenate([frame.CalcPoseInWorld(self._context).translation() for frame in self._frames])
-        )
+        J, bias, R, p, quat, M, h, X = self._scratch
+        paddle_kinematics(self._model, self._state.Eval(context)[: self._n], self._zeros, J, bias, R, p, quat, M, h, X)
+        output.SetFromVector(p.ravel())
