@@ -139,6 +139,10 @@ def test_contact_monitor_peak_sees_every_plant_step():
     for k in range(first_step, first_step + 160):
         simulator.AdvanceTo(k * 1e-3)  # exactly the plant's step times
         force.append(monitor.GetOutputPort("paddle_normal_force").Eval(context).copy())
+        # The one-port summary the hand-over logs is the three outputs stacked.
+        np.testing.assert_array_equal(monitor.GetOutputPort("contact_summary").Eval(context), np.concatenate(
+            [monitor.GetOutputPort(name).Eval(context) for name in ("paddle_in_contact", "paddle_normal_force",
+                                                                    "box_on_support")]))
         peak.append(monitor.GetOutputPort("paddle_normal_force_peak").Eval(context).copy())
         contact_mode.append(selector.GetOutputPort("mode").Eval(selector.GetMyContextFromRoot(root))[0] >= 0.5)
     force, peak, contact_mode = np.array(force), np.array(peak), np.array(contact_mode)

@@ -37,7 +37,7 @@ import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, PortDataType
-from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer
+from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, MatrixGain, Multiplexer
 
 from handover_drake.contact.builder import add_contact_branch
 from handover_drake.criterion.builder import add_criterion
@@ -147,16 +147,19 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     systems = {"paddles": paddles, "mocap": mocap, "estimator": estimator, "selector": selector,
                "carrier": carrier, "supervisor": supervisor, "free_space": free, "contact": contact,
                "switch": switch, "release_switch": release_switch, "monitor": monitor}
+    # The monitor's three ground-truth signals from its one summary port, split in C++.
+    summary = builder.AddNamedSystem("contact_summary_split", Demultiplexer([2, 2, 1]))
+    builder.Connect(monitor.GetOutputPort("contact_summary"), summary.get_input_port())
     signals = {
         "box_state": box_state,
         "paddle_positions": paddle_positions,
         "markers_measured": mocap.GetOutputPort("marker_positions_measured"),
         "mode": mode,
         "phase": supervisor.GetOutputPort("phase") if "phase" in ports(supervisor, "output") else None,
-        "paddle_in_contact": monitor.GetOutputPort("paddle_in_contact"),
-        "paddle_normal_force": monitor.GetOutputPort("paddle_normal_force"),
+        "paddle_in_contact": summary.get_output_port(0),
+        "paddle_normal_force": summary.get_output_port(1),
         "paddle_normal_force_peak": monitor.GetOutputPort("paddle_normal_force_peak"),
-        "box_on_support": monitor.GetOutputPort("box_on_support"),
+        "box_on_support": summary.get_output_port(2),
         "carrier_released": carrier.GetOutputPort("released"),
     }
     for name in ("contact_probability", "separation_probability", "distance_measured", "distance_mean"):

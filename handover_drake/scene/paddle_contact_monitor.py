@@ -32,6 +32,8 @@ class PaddleContactMonitor(LeafSystem):
             (sum over its contact points).
         ``box_on_support`` (1): 1 when the box touches something that is not a paddle (the
             table, an arm link).
+        ``contact_summary`` (5): the three above in one vector [in contact (2), normal force
+            (2), on support (1)].
         ``paddle_normal_force_peak`` (2), only with ``time_step``: the largest
             ``paddle_normal_force`` of each paddle over the last ``peak_window`` seconds, read at
             every plant step [N].  A paddle meeting the box gives a force spike of 1-2 plant steps,
@@ -68,6 +70,9 @@ class PaddleContactMonitor(LeafSystem):
         self.DeclareVectorOutputPort("paddle_in_contact", 2, lambda c, o: o.SetFromVector(self._summary(c)[0:2]), deps)
         self.DeclareVectorOutputPort("paddle_normal_force", 2, lambda c, o: o.SetFromVector(self._summary(c)[2:4]), deps)
         self.DeclareVectorOutputPort("box_on_support", 1, lambda c, o: o.SetAtIndex(0, self._summary(c)[4]), deps)
+        # The three in one port, computed directly: a logger of all three reads one call back
+        # into Python per sample instead of four (the hand-over splits it in C++).
+        self.DeclareVectorOutputPort("contact_summary", 5, self._calc_summary_port, {self._results.ticket()})
         if time_step is not None:
             if not time_step > 0.0 or not peak_window >= time_step:
                 raise ValueError(f"need 0 < time_step <= peak_window, got {time_step} and {peak_window}")
@@ -109,8 +114,11 @@ class PaddleContactMonitor(LeafSystem):
         return self._cache.Eval(context).get_value()
 
     def _calc_summary(self, context, value) -> None:
+        self._calc_summary_port(context, value.get_mutable_value())
+
+    def _calc_summary_port(self, context, output) -> None:
         touching, force, support = self._evaluate(context)
-        value.get_mutable_value().SetFromVector([touching[0], touching[1], force[0], force[1], support])
+        output.SetFromVector([touching[0], touching[1], force[0], force[1], support])
 
     def _evaluate(self, context):
         """(touching (2), normal force (2), support) from the contact results."""
