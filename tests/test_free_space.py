@@ -630,3 +630,32 @@ def test_planner_merges_its_measurement_and_tick_only_for_equal_periods():
     # One period for the merged planner (its one event); none common to the split one's two.
     assert merged.GetUniquePeriodicDiscreteUpdateAttribute().period_sec() == PlannerParameters().period
     assert split.GetUniquePeriodicDiscreteUpdateAttribute() is None
+
+
+def test_ik_tick_outputs_equal_the_numpy_statement():
+    """ik_kernel.tick_outputs (the IK tick's state and end-effector outputs, compiled) against
+    the same formulas in numpy, on random inputs."""
+    from handover_drake.free_space import ik_kernel
+
+    rng = np.random.default_rng(21)
+    dt = 1.0 / 240.0
+    for _ in range(50):
+        q, v, a = rng.uniform(-2, 2, 14), rng.uniform(-1, 1, 14), rng.uniform(-5, 5, 14)
+        J, jdotv, p = rng.standard_normal((12, 14)), rng.standard_normal(12), rng.standard_normal((2, 3))
+        quat = rng.standard_normal((2, 4))
+        quat /= np.linalg.norm(quat, axis=1, keepdims=True)
+        out = [np.empty(28), np.empty(6), np.empty(6), np.empty(6), np.empty(8)]
+        ik_kernel.tick_outputs(q, v, a, J, jdotv, p, quat, dt, *out)
+        v_new = v + dt * a
+        V_new, A = J @ v_new + dt * jdotv, J @ a + jdotv
+        v_lin = np.concatenate([V_new[3:6], V_new[9:12]])
+        quats = []
+        for i in range(2):
+            w = 0.5 * dt * V_new[6 * i:6 * i + 3]
+            qw, qv = quat[i, 0], quat[i, 1:]
+            nq = np.r_[qw - w @ qv, qv + qw * w + np.cross(w, qv)]
+            quats.append(nq / np.linalg.norm(nq))
+        expected = [np.r_[q + dt * v_new, v_new], p.ravel() + dt * v_lin, v_lin,
+                    np.concatenate([A[3:6], A[9:12]]), np.concatenate(quats)]
+        for got, want in zip(out, expected):
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)

@@ -270,6 +270,7 @@ from handover_drake.handover.scenario import load_handover
 
 status = main(["compile"])
 kernels = (projected_id_kernel.projected_id_terms, fast_path_kernel.solve_fast_path, ik_kernel.ik_acceleration,
+           ik_kernel.tick_outputs,
            arms_dynamics_kernel.arms_terms, arms_dynamics_kernel.joint_impedance_torque,
            arms_dynamics_kernel.paddle_kinematics, tick_generator.seed_sequence_words)
 prepared = [[str(sig) for sig in kernel.signatures] for kernel in kernels]

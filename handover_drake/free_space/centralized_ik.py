@@ -188,6 +188,7 @@ class CentralizedIK(LeafSystem):
             self._v_max)
         self._quat = np.array([[1.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]])  # (2, 4), w >= 0
         self._dynamics_model = arms_dynamics_model(plant, tuple(frames)).packed()
+        self._tick_outputs = (np.empty(2 * n), np.empty(6), np.empty(6), np.empty(6), np.empty(8))
         self._M, self._h, self._X = np.empty((n, n)), np.empty(n), np.empty((2, 3, 4))  # (M, h unused)
 
         self._pos_d = self.DeclareVectorInputPort("grasp_position_desired", 6)
@@ -380,32 +381,17 @@ class CentralizedIK(LeafSystem):
             self._vel_d.Eval(context),
             self._acc_d.Eval(context),
         )
-        v_new = v + dt * a
-        q_new = q + dt * v_new
-        discrete_state.get_mutable_vector(self._x_idx).SetFromVector(np.concatenate([q_new, v_new]))
+        # The new state and the commanded end-effector state at the end of the tick, in one
+        # compiled call (ik_kernel.tick_outputs says how).
+        x_new, eep, eev, eea, eeq = self._tick_outputs
+        ik_kernel.tick_outputs(q, v, a, self._J, self._jdotv, self._p, self._quat, dt, x_new, eep, eev, eea, eeq)
+        discrete_state.get_mutable_vector(self._x_idx).SetFromVector(x_new)
         discrete_state.get_mutable_vector(self._a_idx).SetFromVector(a)
         discrete_state.get_mutable_value(self._stamp_idx)[0] = context.get_time() + dt
-        # Commanded end-effector state at the end of the tick, to first order in dt (saves a
-        # second kinematics pass): V+ = J v+ + dt Jdot v, p+ = p + dt v+.
-        J = self._J
-        V_new = J @ v_new + dt * self._jdotv
-        A = J @ a + self._jdotv
-        v_lin = np.concatenate([V_new[3:6], V_new[9:12]])
-        discrete_state.get_mutable_vector(self._eep_idx).SetFromVector(np.concatenate(self._p) + dt * v_lin)
-        discrete_state.get_mutable_vector(self._eev_idx).SetFromVector(v_lin)
-        discrete_state.get_mutable_vector(self._eea_idx).SetFromVector(np.concatenate([A[3:6], A[9:12]]))
-        # Orientations to the end of the tick, as the positions: q+ = q + dt/2 [0, w+] q (world
-        # w+), normalised.
-        quats = []
-        half_dt = 0.5 * dt
-        for i in range(2):
-            qw, qx, qy, qz = self._quat[i].tolist()
-            wx, wy, wz = (half_dt * V_new[6 * i : 6 * i + 3]).tolist()
-            nq = (qw - wx * qx - wy * qy - wz * qz, qx + wx * qw + wy * qz - wz * qy,
-                  qy - wx * qz + wy * qw + wz * qx, qz + wx * qy - wy * qx + wz * qw)
-            norm = math.sqrt(nq[0] * nq[0] + nq[1] * nq[1] + nq[2] * nq[2] + nq[3] * nq[3])
-            quats += [c / norm for c in nq]
-        discrete_state.get_mutable_vector(self._eeq_idx).SetFromVector(quats)
+        discrete_state.get_mutable_vector(self._eep_idx).SetFromVector(eep)
+        discrete_state.get_mutable_vector(self._eev_idx).SetFromVector(eev)
+        discrete_state.get_mutable_vector(self._eea_idx).SetFromVector(eea)
+        discrete_state.get_mutable_vector(self._eeq_idx).SetFromVector(eeq)
 
 
 def _solve_spd(H: np.ndarray, g: np.ndarray) -> np.ndarray:

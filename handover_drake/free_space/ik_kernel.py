@@ -172,3 +172,39 @@ def ik_acceleration(J, jdotv, R, p, q, v, p_d, quat_d, V_d, A_d, const):  # prag
         for a in range(m):
             x[idx[a]] = x_f[a]
     return x
+
+
+@njit(cache=True)
+def tick_outputs(q, v, a, J, jdotv, p, quat, dt, x_new, eep, eev, eea, eeq):  # pragma: no cover
+    """What a tick writes after its acceleration ``a``: the new state x_new = [q+, v+] (semi-
+    implicit Euler, v+ = v + dt a, q+ = q + dt v+), and the commanded end-effector state at the
+    end of the tick to first order in dt (no second kinematics pass): V+ = J v+ + dt Jdot v,
+    p+ = p + dt v+_lin (eep, eev), A = J a + Jdot v (eea), and the orientations
+    q+ = q + dt/2 [0, w+] q, normalised (eeq)."""
+    n = q.shape[0]
+    for i in range(n):
+        v_next = v[i] + dt * a[i]
+        x_new[n + i] = v_next
+        x_new[i] = q[i] + dt * v_next
+    half_dt = 0.5 * dt
+    for arm in range(2):
+        r = 6 * arm
+        V = np.empty(6)
+        for k in range(6):
+            s_v, s_a = 0.0, 0.0
+            for j in range(n):
+                s_v += J[r + k, j] * x_new[n + j]
+                s_a += J[r + k, j] * a[j]
+            V[k] = s_v + dt * jdotv[r + k]
+            if k >= 3:
+                eev[3 * arm + k - 3] = V[k]
+                eep[3 * arm + k - 3] = p[arm, k - 3] + dt * V[k]
+                eea[3 * arm + k - 3] = s_a + jdotv[r + k]
+        qw, qx, qy, qz = quat[arm, 0], quat[arm, 1], quat[arm, 2], quat[arm, 3]
+        wx, wy, wz = half_dt * V[0], half_dt * V[1], half_dt * V[2]
+        nw = qw - wx * qx - wy * qy - wz * qz
+        nx = qx + wx * qw + wy * qz - wz * qy
+        ny = qy - wx * qz + wy * qw + wz * qx
+        nz = qz + wx * qy - wy * qx + wz * qw
+        norm = math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
+        eeq[4 * arm], eeq[4 * arm + 1], eeq[4 * arm + 2], eeq[4 * arm + 3] = nw / norm, nx / norm, ny / norm, nz / norm
