@@ -43,7 +43,7 @@ def test_terms_equal_drakes_on_random_states(bases):
     rng = np.random.default_rng(7)
     for gravity in (True, False):
         arms = make_arms_plant(dataclasses.replace(config, gravity=gravity))
-        model = arms_dynamics_model(arms.plant, arms.paddle_frames, arms.arm_instances).packed()
+        model = arms_dynamics_model(arms.plant, arms.paddle_frames).packed()
         context = arms.plant.CreateDefaultContext()
         for k in range(100):
             q = rng.uniform(-2.9, 2.9, 14)
@@ -61,7 +61,7 @@ def test_model_includes_the_welded_paddle():
     """The paddle's mass (welded to link 7) is part of the last moving body: with it removed from
     the model, M no longer matches (so the comparison above can tell)."""
     arms = make_arms_plant()
-    model = arms_dynamics_model(arms.plant, arms.paddle_frames, arms.arm_instances)
+    model = arms_dynamics_model(arms.plant, arms.paddle_frames)
     paddle_mass = sum(arms.plant.GetBodyByName("paddle", i).default_mass() for i in arms.arm_instances)
     assert paddle_mass > 0
     assert model.mass[0, -1] > arms.plant.GetBodyByName("iiwa_link_7", arms.arm_instances[0]).default_mass()
@@ -92,12 +92,91 @@ def test_refuses_what_it_does_not_model():
     plant, body = _one_link_plant(damping=0.5)
     plant.Finalize()
     with pytest.raises(ValueError, match="damping"):
-        arms_dynamics_model(plant, (body.body_frame(), body.body_frame()), (body.model_instance(),) * 2)
+        arms_dynamics_model(plant, (body.body_frame(), body.body_frame()))
     with pytest.raises(ValueError, match="revolute joints"):
         plant, body = _one_link_plant()
         plant.Finalize()
-        arms_dynamics_model(plant, (body.body_frame(), body.body_frame()), (body.model_instance(),) * 2)
+        arms_dynamics_model(plant, (body.body_frame(), body.body_frame()))
     assert actuator.default_reflected_inertia() == 0.0  # the shipped arms have none
+
+
+def _arms_plant_with(change):
+    """A two-arm plant as make_arms_plant builds it, with ``change(plant, (left, right))`` applied
+    before Finalize; returns (plant, paddle frames)."""
+    from handover_drake.scene.plant import add_arm, make_parser
+
+    config = SceneConfig()
+    plant = MultibodyPlant(0.0)
+    parser = make_parser(plant)
+    arms = (add_arm(parser, plant, "left_arm", config.left_arm_base.to_rigid_transform()),
+            add_arm(parser, plant, "right_arm", config.right_arm_base.to_rigid_transform()))
+    change(plant, arms)
+    plant.Finalize()
+    return plant, tuple(plant.GetFrameByName("paddle_contact", arm) for arm in arms)
+
+
+def _spring(plant, arms):
+    from pydrake.multibody.tree import RevoluteSpring
+
+    plant.AddForceElement(RevoluteSpring(plant.GetJointByName("iiwa_joint_2", arms[0]), 0.0, 100.0))
+
+
+def _camera_on_link_7(plant, arms):
+    camera = plant.AddModelInstance("camera")
+    body = plant.AddRigidBody("camera", camera, SpatialInertia(0.5, np.zeros(3), UnitInertia.SolidBox(0.1, 0.1, 0.1)))
+    plant.WeldFrames(plant.GetFrameByName("iiwa_link_7", arms[0]), body.body_frame())
+
+
+def _no_gravity_on_the_left_arm(plant, arms):
+    plant.mutable_gravity_field().set_enabled(arms[0], False)
+
+
+def _fixture_welded_to_the_world(plant, arms):
+    fixture = plant.AddModelInstance("fixture")
+    body = plant.AddRigidBody("fixture", fixture, SpatialInertia(2.0, np.zeros(3), UnitInertia.SolidBox(0.1, 0.1, 0.1)))
+    plant.WeldFrames(plant.world_frame(), body.body_frame())
+
+
+@pytest.mark.parametrize("change, message", [(_spring, "force elements"), (_camera_on_link_7, "camera moves"),
+                                             (_no_gravity_on_the_left_arm, "gravity switched off")])
+def test_refuses_plants_whose_dynamics_it_would_get_wrong(change, message):
+    """Each of these changes M or h in Drake (checked here), and the model refuses the plant by
+    name rather than compute something else: a joint spring, a body of another model instance
+    welded to a link, gravity off for one arm."""
+    plant, frames = _arms_plant_with(change)
+    reference, _ = _arms_plant_with(lambda plant, arms: None)
+    q = np.linspace(-1.0, 1.0, 14) + 0.4
+    terms = []
+    for p in (plant, reference):
+        context = p.CreateDefaultContext()
+        p.SetPositions(context, q)
+        terms.append(np.concatenate([p.CalcMassMatrix(context).ravel(), p.CalcGravityGeneralizedForces(context)
+                                     + p.CalcGeneralizedForces(context, _force_element_forces(p, context))]))
+    assert not np.allclose(terms[0], terms[1])
+    with pytest.raises(ValueError, match=message):
+        arms_dynamics_model(plant, frames)
+
+
+def _force_element_forces(plant, context):
+    """The plant's force elements' generalized forces at ``context`` (springs included)."""
+    from pydrake.multibody.tree import MultibodyForces
+
+    forces = MultibodyForces(plant)
+    plant.CalcForceElementsContribution(context, forces)
+    return forces
+
+
+def test_accepts_bodies_welded_to_the_world():
+    """A fixed body (welded to the world through welds only) adds nothing to the arms' terms."""
+    plant, frames = _arms_plant_with(_fixture_welded_to_the_world)
+    model = arms_dynamics_model(plant, frames).packed()
+    context = plant.CreateDefaultContext()
+    q, v = np.linspace(-1.0, 1.0, 14), np.linspace(0.5, -0.5, 14)
+    plant.SetPositions(context, q)
+    plant.SetVelocities(context, v)
+    expected = drake_terms(plant, context, frames)
+    for got, want in zip(kernel_terms(model, q, v), expected):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * max(1.0, np.abs(want).max()))
 
 
 def test_rotated_base_moves_every_term():
@@ -105,8 +184,8 @@ def test_rotated_base_moves_every_term():
     a = make_arms_plant()
     b = make_arms_plant(SceneConfig(left_arm_base=PoseConfig(xyz=[0.1, 0.5, 0.2], rpy=[0.3, -0.2, 1.1])))
     q = np.full(14, 0.3)
-    Xa = kernel_terms(arms_dynamics_model(a.plant, a.paddle_frames, a.arm_instances).packed(), q, q)[4]
-    Xb = kernel_terms(arms_dynamics_model(b.plant, b.paddle_frames, b.arm_instances).packed(), q, q)[4]
+    Xa = kernel_terms(arms_dynamics_model(a.plant, a.paddle_frames).packed(), q, q)[4]
+    Xb = kernel_terms(arms_dynamics_model(b.plant, b.paddle_frames).packed(), q, q)[4]
     assert not np.allclose(Xa[0], Xb[0]) and np.allclose(Xa[1], Xb[1])
 
 

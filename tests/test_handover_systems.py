@@ -1,5 +1,7 @@
 """MocapSensor, HumanCarrier and the contact monitor on their own."""
 
+import math
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
@@ -302,3 +304,15 @@ def test_compile_command_prepares_exactly_the_kernels_a_hand_over_runs():
     assert all(report["prepared"])
     assert report["switches_to_contact"] == 1  # the run reached the contact controller
     assert report["after"] == report["prepared"]
+
+
+def test_contact_monitor_peak_shows_a_nan_wherever_it_is_in_the_ring():
+    """The peak is NaN when any step in the window was (a diverging run shows as such), whatever
+    the NaN's slot in the ring: Python's max alone would hide one that is not first."""
+    from handover_drake.scene.paddle_contact_monitor import _max_or_nan
+
+    for slot in range(6):
+        ring = [1.0, 5.0, 2.0, 0.0, 3.0, 4.0]
+        assert _max_or_nan(ring) == 5.0
+        ring[slot] = float("nan")
+        assert math.isnan(_max_or_nan(ring))

@@ -319,7 +319,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
         self._b_o[3:] = -c.box_mass * self._gravity
         self._rhs = np.empty((NUM_JOINTS, 8))
         # The output ports' dynamics terms (evaluate_outputs): the model and the buffers, once.
-        self._dynamics_model = arms_dynamics_model(plant, self._frames, self._arms.arm_instances).packed()
+        self._dynamics_model = arms_dynamics_model(plant, self._frames).packed()
         self._M, self._h = np.empty((NUM_JOINTS, NUM_JOINTS)), np.empty(NUM_JOINTS)
         self._J, self._bias, self._X = np.empty((12, NUM_JOINTS)), np.empty(12), np.empty((2, 3, 4))
         self._values = np.empty(NUM_JOINTS + 13)  # the cache entry's layout (_calc_solution)

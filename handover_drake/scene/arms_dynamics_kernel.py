@@ -9,10 +9,13 @@ caches between two ticks, the calls cost several times their arithmetic. The ari
 small: two chains of seven revolute joints.
 
 Drake stays the source of the model and the oracle. :func:`arms_dynamics_model` reads the chains
-off the arms' plant (each joint's frames and axis, each body's spatial inertia, the gravity
-vector), and the tests hold every term to Drake's on random states to 1e-12. What the model
-cannot express is refused when it is read: joints other than revolute and weld, bodies off the
-base-to-paddle chain, joint damping, and reflected rotor inertia.
+off the arms' plant (each joint's frames and axis, each body's default spatial inertia, the
+gravity vector), and the tests hold every term to Drake's on random states to 1e-12. What the
+model cannot express is refused when it is read: joints other than revolute and weld, moving
+bodies off the base-to-paddle chains (of any model instance), force elements other than gravity
+(springs, bushings), gravity switched off for a model instance, joint damping, and reflected
+rotor inertia. Masses and inertias are the plant's defaults, read once: a value changed later in
+a Context is not seen.
 
 The algorithm, per arm, in world coordinates: one pass over the joints gives each joint's axis
 z_j and a point o_j on it, each body's angular velocity w and its velocity-product accelerations
@@ -80,25 +83,22 @@ def _pose(transform) -> np.ndarray:
     return np.asarray(transform.GetAsMatrix4(), dtype=float)
 
 
-def arms_dynamics_model(plant, paddle_frames, arm_instances=None) -> ArmsDynamicsModel:
+def arms_dynamics_model(plant, paddle_frames) -> ArmsDynamicsModel:
     """Read the two chains (world weld, seven revolute joints, welds to each paddle frame) off a
-    finalized arms ``plant`` whose velocities are [arm 0 joints 1..7, arm 1 joints 1..7];
-    ``arm_instances`` defaults to the frames' model instances.
+    finalized arms ``plant`` whose velocities are [arm 0 joints 1..7, arm 1 joints 1..7].
 
     Raises ValueError, naming the part, for what :func:`arms_terms` does not model."""
-    from pydrake.multibody.tree import JointIndex
+    from pydrake.multibody.tree import BodyIndex, JointIndex
 
     if len(paddle_frames) != 2:
         raise ValueError(f"arms dynamics kernel: needs two paddle frames, got {len(paddle_frames)}")
-    if arm_instances is None:
-        arm_instances = tuple(frame.model_instance() for frame in paddle_frames)
 
     joints = [plant.get_joint(JointIndex(i)) for i in range(plant.num_joints())]
     by_child = {int(joint.child_body().index()): joint for joint in joints}
     world = int(plant.world_body().index())
     arrays = {name: [] for name in ArmsDynamicsModel._fields if name != "gravity"}
     on_chains = set()
-    for arm, (frame, instance) in enumerate(zip(paddle_frames, arm_instances)):
+    for arm, frame in enumerate(paddle_frames):
         chain, body = [], frame.body()
         while int(body.index()) != world:
             joint = by_child[int(body.index())]
@@ -158,10 +158,25 @@ def arms_dynamics_model(plant, paddle_frames, arm_instances=None) -> ArmsDynamic
         X_tool = pose_in_moving[int(frame.body().index())] @ _pose(frame.GetFixedPoseInBodyFrame())
         arrays["tool_rotation"].append(X_tool[:3, :3])
         arrays["tool_position"].append(X_tool[:3, 3])
-        for index in plant.GetBodyIndices(instance):
-            if int(index) not in on_chains:
-                raise ValueError(f"arms dynamics kernel: body {plant.get_body(index).name()} is off the "
-                                 "base-to-paddle chain")
+    # Every other body must be welded to the world (it then adds nothing): a body that moves but
+    # is not on a chain (a tool or camera welded to a link, in any model instance) would be
+    # missing from M and h.
+    for index in range(plant.num_bodies()):
+        body = plant.get_body(BodyIndex(index))
+        if index == world or index in on_chains:
+            continue
+        ancestor = body
+        while int(ancestor.index()) != world:
+            joint = by_child.get(int(ancestor.index()))
+            if joint is None or joint.type_name() != "weld":
+                raise ValueError(f"arms dynamics kernel: body {body.name()} moves but is off the "
+                                 "base-to-paddle chains")
+            ancestor = joint.parent_body()
+    if plant.num_force_elements() != 1:
+        raise ValueError("arms dynamics kernel: force elements other than gravity are not modelled")
+    for instance in {plant.get_body(BodyIndex(index)).model_instance() for index in on_chains}:
+        if not plant.gravity_field().is_enabled(instance):
+            raise ValueError("arms dynamics kernel: gravity switched off for a model instance is not modelled")
     for index in range(plant.num_actuators()):
         from pydrake.multibody.tree import JointActuatorIndex
 
@@ -178,7 +193,7 @@ def arms_dynamics_model(plant, paddle_frames, arm_instances=None) -> ArmsDynamic
 
 def arms_dynamics_model_of(arms) -> np.ndarray:
     """``arms_dynamics_model(...).packed()`` for an :class:`~handover_drake.scene.controller_plant.ArmsPlant`."""
-    return arms_dynamics_model(arms.plant, arms.paddle_frames, arms.arm_instances).packed()
+    return arms_dynamics_model(arms.plant, arms.paddle_frames).packed()
 
 
 # -- compiled ---------------------------------------------------------------------------------

@@ -106,9 +106,9 @@ class PaddleContactMonitor(LeafSystem):
         ring[n + slot] = force[1]
 
     def _calc_peak(self, context, output) -> None:
-        ring = context.get_discrete_state(self._ring).get_value().tolist()  # max of a few floats:
-        n = self._ring_steps                                                # cheaper than numpy's
-        output.SetFromVector([max(ring[:n]), max(ring[n:])])
+        ring = context.get_discrete_state(self._ring).get_value().tolist()  # a few floats: cheaper
+        n = self._ring_steps                                                # than numpy's max
+        output.SetFromVector([_max_or_nan(ring[:n]), _max_or_nan(ring[n:])])
 
     def _summary(self, context) -> np.ndarray:
         return self._cache.Eval(context).get_value()
@@ -145,3 +145,8 @@ class PaddleContactMonitor(LeafSystem):
             else:
                 support = 1.0
         return np.array(touching), np.array(force), support
+
+
+def _max_or_nan(values: list) -> float:
+    """max(values), NaN if any is NaN (as numpy's max; Python's max ignores a NaN unless first)."""
+    return max(values) if all(v == v for v in values) else math.nan
