@@ -137,12 +137,19 @@ def _fixture_welded_to_the_world(plant, arms):
     plant.WeldFrames(plant.world_frame(), body.body_frame())
 
 
+def _rotor_on_joint_4(plant, arms):
+    actuator = plant.GetJointActuatorByName("iiwa_joint_4", arms[1])
+    actuator.set_default_rotor_inertia(1e-4)
+    actuator.set_default_gear_ratio(100.0)
+
+
 @pytest.mark.parametrize("change, message", [(_spring, "force elements"), (_camera_on_link_7, "camera moves"),
-                                             (_no_gravity_on_the_left_arm, "gravity switched off")])
+                                             (_no_gravity_on_the_left_arm, "gravity switched off"),
+                                             (_rotor_on_joint_4, "reflected rotor inertia")])
 def test_refuses_plants_whose_dynamics_it_would_get_wrong(change, message):
     """Each of these changes M or h in Drake (checked here), and the model refuses the plant by
     name rather than compute something else: a joint spring, a body of another model instance
-    welded to a link, gravity off for one arm."""
+    welded to a link, gravity off for one arm, a motor's reflected inertia."""
     plant, frames = _arms_plant_with(change)
     reference, _ = _arms_plant_with(lambda plant, arms: None)
     q = np.linspace(-1.0, 1.0, 14) + 0.4
@@ -225,12 +232,11 @@ def test_paddle_kinematics_match_drakes_frames():
     world, kV = arms.plant.world_frame(), JacobianWrtVariable.kV
     rng = np.random.default_rng(3)
     J, bias, R, p, quat = np.empty((12, 14)), np.empty(12), np.empty((2, 3, 3)), np.empty((2, 3)), np.empty((2, 4))
-    M, h, X = np.empty((14, 14)), np.empty(14), np.empty((2, 3, 4))
     for _ in range(50):
         q, v = rng.uniform(-2.9, 2.9, 14), rng.uniform(-2, 2, 14)
         arms.plant.SetPositions(context, q)
         arms.plant.SetVelocities(context, v)
-        paddle_kinematics(model, q, v, J, bias, R, p, quat, M, h, X)
+        paddle_kinematics(model, q, v, J, bias, R, p, quat)
         for i, frame in enumerate(arms.paddle_frames):
             pose = frame.CalcPoseInWorld(context)
             np.testing.assert_allclose(R[i], pose.rotation().matrix(), atol=1e-14)

@@ -274,7 +274,8 @@ status = main(["compile"])
 kernels = (projected_id_kernel.projected_id_terms, fast_path_kernel.solve_fast_path, ik_kernel.ik_acceleration,
            ik_kernel.tick_outputs,
            arms_dynamics_kernel.arms_terms, arms_dynamics_kernel.joint_impedance_torque,
-           arms_dynamics_kernel.paddle_kinematics, tick_generator.seed_sequence_words)
+           arms_dynamics_kernel.paddle_kinematics, arms_dynamics_kernel.paddle_positions,
+           tick_generator.seed_sequence_words)
 prepared = [[str(sig) for sig in kernel.signatures] for kernel in kernels]
 result = simulate_handover(dataclasses.replace(load_handover(), duration=4.0), show_progress=False)
 after = [[str(sig) for sig in kernel.signatures] for kernel in kernels]

@@ -189,7 +189,6 @@ class CentralizedIK(LeafSystem):
         self._quat = np.array([[1.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]])  # (2, 4), w >= 0
         self._dynamics_model = arms_dynamics_model(plant, tuple(frames)).packed()
         self._tick_outputs = (np.empty(2 * n), np.empty(6), np.empty(6), np.empty(6), np.empty(8))
-        self._M, self._h, self._X = np.empty((n, n)), np.empty(n), np.empty((2, 3, 4))  # (M, h unused)
 
         self._pos_d = self.DeclareVectorInputPort("grasp_position_desired", 6)
         self._quat_d = self.DeclareVectorInputPort("grasp_orientation_desired", 8)
@@ -234,8 +233,7 @@ class CentralizedIK(LeafSystem):
         """Fill self._J, self._jdotv, self._R, self._quat, self._p at (q, v): the paddle frames'
         terms from one compiled call (:mod:`~handover_drake.scene.arms_dynamics_kernel`, equal
         to the plant's queries and Drake's quaternions to rounding)."""
-        paddle_kinematics(self._dynamics_model, q, v, self._J, self._jdotv, self._R, self._p, self._quat,
-                          self._M, self._h, self._X)
+        paddle_kinematics(self._dynamics_model, q, v, self._J, self._jdotv, self._R, self._p, self._quat)
 
     def _ee_state(self, q, v, a):
         self._kinematics(q, v)

@@ -62,9 +62,6 @@ class JointImpedanceController(LeafSystem):
         self._plant_context = plant.CreateDefaultContext()
         self._forces = MultibodyForces(plant)
         self._dynamics_model = dynamics_model
-        if dynamics_model is not None:
-            self._M, self._H = np.empty((n, n)), np.empty(n)
-            self._J, self._bias, self._X = np.empty((12, n)), np.empty(12), np.empty((2, 3, 4))
         self._state = self.DeclareVectorInputPort("arm_state", 2 * n)
         self._desired = self.DeclareVectorInputPort("desired_state", 2 * n)
         self._accel = self.DeclareVectorInputPort("desired_acceleration", n)
@@ -93,8 +90,7 @@ class JointImpedanceController(LeafSystem):
         """Eq. (18) for arm state ``x`` (2n), desired state ``x_d`` (2n), acceleration ``a_d`` (n)."""
         n = self._n
         if self._dynamics_model is not None:  # the same, compiled in one call
-            return joint_impedance_torque(self._dynamics_model, x, x_d, a_d, self._kp, self._kd,
-                                          self._M, self._H, self._J, self._bias, self._X)
+            return joint_impedance_torque(self._dynamics_model, x, x_d, a_d, self._kp, self._kd)
         vdot = a_d - self._kd * (x[n:] - x_d[n:]) - self._kp * (x[:n] - x_d[:n])
         plant, context = self._plant, self._plant_context
         plant.SetPositionsAndVelocities(context, x)

@@ -4,8 +4,7 @@ import math
 from enum import IntEnum
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import LeafSystem
 
 from handover_drake.handover.human_carrier import minimum_jerk
 
@@ -81,19 +80,13 @@ class HandoverSupervisor(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         # The desired pose, velocity and acceleration are computed together, once per change of
         # time, state or (in APPROACH, where the measured pose is passed through) the pose input,
-        # into one cache entry [pose (7) | velocity (6) | acceleration (6)]; the three outputs
-        # read slices of it (before, each output recomputed the whole reference).
-        self._reference_cache = self.DeclareCacheEntry(
-            "reference",
-            ValueProducer(allocate=lambda: AbstractValue.Make(BasicVector(19)), calc=self._calc_reference),
-            {self.time_ticket(), self.discrete_state_ticket(self._state), self._pose.ticket()},
-        )
-        ref = {self._reference_cache.ticket()}
-        # The same reference as one port, computed directly (no cache in between): the hand-over
-        # reads it at every step of the hold, split into the three in C++.
-        self.DeclareVectorOutputPort(
-            "box_reference", 19, self._calc_reference_port,
+        # as one port [pose (7) | velocity (6) | acceleration (6)] (Drake caches its value); the
+        # hand-over reads it at every step of the hold, split into the three in C++, and the three
+        # outputs of those names read slices of it.
+        self._reference_port = self.DeclareVectorOutputPort(
+            "box_reference", 19, self._calc_reference,
             {self.time_ticket(), self.discrete_state_ticket(self._state), self._pose.ticket()})
+        ref = {self._reference_port.cache_entry().ticket()}
         self.DeclareVectorOutputPort("box_pose_desired", 7, lambda c, o: o.SetFromVector(self._reference_vector(c)[:7]), ref)
         self.DeclareVectorOutputPort("box_velocity_desired", 6, lambda c, o: o.SetFromVector(self._reference_vector(c)[7:13]), ref)
         self.DeclareVectorOutputPort("box_acceleration_desired", 6, lambda c, o: o.SetFromVector(self._reference_vector(c)[13:]), ref)
@@ -182,23 +175,18 @@ class HandoverSupervisor(LeafSystem):
         return (q + p + [c * v_scale for c in axis_angle] + [c * v_scale for c in step]
                 + [c * a_scale for c in axis_angle] + [c * a_scale for c in step])
 
-    def _reference_values(self, context):
+    def _calc_reference(self, context, output) -> None:
         """[pose (7) | velocity (6) | acceleration (6)] desired at the context time."""
         s = context.get_discrete_state(self._state).get_value()
         if int(s[0]) == Phase.APPROACH:
             ref = np.zeros(19)
             ref[:7] = self._pose.Eval(context)
-            return ref
-        return self._segment_vector(context.get_time(), s)
-
-    def _calc_reference(self, context, value) -> None:
-        value.get_mutable_value().SetFromVector(self._reference_values(context))
-
-    def _calc_reference_port(self, context, output) -> None:
-        output.SetFromVector(self._reference_values(context))
+        else:
+            ref = self._segment_vector(context.get_time(), s)
+        output.SetFromVector(ref)
 
     def _reference_vector(self, context) -> np.ndarray:
-        return self._reference_cache.Eval(context).get_value()
+        return self._reference_port.Eval(context)
 
     def _reference(self, context):
         """(pose (7), velocity (6), acceleration (6)) desired at the context time (copies)."""

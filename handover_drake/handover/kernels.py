@@ -17,14 +17,23 @@ import time
 def load_compiled_kernels() -> float:
     """Load (or compile, if the cache is empty) every kernel a hand-over runs, by running the
     same code paths once (an IK tick, eq. (18), a few contact-controller ticks, a sensor's
-    generator); once per process.
+    generator, the paddle positions); once per process.
     Returns the seconds it took."""
+    import numpy as np
+
     from handover_drake.contact.builder import compile_contact_kernels
     from handover_drake.free_space.builder import compile_ik_kernel
+    from handover_drake.scene.controller_plant import make_arms_plant
+    from handover_drake.scene.paddle_positions import PaddlePositions
     from handover_drake.sensing.tick_generator import TickGenerator
 
     start = time.perf_counter()
     compile_ik_kernel()
     compile_contact_kernels()
     TickGenerator().at(0, 0)  # the sensors' per-sample generator
+    arms = make_arms_plant()
+    paddles = PaddlePositions(arms.plant, arms.paddle_frames)
+    context = paddles.CreateDefaultContext()
+    paddles.get_input_port().FixValue(context, np.zeros(2 * arms.plant.num_positions()))
+    paddles.get_output_port().Eval(context)
     return time.perf_counter() - start

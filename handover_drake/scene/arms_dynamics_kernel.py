@@ -38,8 +38,10 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from handover_drake.small_linalg import matvec
+
 __all__ = ["ArmsDynamicsModel", "arms_dynamics_model", "arms_dynamics_model_of", "arms_terms", "joint_impedance_torque",
-           "paddle_kinematics", "rotation_to_quaternion", "NUM_ARM_JOINTS"]
+           "paddle_kinematics", "paddle_positions", "rotation_to_quaternion", "NUM_ARM_JOINTS"]
 
 NUM_ARM_JOINTS = 7
 """Revolute joints per arm."""
@@ -355,22 +357,24 @@ def arms_terms(model, q, v, M, h, J, bias, X):  # pragma: no cover (compiled)
 
 
 @njit(cache=True)
-def joint_impedance_torque(model, x, x_d, a_d, kp, kd, M, h, J, bias, X):  # pragma: no cover
+def _scratch(n):  # pragma: no cover (compiled)
+    """M, h, J, bias, X buffers for :func:`arms_terms` with n joints in all."""
+    return np.empty((n, n)), np.empty(n), np.empty((12, n)), np.empty(12), np.empty((2, 3, 4))
+
+
+@njit(cache=True)
+def joint_impedance_torque(model, x, x_d, a_d, kp, kd):  # pragma: no cover (compiled)
     """Eq. (18) for the arms: M(q) (a_d - kd (v - v_d) - kp (q - q_d)) + C(q, v) v - tau_g(q),
-    with x = [q; v] and x_d = [q_d; v_d] (28 each), a_d, kp, kd (14); M, h, J, bias, X are the
-    scratch that :func:`arms_terms` fills. Returns tau (14)."""
+    with x = [q; v] and x_d = [q_d; v_d] (28 each), a_d, kp, kd (14). Returns tau (14)."""
     n = kp.shape[0]
-    q, v = x[:n], x[n:]
-    arms_terms(model, q, v, M, h, J, bias, X)
+    M, h, J, bias, X = _scratch(n)
+    arms_terms(model, x[:n], x[n:], M, h, J, bias, X)
     vdot = np.empty(n)
     for i in range(n):
         vdot[i] = a_d[i] - kd[i] * (x[n + i] - x_d[n + i]) - kp[i] * (x[i] - x_d[i])
-    tau = np.empty(n)
+    tau = matvec(M, vdot)
     for i in range(n):
-        total = h[i]
-        for j in range(n):
-            total += M[i, j] * vdot[j]
-        tau[i] = total
+        tau[i] += h[i]
     return tau
 
 
@@ -396,10 +400,11 @@ def rotation_to_quaternion(R, out):  # pragma: no cover (compiled)
 
 
 @njit(cache=True)
-def paddle_kinematics(model, q, v, J, bias, R, p, quat, M, h, X):  # pragma: no cover (compiled)
+def paddle_kinematics(model, q, v, J, bias, R, p, quat):  # pragma: no cover (compiled)
     """What the IK reads of the paddle frames at (q, v): J (12 x 14) and Jdot v (12) as
     :func:`arms_terms` gives them, and each frame's rotation R (2, 3, 3), position p (2, 3) and
-    quaternion quat (2, 4) (w >= 0). M, h, X are :func:`arms_terms`' scratch."""
+    quaternion quat (2, 4) (w >= 0)."""
+    M, h, _, _, X = _scratch(q.shape[0])
     arms_terms(model, q, v, M, h, J, bias, X)
     for i in range(2):
         for r in range(3):
@@ -407,3 +412,14 @@ def paddle_kinematics(model, q, v, J, bias, R, p, quat, M, h, X):  # pragma: no 
             for c in range(3):
                 R[i, r, c] = X[i, r, c]
         rotation_to_quaternion(R[i], quat[i])
+
+
+@njit(cache=True)
+def paddle_positions(model, q, out):  # pragma: no cover (compiled)
+    """The two paddle frames' origins at q, [left (3), right (3)], into ``out`` (6)."""
+    n = q.shape[0]
+    M, h, J, bias, X = _scratch(n)
+    arms_terms(model, q, np.zeros(n), M, h, J, bias, X)
+    for i in range(2):
+        for r in range(3):
+            out[3 * i + r] = X[i, r, 3]

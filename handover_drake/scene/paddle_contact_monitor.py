@@ -5,7 +5,7 @@ import math
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import LeafSystem
 
 
 class PaddleContactMonitor(LeafSystem):
@@ -59,20 +59,16 @@ class PaddleContactMonitor(LeafSystem):
         # Plain ints: comparing BodyIndex objects goes through pybind (~10x slower).
         self._box_int = int(box_body_index)
         self._paddle_ints = tuple(int(i) for i in self._paddles)
-        # The three outputs come from one pass over the contacts, done once per change of the
-        # contact results into a cache entry [touching (2), force (2), support (1)].
-        self._cache = self.DeclareCacheEntry(
-            "paddle contact summary",
-            ValueProducer(allocate=lambda: AbstractValue.Make(BasicVector(5)), calc=self._calc_summary),
-            {self._results.ticket()},
-        )
-        deps = {self._cache.ticket()}
+        # One pass over the contacts per change of the contact results, as one port [touching
+        # (2), force (2), support (1)] (Drake caches its value): a logger of all three reads one
+        # call back into Python per sample (the hand-over splits it in C++), and the three outputs
+        # of those names read slices of it.
+        self._summary_port = self.DeclareVectorOutputPort("contact_summary", 5, self._calc_summary,
+                                                          {self._results.ticket()})
+        deps = {self._summary_port.cache_entry().ticket()}
         self.DeclareVectorOutputPort("paddle_in_contact", 2, lambda c, o: o.SetFromVector(self._summary(c)[0:2]), deps)
         self.DeclareVectorOutputPort("paddle_normal_force", 2, lambda c, o: o.SetFromVector(self._summary(c)[2:4]), deps)
         self.DeclareVectorOutputPort("box_on_support", 1, lambda c, o: o.SetAtIndex(0, self._summary(c)[4]), deps)
-        # The three in one port, computed directly: a logger of all three reads one call back
-        # into Python per sample instead of four (the hand-over splits it in C++).
-        self.DeclareVectorOutputPort("contact_summary", 5, self._calc_summary_port, {self._results.ticket()})
         if time_step is not None:
             if not time_step > 0.0 or not peak_window >= time_step:
                 raise ValueError(f"need 0 < time_step <= peak_window, got {time_step} and {peak_window}")
@@ -111,12 +107,9 @@ class PaddleContactMonitor(LeafSystem):
         output.SetFromVector([_max_or_nan(ring[:n]), _max_or_nan(ring[n:])])
 
     def _summary(self, context) -> np.ndarray:
-        return self._cache.Eval(context).get_value()
+        return self._summary_port.Eval(context)
 
-    def _calc_summary(self, context, value) -> None:
-        self._calc_summary_port(context, value.get_mutable_value())
-
-    def _calc_summary_port(self, context, output) -> None:
+    def _calc_summary(self, context, output) -> None:
         touching, force, support = self._evaluate(context)
         output.SetFromVector([touching[0], touching[1], force[0], force[1], support])
 

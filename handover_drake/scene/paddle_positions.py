@@ -3,7 +3,7 @@
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from handover_drake.scene.arms_dynamics_kernel import arms_dynamics_model, paddle_kinematics
+from handover_drake.scene.arms_dynamics_kernel import arms_dynamics_model, paddle_positions
 
 
 class PaddlePositions(LeafSystem):
@@ -28,14 +28,11 @@ class PaddlePositions(LeafSystem):
         self._frames = tuple(paddle_frames)
         n = arms_plant.num_positions()
         self._model = arms_dynamics_model(arms_plant, self._frames).packed()
-        self._zeros = np.zeros(n)
-        self._scratch = (np.empty((12, n)), np.empty(12), np.empty((2, 3, 3)), np.empty((2, 3)), np.empty((2, 4)),
-                         np.empty((n, n)), np.empty(n), np.empty((2, 3, 4)))
+        self._positions = np.empty(6)
         self._state = self.DeclareVectorInputPort("arm_state", 2 * n)
         self._n = n
         self.DeclareVectorOutputPort("paddle_positions", 6, self._calc, {self._state.ticket()})
 
     def _calc(self, context, output):
-        J, bias, R, p, quat, M, h, X = self._scratch
-        paddle_kinematics(self._model, self._state.Eval(context)[: self._n], self._zeros, J, bias, R, p, quat, M, h, X)
-        output.SetFromVector(p.ravel())
+        paddle_positions(self._model, self._state.Eval(context)[: self._n], self._positions)
+        output.SetFromVector(self._positions)
