@@ -123,10 +123,30 @@ def test_carrier_releases_only_after_steady_contact_mode():
     assert np.all(fz[t > 4.21] == 0)
 
 
-def test_contact_monitor_peak_sees_every_plant_step():
-    """The logged free-space force is the per-step peak: against a brute-force read of the
-    instantaneous force and the mode after every 1 ms plant step, through the default run's first
-    touch and the switch to contact mode (after which the monitor stops reading)."""
+def _contact_truth(plant, plant_context, box_index, paddle_indices):
+    """Brute force from the plant's contact results: [touching (2), normal force (2), support]."""
+    results = plant.get_contact_results_output_port().Eval(plant_context)
+    summary = [0.0] * 5
+    for i in range(results.num_point_pair_contacts()):
+        info = results.point_pair_contact_info(i)
+        bodies = {info.bodyA_index(), info.bodyB_index()}
+        if box_index not in bodies:
+            continue
+        for k, paddle in enumerate(paddle_indices):
+            if paddle in bodies:
+                summary[k] = 1.0
+                summary[2 + k] += abs(info.contact_force() @ info.point_pair().nhat_BA_W)
+                break
+        else:
+            summary[4] = 1.0
+    return summary
+
+
+def test_contact_monitor_peak_sees_every_plant_step_and_holds_the_logged_steps():
+    """The logged free-space force is the per-step peak, and the contact outputs hold the plant
+    step of the latest 240 Hz instant: both against a brute-force read of the plant's contact
+    results and the mode at every 1 ms plant step, through the default run's first touch and the
+    switch to contact mode (after which the monitor stops reading for the peak)."""
     from handover_drake.handover.builder import build_handover
     from handover_drake.handover.scenario import load_handover
 
@@ -134,30 +154,46 @@ def test_contact_monitor_peak_sees_every_plant_step():
     simulator = Simulator(built.diagram)
     simulator.Initialize()
     monitor, selector = built.systems["monitor"], built.systems["selector"]
+    plant = built.scene.plant
+    assert not plant.has_sampled_output_ports()  # contact results come from the current state
     root = simulator.get_context()
     context = monitor.GetMyContextFromRoot(root)
+    plant_context = plant.GetMyContextFromRoot(root)
+    box = plant.GetBodyByName("box", built.scene.box).index()
+    paddles = [frame.body().index() for frame in built.scene.paddle_frames]
     first_step = 3120  # ms; seed 0's paddles touch at about 3.17 s and it switches at about 3.2 s
-    force, peak, contact_mode = [], [], []
+    truth, held, peak, contact_mode = [], [], [], []
     for k in range(first_step, first_step + 160):
-        simulator.AdvanceTo(k * 1e-3)  # exactly the plant's step times
-        force.append(monitor.GetOutputPort("paddle_normal_force").Eval(context).copy())
+        simulator.AdvanceTo(k * 1e-3)  # exactly the plant's step times, before that step's updates
+        # What the step at k * 1 ms reads: the contact results of the current state.
+        truth.append(_contact_truth(plant, plant_context, box, paddles))
+        held.append(monitor.GetOutputPort("contact_summary").Eval(context).copy())
         # The one-port summary the hand-over logs is the three outputs stacked.
-        np.testing.assert_array_equal(monitor.GetOutputPort("contact_summary").Eval(context), np.concatenate(
+        np.testing.assert_array_equal(held[-1], np.concatenate(
             [monitor.GetOutputPort(name).Eval(context) for name in ("paddle_in_contact", "paddle_normal_force",
                                                                     "box_on_support")]))
         peak.append(monitor.GetOutputPort("paddle_normal_force_peak").Eval(context).copy())
         contact_mode.append(selector.GetOutputPort("mode").Eval(selector.GetMyContextFromRoot(root))[0] >= 0.5)
-    force, peak, contact_mode = np.array(force), np.array(peak), np.array(contact_mode)
+    truth, held, peak, contact_mode = np.array(truth), np.array(held), np.array(peak), np.array(contact_mode)
+    force = truth[:, 2:4]
     assert force[~contact_mode].max() > 10.0  # the window holds the touch before the switch
     assert contact_mode[-1] and not contact_mode[0]
-    # The update at a step sees the mode as it was before that step's updates (Drake applies all
-    # of a step's discrete updates at once), i.e. as read after the previous step.
-    seen_contact_mode = np.r_[contact_mode[0], contact_mode[:-1]]
-    free_force = np.where(seen_contact_mode[:, None], 0.0, force)
+    assert truth[:, 0:2].max() == 1.0
+    # The update at step j records what was read there, as zero when it saw contact mode (Drake
+    # applies all of a step's discrete updates at once, so it sees the mode read before them).
+    free_force = np.where(contact_mode[:, None], 0.0, force)
     window = 6  # the 4.17 ms of a 240 Hz log period, in 1 ms steps, plus the one it starts in
     for k in range(window, len(force)):
-        np.testing.assert_array_equal(peak[k], free_force[k - window + 1:k + 1].max(axis=0))
+        # After AdvanceTo(k ms) the ring holds steps k - 6 ... k - 1.
+        np.testing.assert_allclose(peak[k], free_force[k - window:k].max(axis=0), rtol=1e-12, atol=1e-12)
+        # The held summary is the reading of the latest step j < k whose [j, j + 1) ms holds a
+        # multiple of 1/240 s.
+        steps = first_step + np.arange(k)
+        holds_instant = np.ceil(steps * 0.24 - 1e-9) < (steps + 1) * 0.24 - 1e-9
+        j = np.flatnonzero(holds_instant)[-1]
+        np.testing.assert_allclose(held[k], truth[j], rtol=1e-12, atol=1e-12)
     assert np.all(peak[-window:] == 0.0)  # held by u1: not read
+    assert held[-1][2:4].min() > 10.0  # ... but the summary still is
 
 
 def test_release_planner_holds_the_commanded_paddles_from_the_tick_the_release_is_seen():
@@ -264,6 +300,7 @@ _COMPILE_THEN_RUN = """
 import dataclasses, json, sys
 from handover_drake.cli.main import main
 from handover_drake.contact import fast_path_kernel, projected_id_kernel
+from handover_drake.criterion import estimator_kernel
 from handover_drake.free_space import ik_kernel
 from handover_drake.scene import arms_dynamics_kernel
 from handover_drake.sensing import tick_generator
@@ -275,7 +312,7 @@ kernels = (projected_id_kernel.projected_id_terms, fast_path_kernel.solve_fast_p
            ik_kernel.tick_outputs,
            arms_dynamics_kernel.arms_terms, arms_dynamics_kernel.joint_impedance_torque,
            arms_dynamics_kernel.paddle_kinematics, arms_dynamics_kernel.paddle_positions,
-           tick_generator.seed_sequence_words)
+           tick_generator.seed_sequence_words, estimator_kernel.estimator_tick)
 prepared = [[str(sig) for sig in kernel.signatures] for kernel in kernels]
 result = simulate_handover(dataclasses.replace(load_handover(), duration=4.0), show_progress=False)
 after = [[str(sig) for sig in kernel.signatures] for kernel in kernels]

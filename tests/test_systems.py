@@ -171,3 +171,81 @@ def test_slot_checks_name_the_problem():
     with pytest.raises(ValueError, match=r"'distance_measured'.*has no source; available: \['contact_probability'\]"):
         source = builder.AddSystem(ConstantVectorSource([0.5]))
         connect_inputs_by_name(builder, "selector", selector, {"contact_probability": source.get_output_port()})
+
+
+@pytest.mark.parametrize("mode,spread,dimension", [("normal", "standard_error", 6), ("normal", "per_sample", 3),
+                                                   ("chi", "standard_error", 6), ("chi", "per_sample", 3),
+                                                   ("chi", "standard_error", 1)])
+def test_compiled_estimator_tick_equals_the_window_and_probabilities(mode, spread, dimension):
+    """estimator_kernel.estimator_tick against RunningWindow.push + stats.probabilities (the
+    statement) on a stream with missing samples, outliers leaving the window (its refresh in
+    Python) and a short refresh period, in both chi parities."""
+    from handover_drake.criterion import estimator_kernel
+
+    rng = np.random.default_rng(7)
+    params = stats.CriterionParameters(dimension, 12, 0.05, 0.004, mode=mode, spread=spread, min_valid=3)
+    refresh_every = 40
+    packed = estimator_kernel.pack_parameters(params, refresh_every)
+    window = stats.RunningWindow(params.window_size, refresh_every=refresh_every)
+    state = np.concatenate([stats.RunningWindow.initial_state(params.window_size), np.full(5, np.nan)])
+    first = state.size - 5
+    refreshes = 0
+    for tick in range(600):
+        system = rng.normal(0.0, 0.03, dimension)
+        agent = system + rng.normal(0.0, 0.004, dimension) + (0.04 - 0.0001 * tick) / np.sqrt(dimension)
+        if rng.random() < 0.1:
+            agent[rng.integers(dimension)] = np.nan
+        if rng.random() < 0.02:
+            agent += 50.0  # an outlier: when it leaves the window, the sums are recomputed
+        status = estimator_kernel.estimator_tick(system, agent, state, packed)
+        r = float(np.sqrt(np.sum((system - agent) ** 2)))
+        n, mean, var, sum_sq = window.push(r)
+        expected_r = state[first + 2]
+        assert (np.isnan(r) and np.isnan(expected_r)) or r == pytest.approx(expected_r, rel=1e-15)
+        if status == estimator_kernel.NEEDS_REFRESH:
+            # As the estimator does: the refresh in Python (the outputs then too: tested below).
+            stats.RunningWindow(params.window_size, state=state, refresh_every=refresh_every).refresh()
+        np.testing.assert_array_equal(state[:first], window.state)  # the same window, bit for bit
+        if status == estimator_kernel.NEEDS_REFRESH:
+            refreshes += 1
+            continue
+        contact, separation = stats.probabilities(n, mean, var, sum_sq, params)
+        expected = [contact, separation, r, mean, np.sqrt(var) if var == var else np.nan]
+        np.testing.assert_allclose(state[first:], expected, rtol=1e-14, atol=1e-300)
+    assert refreshes >= 600 // refresh_every
+
+
+@pytest.mark.parametrize("mode", ["normal", "chi"])
+def test_estimator_compiled_and_python_ticks_agree_in_a_diagram(mode):
+    """The estimator's compiled tick against its Python tick (the exact mode's path, forced), on
+    the same noisy stream with dropouts, past the window's periodic refresh; and the ``estimate``
+    port is the five named outputs."""
+    params = stats.CriterionParameters(6, 15, 0.17, 0.004, mode=mode)
+
+    class PythonTick(ContactProbabilityEstimator):
+        def _tick(self, context, discrete_state):
+            self._tick_in_python(context, discrete_state.get_mutable_value(self._state))
+
+    runs = []
+    for cls in (ContactProbabilityEstimator, PythonTick):
+        builder = DiagramBuilder()
+        target = np.array([0.0, 0.0, 0.11, 0.0, 0.0, -0.11])
+        robot = builder.AddSystem(ConstantVectorSource(np.zeros(6)))
+        truth = builder.AddSystem(ConstantVectorSource(target))
+        sensor = builder.AddSystem(NoisySensor(6, PERIOD, 0.004, dropout_probability=0.1))
+        estimator = builder.AddSystem(cls(params, PERIOD))
+        builder.Connect(truth.get_output_port(), sensor.get_input_port())
+        builder.Connect(robot.get_output_port(), estimator.GetInputPort("system_position"))
+        builder.Connect(sensor.GetOutputPort("measured"), estimator.GetInputPort("agent_position"))
+        named = [LogVectorOutput(estimator.GetOutputPort(name), builder, PERIOD) for name in estimator.OUTPUTS]
+        estimate = LogVectorOutput(estimator.GetOutputPort("estimate"), builder, PERIOD)
+        simulator = Simulator(builder.Build())
+        simulator.AdvanceTo(2.5)  # 2500 ticks: the window refreshes every 1024 pushes
+        context = simulator.get_context()
+        stacked = np.vstack([log.FindLog(context).data() for log in named])
+        np.testing.assert_array_equal(estimate.FindLog(context).data(), stacked)
+        runs.append(stacked)
+    compiled, python = runs
+    assert np.isnan(compiled[2]).mean() > 0.05
+    np.testing.assert_array_equal(np.isnan(compiled), np.isnan(python))
+    np.testing.assert_allclose(compiled, python, rtol=1e-12, atol=1e-15)

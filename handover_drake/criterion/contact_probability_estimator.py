@@ -7,6 +7,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from handover_drake.criterion import estimator_kernel
 from handover_drake.criterion.stats import CriterionParameters, RunningWindow, probabilities
 
 
@@ -56,12 +57,23 @@ class ContactProbabilityEstimator(LeafSystem):
                 ),
                 prerequisites_of_calc={self.discrete_state_ticket(self._state)},
             )
+        # All five outputs in one port, for a logger of several of them: one call back into
+        # Python per sample (the hand-over splits it in C++).
+        self.DeclareVectorOutputPort(
+            "estimate", len(self.OUTPUTS),
+            lambda context, output: output.SetFromVector(
+                context.get_discrete_state(self._state).value()[self._first_output:]),
+            prerequisites_of_calc={self.discrete_state_ticket(self._state)},
+        )
         # One window object whose state array is pointed at the Context's state each tick.
         self._window = RunningWindow(parameters.window_size)
+        # The normal and chi modes tick in one compiled call (estimator_kernel); exact in Python.
+        self._kernel_params = (estimator_kernel.pack_parameters(parameters, self._window.refresh_every)
+                               if parameters.mode in estimator_kernel.MODE_CODES else None)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._tick)
 
     OUTPUTS = ("contact_probability", "separation_probability", "distance_measured", "distance_mean", "distance_spread")
-    """Output port names, in the order of the outputs' state group."""
+    """Output port names, in the order of the outputs' state group and of the ``estimate`` port."""
 
     @property
     def parameters(self) -> CriterionParameters:
@@ -69,11 +81,30 @@ class ContactProbabilityEstimator(LeafSystem):
         return self._params
 
     def _tick(self, context, discrete_state):
+        state = discrete_state.get_mutable_value(self._state)
+        if self._kernel_params is not None:
+            if estimator_kernel.estimator_tick(self._system.Eval(context), self._agent.Eval(context), state,
+                                               self._kernel_params) == estimator_kernel.DONE:
+                return
+            # The window's exact refresh (rare): the sample is in, the outputs still to write.
+            r = state[self._first_output + 2]
+            window = self._window
+            window.state = state
+            window.refresh()
+            self._write_outputs(state, r, *window.stats())
+            return
+        self._tick_in_python(context, state)
+
+    def _tick_in_python(self, context, state) -> None:
+        """The tick as the statistics module states it (the exact mode's path; the compiled
+        tick does the same arithmetic)."""
         # NaN propagates: a missing sample.  (math on lists beats numpy on 6-vectors here.)
         r = math.dist(self._system.Eval(context).tolist(), self._agent.Eval(context).tolist())
         window = self._window
-        state = window.state = discrete_state.get_mutable_value(self._state)
-        n, mean, var, sum_sq = window.push(r)
+        window.state = state
+        self._write_outputs(state, r, *window.push(r))
+
+    def _write_outputs(self, state, r, n, mean, var, sum_sq) -> None:
         contact, separation = probabilities(n, mean, var, sum_sq, self._params)
         state[self._first_output :] = (
             contact,

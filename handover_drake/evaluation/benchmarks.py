@@ -6,7 +6,7 @@ to a reference measured in the same run, so the ratio is what to compare across 
 """
 
 import dataclasses
-import math
+import functools
 import statistics
 import time
 
@@ -51,58 +51,59 @@ class PassThroughSampler(LeafSystem):
         discrete_state.get_mutable_vector(0).SetFromVector(self._input.Eval(context))
 
 
-class EstimatorInputOutputFloor(ContactProbabilityEstimator):
-    """The estimator's tick without its statistics: both input reads, the distance and the one
-    write of its outputs.  What any Python estimator with these ports pays per tick, so the
-    floor under ``estimator_over_passthrough``."""
+class EstimatorPythonTick(ContactProbabilityEstimator):
+    """The estimator ticking on its Python path (the statistics module's statement; the exact
+    mode's path) instead of its compiled tick: what the compiled tick saves."""
 
     def _tick(self, context, discrete_state):
-        r = math.dist(self._system.Eval(context).tolist(), self._agent.Eval(context).tolist())
-        state = discrete_state.get_mutable_value(self._state)
-        state[self._first_output:] = (0.0, 0.0, r, r, 0.0)
+        self._tick_in_python(context, discrete_state.get_mutable_value(self._state))
 
 
-def _us_per_tick(make_system, inputs: dict, ticks: int, repeats: int) -> float:
-    """Median wall time per tick [µs] of a Simulator running ``make_system()`` alone."""
-    samples = []
+def _one_run_us_per_tick(make_system, inputs: dict, ticks: int) -> float:
+    """Wall time per tick [µs] of a Simulator running ``make_system()`` alone, fed by constant
+    sources."""
+    builder = DiagramBuilder()
+    system = builder.AddSystem(make_system())
+    for name, value in inputs.items():
+        source = builder.AddSystem(ConstantVectorSource(value))
+        builder.Connect(source.get_output_port(), system.GetInputPort(name))
+    simulator = Simulator(builder.Build())
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(ticks * PERIOD)
+    return (time.perf_counter() - start) / ticks * 1e6
+
+
+def _us_per_tick(candidates: dict, ticks: int, repeats: int) -> dict:
+    """Median µs per tick of each ``name: (make_system, inputs)``, measured in turns (one run of
+    each per round), so that a change of the machine's speed within the benchmark touches all
+    of them alike."""
+    samples = {name: [] for name in candidates}
     for _ in range(repeats):
-        builder = DiagramBuilder()
-        system = builder.AddSystem(make_system())
-        for name, value in inputs.items():
-            source = builder.AddSystem(ConstantVectorSource(value))
-            builder.Connect(source.get_output_port(), system.GetInputPort(name))
-        simulator = Simulator(builder.Build())
-        simulator.Initialize()
-        start = time.perf_counter()
-        simulator.AdvanceTo(ticks * PERIOD)
-        samples.append((time.perf_counter() - start) / ticks * 1e6)
-    return statistics.median(samples)
+        for name, (make_system, inputs) in candidates.items():
+            samples[name].append(_one_run_us_per_tick(make_system, inputs, ticks))
+    return {name: statistics.median(values) for name, values in samples.items()}
 
 
 def bench_estimator(quick: bool = False) -> dict:
-    """µs per ContactProbabilityEstimator tick (d = 6, T_k = 15) next to a pass-through system,
-    and samples per second of the batch path (normal mode; chi and exact reported too)."""
+    """µs per ContactProbabilityEstimator tick (d = 6, T_k = 15) next to a pass-through system
+    measured in the same rounds, and samples per second of the batch path (normal mode; chi and
+    exact reported too)."""
     ticks, repeats = (2000, 3) if quick else (20000, 7)
     rng = np.random.default_rng(0)
-    robot = np.zeros(6)
-    grasp = np.array([0.0, 0.0, 0.1, 0.0, 0.0, -0.1])
-    figures = {}
+    inputs = {"system_position": np.zeros(6), "agent_position": np.array([0.0, 0.0, 0.1, 0.0, 0.0, -0.1])}
+    candidates = {}
     for mode in stats.MODES:
         params = stats.CriterionParameters(6, 15, 0.17, 0.004, mode=mode)
-        figures[f"estimator_{mode}_us"] = _us_per_tick(
-            lambda: ContactProbabilityEstimator(params, PERIOD),
-            {"system_position": robot, "agent_position": grasp},
-            ticks,
-            repeats,
-        )
+        candidates[f"estimator_{mode}_us"] = (functools.partial(ContactProbabilityEstimator, params, PERIOD), inputs)
+    normal = stats.CriterionParameters(6, 15, 0.17, 0.004)
+    candidates["estimator_python_tick_us"] = (functools.partial(EstimatorPythonTick, normal, PERIOD), inputs)
+    candidates["passthrough_us"] = (functools.partial(PassThroughSampler, 6, PERIOD),
+                                    {"value": inputs["agent_position"]})
+    figures = _us_per_tick(candidates, ticks, repeats)
     figures["estimator_us"] = figures["estimator_normal_us"]
-    figures["passthrough_us"] = _us_per_tick(lambda: PassThroughSampler(6, PERIOD), {"value": grasp}, ticks, repeats)
     figures["estimator_over_passthrough"] = figures["estimator_us"] / figures["passthrough_us"]
-    params = stats.CriterionParameters(6, 15, 0.17, 0.004)
-    figures["estimator_io_floor_us"] = _us_per_tick(
-        lambda: EstimatorInputOutputFloor(params, PERIOD), {"system_position": robot, "agent_position": grasp},
-        ticks, repeats)
-    figures["estimator_io_floor_over_passthrough"] = figures["estimator_io_floor_us"] / figures["passthrough_us"]
+    figures["estimator_python_tick_over_passthrough"] = figures["estimator_python_tick_us"] / figures["passthrough_us"]
 
     shape = (20, 20000) if quick else (100, 50000)
     r = np.abs(0.15 + 0.004 * rng.standard_normal(shape))

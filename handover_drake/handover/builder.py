@@ -41,6 +41,7 @@ from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, MatrixGai
 
 from handover_drake.contact.builder import add_contact_branch
 from handover_drake.criterion.builder import add_criterion
+from handover_drake.criterion.contact_probability_estimator import ContactProbabilityEstimator
 from handover_drake.criterion.mode_switch import ModeSwitch
 from handover_drake.free_space.builder import add_free_space_branch
 from handover_drake.handover.grasp_release_planner import GraspReleasePlanner
@@ -131,18 +132,7 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     builder.Connect(switch.GetOutputPort("u"), actuation.get_input_port())
     builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port())
 
-    box_body = plant.GetBodyByName("box", scene.box)
-    paddle_bodies = [frame.body().index() for frame in scene.paddle_frames]
-    arm_forces = [plant.get_generalized_contact_forces_output_port(arm) for arm in scene.arm_instances]
-    monitor = builder.AddNamedSystem("contact_monitor", PaddleContactMonitor(
-        box_body.index(), paddle_bodies, time_step=plant.time_step(), peak_window=period,
-        arm_contact_force_size=sum(port.size() for port in arm_forces)))
-    builder.Connect(plant.get_contact_results_output_port(), monitor.GetInputPort("contact_results"))
-    builder.Connect(mode, monitor.GetInputPort("mode"))
-    stacked = builder.AddNamedSystem("arm_contact_forces", Multiplexer([port.size() for port in arm_forces]))
-    for index, port in enumerate(arm_forces):
-        builder.Connect(port, stacked.get_input_port(index))
-    builder.Connect(stacked.get_output_port(), monitor.GetInputPort("arm_contact_forces"))
+    monitor = add_contact_monitor(builder, scene, mode, period)
 
     systems = {"paddles": paddles, "mocap": mocap, "estimator": estimator, "selector": selector,
                "carrier": carrier, "supervisor": supervisor, "free_space": free, "contact": contact,
@@ -162,8 +152,16 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
         "box_on_support": summary.get_output_port(2),
         "carrier_released": carrier.GetOutputPort("released"),
     }
-    for name in ("contact_probability", "separation_probability", "distance_measured", "distance_mean"):
-        signals[name] = ports(estimator, "output").get(name)
+    logged = ("contact_probability", "separation_probability", "distance_measured", "distance_mean")
+    names = ContactProbabilityEstimator.OUTPUTS  # an "estimate" port stacks these, in this order
+    estimate = ports(estimator, "output").get("estimate")
+    if estimate is not None and estimate.size() == len(names):
+        # The estimator's outputs in one port, split in C++: one call into Python per log sample.
+        split = builder.AddNamedSystem("estimate_split", Demultiplexer([1] * len(names)))
+        builder.Connect(estimate, split.get_input_port())
+        signals.update({name: split.get_output_port(names.index(name)) for name in logged})
+    else:
+        signals.update({name: ports(estimator, "output").get(name) for name in logged})
     loggers = {}
     for name, port in signals.items():
         if port is not None:
@@ -185,6 +183,27 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     diagram = builder.Build()
     diagram.set_name("handover")
     return HandoverDiagram(diagram, scene, systems, loggers, visualizer, scenario)
+
+
+def add_contact_monitor(builder, scene, mode, period: float) -> PaddleContactMonitor:
+    """The ground truth (``PaddleContactMonitor``) of the scene's plant: read at every plant step
+    (the pad-force peak over each ``period``, skipped while ``mode`` says contact, and when both
+    arms' generalized contact forces, stacked here in C++, are exactly zero), its contact
+    outputs held at the steps of the multiples of ``period`` (the logs' instants)."""
+    plant = scene.plant
+    box_body = plant.GetBodyByName("box", scene.box)
+    paddle_bodies = [frame.body().index() for frame in scene.paddle_frames]
+    arm_forces = [plant.get_generalized_contact_forces_output_port(arm) for arm in scene.arm_instances]
+    monitor = builder.AddNamedSystem("contact_monitor", PaddleContactMonitor(
+        box_body.index(), paddle_bodies, time_step=plant.time_step(), peak_window=period,
+        arm_contact_force_size=sum(port.size() for port in arm_forces), summary_period=period))
+    builder.Connect(plant.get_contact_results_output_port(), monitor.GetInputPort("contact_results"))
+    builder.Connect(mode, monitor.GetInputPort("mode"))
+    stacked = builder.AddNamedSystem("arm_contact_forces", Multiplexer([port.size() for port in arm_forces]))
+    for index, port in enumerate(arm_forces):
+        builder.Connect(port, stacked.get_input_port(index))
+    builder.Connect(stacked.get_output_port(), monitor.GetInputPort("arm_contact_forces"))
+    return monitor
 
 
 def add_carrier(builder, scene, c: CarrierConfig, start, box_state, mode, replace=None, *, period: float):

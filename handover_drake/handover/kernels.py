@@ -17,11 +17,14 @@ import time
 def load_compiled_kernels() -> float:
     """Load (or compile, if the cache is empty) every kernel a hand-over runs, by running the
     same code paths once (an IK tick, eq. (18), a few contact-controller ticks, a sensor's
-    generator, the paddle positions); once per process.
+    generator, the paddle positions, an estimator tick); once per process.
     Returns the seconds it took."""
     import numpy as np
 
     from handover_drake.contact.builder import compile_contact_kernels
+    from handover_drake.criterion.contact_probability_estimator import ContactProbabilityEstimator
+    from handover_drake.criterion.stats import CriterionParameters
+    from pydrake.systems.analysis import Simulator
     from handover_drake.free_space.builder import compile_ik_kernel
     from handover_drake.scene.controller_plant import make_arms_plant
     from handover_drake.scene.paddle_positions import PaddlePositions
@@ -36,4 +39,9 @@ def load_compiled_kernels() -> float:
     context = paddles.CreateDefaultContext()
     paddles.get_input_port().FixValue(context, np.zeros(2 * arms.plant.num_positions()))
     paddles.get_output_port().Eval(context)
+    estimator = ContactProbabilityEstimator(CriterionParameters(6, 15, 0.17, 0.004), 1.0 / 240.0)
+    context = estimator.CreateDefaultContext()
+    for port in ("system_position", "agent_position"):
+        estimator.GetInputPort(port).FixValue(context, np.zeros(6))
+    Simulator(estimator, context).AdvanceTo(0.0)  # one tick (at t = 0): its compiled path
     return time.perf_counter() - start

@@ -29,10 +29,9 @@ from handover_drake.hardware.message_age import MessageAge
 from handover_drake.hardware.optitrack_frame_sender import OptitrackFrameSender
 from handover_drake.hardware.scope_receiver import ScopeReceiver
 from handover_drake.hardware.status_faults import StatusFaults
-from handover_drake.handover.builder import add_carrier
+from handover_drake.handover.builder import add_carrier, add_contact_monitor
 from handover_drake.handover.scenario import HandoverScenario
 from handover_drake.scene.controller_plant import make_arms_plant
-from handover_drake.scene.paddle_contact_monitor import PaddleContactMonitor
 from handover_drake.scene.paddle_positions import PaddlePositions
 from handover_drake.scene.plant import PoseConfig, arm_actuation_matrix, arm_state_selector, build_scene
 from handover_drake.sensing.builder import add_motion_capture
@@ -131,11 +130,7 @@ def build_station(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig | N
     builder.Connect(mode_subscriber.get_output_port(), mode.get_input_port())
     carrier = add_carrier(builder, scene, s.carrier, start, box_state, mode.get_output_port(),
                           period=1.0 / s.mocap.rate)  # as in the in-process hand-over
-    box_body = plant.GetBodyByName("box", scene.box)
-
-    monitor = builder.AddNamedSystem("contact_monitor", PaddleContactMonitor(
-        box_body.index(), [frame.body().index() for frame in scene.paddle_frames]))
-    builder.Connect(plant.get_contact_results_output_port(), monitor.GetInputPort("contact_results"))
+    monitor = add_contact_monitor(builder, scene, mode.get_output_port(), 1.0 / s.mocap.rate)
     builder.ExportOutput(box_state, "box_state")
     builder.ExportOutput(paddles.GetOutputPort("paddle_positions"), "paddle_positions")
     builder.ExportOutput(mocap.GetOutputPort("marker_positions_measured"), "markers_measured")

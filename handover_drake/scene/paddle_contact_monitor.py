@@ -41,17 +41,31 @@ class PaddleContactMonitor(LeafSystem):
             logged at that rate, this output still sees every step (steps in contact mode count
             as zero when ``mode`` is connected).
 
+    When the four contact outputs are read: without ``time_step``, on demand, from the contact
+    results of the moment they are read.  With ``time_step`` they are held state, read at plant
+    steps only: at the step whose interval [t, t + time_step) holds a multiple of
+    ``summary_period`` (the log's sample instants), the contact results of that step.  That is
+    what a log at those instants sees, without asking the plant for contact results between its
+    steps: with Drake's unsampled output ports (our scene's default), contact results read at
+    another instant than the step's, after the time moved, make the plant solve its contact
+    problem once more (88-257 µs in the hand-over), for a log that samples at 240 Hz on a
+    1 kHz plant 200 times a second.
+
     Parameters:
         box_body_index: the box's BodyIndex.
         paddle_body_indices: (left, right) paddle BodyIndex values.
         time_step: the plant's step [s]; given, the monitor reads the contact results at every
-            step (a periodic update) for ``paddle_normal_force_peak``.
+            step (a periodic update) for ``paddle_normal_force_peak``, and holds the contact
+            outputs as above.
         peak_window: how far back ``paddle_normal_force_peak`` looks [s]; at least the period the
             output is sampled at (default: that of 240 Hz).
+        summary_period: with ``time_step``, the instants (its multiples) whose plant steps the
+            contact outputs show [s]; default ``peak_window``.
     """
 
     def __init__(self, box_body_index, paddle_body_indices, time_step: float | None = None,
-                 peak_window: float = 1.0 / 240.0, arm_contact_force_size: int | None = None):
+                 peak_window: float = 1.0 / 240.0, arm_contact_force_size: int | None = None,
+                 summary_period: float | None = None):
         super().__init__()
         self._box = box_body_index
         self._paddles = tuple(paddle_body_indices)
@@ -59,12 +73,17 @@ class PaddleContactMonitor(LeafSystem):
         # Plain ints: comparing BodyIndex objects goes through pybind (~10x slower).
         self._box_int = int(box_body_index)
         self._paddle_ints = tuple(int(i) for i in self._paddles)
-        # One pass over the contacts per change of the contact results, as one port [touching
-        # (2), force (2), support (1)] (Drake caches its value): a logger of all three reads one
-        # call back into Python per sample (the hand-over splits it in C++), and the three outputs
-        # of those names read slices of it.
-        self._summary_port = self.DeclareVectorOutputPort("contact_summary", 5, self._calc_summary,
-                                                          {self._results.ticket()})
+        if time_step is None:
+            # On demand: one pass over the contacts per change of the contact results, as one
+            # port [touching (2), force (2), support (1)] (Drake caches its value): a logger of all
+            # three reads one call back into Python per sample (the hand-over splits it in C++),
+            # and the three outputs of those names read slices of it.
+            self._summary_port = self.DeclareVectorOutputPort("contact_summary", 5, self._calc_summary,
+                                                              {self._results.ticket()})
+        else:
+            # Held: written by the per-step update below (served without a call into Python).
+            self._summary_state = self.DeclareDiscreteState(5)
+            self._summary_port = self.DeclareStateOutputPort("contact_summary", self._summary_state)
         deps = {self._summary_port.cache_entry().ticket()}
         self.DeclareVectorOutputPort("paddle_in_contact", 2, lambda c, o: o.SetFromVector(self._summary(c)[0:2]), deps)
         self.DeclareVectorOutputPort("paddle_normal_force", 2, lambda c, o: o.SetFromVector(self._summary(c)[2:4]), deps)
@@ -81,25 +100,45 @@ class PaddleContactMonitor(LeafSystem):
             self._mode = self.DeclareVectorInputPort("mode", 1)
             self._arm_forces = (None if arm_contact_force_size is None else
                                 self.DeclareVectorInputPort("arm_contact_forces", int(arm_contact_force_size)))
+            self._summary_period = float(peak_window if summary_period is None else summary_period)
+            if not self._summary_period >= time_step:
+                raise ValueError(f"need summary_period >= time_step, got {self._summary_period} and {time_step}")
             self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._record_step)
+            # The held outputs at t = 0 (the initial state's contacts, e.g. a box on the table).
+            self.DeclareInitializationDiscreteUpdateEvent(self._record_summary)
             self.DeclareVectorOutputPort("paddle_normal_force_peak", 2, self._calc_peak,
                                          {self.discrete_state_ticket(self._ring)})
 
     def _record_step(self, context, discrete_state) -> None:
+        t = context.get_time()
+        h = self._time_step
+        # Does this step's interval [t, t + h) hold a summary instant k * period?
+        k = math.ceil(t / self._summary_period - 1e-9)
+        summary_step = k * self._summary_period < t + h * (1.0 - 1e-9)
+        summary = self._evaluate_summary(context) if summary_step else None
+        if summary_step:
+            discrete_state.get_mutable_vector(self._summary_state).SetFromVector(summary)
         # Zero while u1 holds the box, and on the free-space steps where nothing touches (most of
         # them: then the count is all that is read; the summary costs ~40 µs a step in place).
         in_contact_mode = self._mode.HasValue(context) and self._mode.Eval(context)[0] >= 0.5
-        if (in_contact_mode or self._results.Eval(context).num_point_pair_contacts() == 0
+        if in_contact_mode:
+            force = (0.0, 0.0)
+        elif summary is not None:
+            force = summary[2:4]
+        elif (self._results.Eval(context).num_point_pair_contacts() == 0
                 or (self._arm_forces is not None and self._arm_forces.HasValue(context)
                     and not self._arm_forces.Eval(context).any())):
             force = (0.0, 0.0)
         else:
-            force = self._summary(context)[2:4]
+            force = self._evaluate_summary(context)[2:4]
         ring = discrete_state.get_mutable_vector(self._ring).get_mutable_value()
         n = self._ring_steps
-        slot = int(round(context.get_time() / self._time_step)) % n
+        slot = int(round(t / h)) % n
         ring[slot] = force[0]
         ring[n + slot] = force[1]
+
+    def _record_summary(self, context, discrete_state) -> None:
+        discrete_state.get_mutable_vector(self._summary_state).SetFromVector(self._evaluate_summary(context))
 
     def _calc_peak(self, context, output) -> None:
         ring = context.get_discrete_state(self._ring).get_value().tolist()  # a few floats: cheaper
@@ -110,8 +149,12 @@ class PaddleContactMonitor(LeafSystem):
         return self._summary_port.Eval(context)
 
     def _calc_summary(self, context, output) -> None:
+        output.SetFromVector(self._evaluate_summary(context))
+
+    def _evaluate_summary(self, context) -> list:
+        """[touching (2), normal force (2), support] from the contact results, as floats."""
         touching, force, support = self._evaluate(context)
-        output.SetFromVector([touching[0], touching[1], force[0], force[1], support])
+        return [touching[0], touching[1], force[0], force[1], support]
 
     def _evaluate(self, context):
         """(touching (2), normal force (2), support) from the contact results."""

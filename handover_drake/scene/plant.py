@@ -105,6 +105,16 @@ class SceneConfig:
     "tamsi", "similar", "lagged" are the alternatives."""
     contact_model: str = "point"
     """MultibodyPlantConfig.contact_model; the paddles' sphere pads are designed for "point"."""
+    use_sampled_output_ports: bool = False
+    """MultibodyPlantConfig.use_sampled_output_ports.  False (Drake's behaviour before v1.31, and
+    ours): the plant steps by a discrete update, and an output port such as the contact results is
+    computed from the current state only when something reads it, sharing the next step's
+    contact solve.  True (Drake's default) computes every contact-dependent output (reaction
+    forces, contact results, ...) at every step as an unrestricted update, whether or not it is
+    read: the hand-over took ~8 % more wall time.  The difference a user can see: a system that
+    samples the plant at the same instant as a plant step (the 240 Hz motion capture every
+    25 ms) reads the state before that step (True: after it), a sub-step timing that moves the
+    hand-over's events by at most one 240 Hz sample."""
     gravity: bool = True
     """If False the gravity vector is set to zero."""
     left_arm_base: PoseConfig = field(
@@ -246,6 +256,7 @@ def build_scene(builder: DiagramBuilder, config: SceneConfig | None = None) -> S
         time_step=config.time_step,
         discrete_contact_approximation=config.discrete_contact_approximation,
         contact_model=config.contact_model,
+        use_sampled_output_ports=config.use_sampled_output_ports,
     )
     plant, scene_graph = AddMultibodyPlant(plant_config, builder)
     if not config.gravity:
