@@ -32,7 +32,8 @@ from handover_drake.hardware.station import build_station
 CONTROLLER_SIGNALS = ("mode", "phase", "holding", "contact_probability", "separation_probability",
                       "distance_measured", "distance_mean", "tau_command", "status_rejected")
 STATION_SIGNALS = ("box_state", "paddle_positions", "markers_measured", "paddle_in_contact",
-                   "paddle_normal_force", "box_on_support", "carrier_released", "command_latency")
+                   "paddle_normal_force", "paddle_normal_force_peak", "box_on_support", "carrier_released",
+                   "command_latency")
 
 
 @dataclass

@@ -51,8 +51,10 @@ def build_station(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig | N
     """The station diagram on the LCM service ``lcm`` (see :func:`build_controller` for
     ``add_lcm_interface``).  Exported outputs, for logging: ``box_state`` (13),
     ``paddle_positions`` (6), ``markers_measured`` (6), ``paddle_in_contact`` (2),
-    ``paddle_normal_force`` (2), ``box_on_support`` (1), ``carrier_released`` (1),
-    ``command_latency`` (1: how old the latest left-arm command is when applied [s])."""
+    ``paddle_normal_force`` (2), ``paddle_normal_force_peak`` (2: the per-step peak while the
+    robots' mode is free, as in the in-process hand-over), ``box_on_support`` (1),
+    ``carrier_released`` (1), ``command_latency`` (1: how old the latest left-arm command is
+    when applied [s])."""
     config = config or LcmBoundaryConfig()
     config.validate()
     scenario.validate()
@@ -134,7 +136,7 @@ def build_station(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig | N
     builder.ExportOutput(box_state, "box_state")
     builder.ExportOutput(paddles.GetOutputPort("paddle_positions"), "paddle_positions")
     builder.ExportOutput(mocap.GetOutputPort("marker_positions_measured"), "markers_measured")
-    for name in ("paddle_in_contact", "paddle_normal_force", "box_on_support"):
+    for name in ("paddle_in_contact", "paddle_normal_force", "paddle_normal_force_peak", "box_on_support"):
         builder.ExportOutput(monitor.GetOutputPort(name), name)
     builder.ExportOutput(carrier.GetOutputPort("released"), "carrier_released")
     builder.ExportOutput(latency.get_output_port(), "command_latency")
