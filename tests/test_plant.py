@@ -149,6 +149,7 @@ def test_scene_config_loads_from_yaml():
         gravity: false
         left_arm_base: {xyz: [0.1, 0.5, 0.0], rpy: [0.0, 0.0, 0.2]}
         box_pose: {xyz: [0.55, 0.0, 0.45]}
+        use_sampled_output_ports: true
         """
     )
     config = yaml_load_typed(schema=SceneConfig, data=data)
@@ -158,6 +159,8 @@ def test_scene_config_loads_from_yaml():
     plant = scene.plant
     context = plant.CreateDefaultContext()
     assert plant.time_step() == 0.002
+    assert plant.has_sampled_output_ports()  # Drake's default, on request
+    assert not build_scene(DiagramBuilder()).plant.has_sampled_output_ports()  # ours
     np.testing.assert_array_equal(plant.gravity_field().gravity_vector(), np.zeros(3))
     X = plant.GetFrameByName("iiwa_link_0", scene.left_arm).CalcPoseInWorld(context)
     assert X.IsNearlyEqualTo(RigidTransform(RollPitchYaw(0, 0, 0.2), [0.1, 0.5, 0.0]), 1e-12)
