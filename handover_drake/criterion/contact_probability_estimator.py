@@ -28,6 +28,11 @@ class ContactProbabilityEstimator(LeafSystem):
         ``distance_measured`` (1): the latest r (NaN for a missing sample).
         ``distance_mean`` (1): window mean of r (NaN while the window is empty).
         ``distance_spread`` (1): window standard deviation of r (NaN below two samples).
+        ``estimate`` (5): the five above, in that order (for a logger of several: one read).
+
+    In the ``normal`` and ``chi`` modes a tick is one compiled call
+    (:mod:`~handover_drake.criterion.estimator_kernel`, the same arithmetic as the statistics
+    module, which the ``exact`` mode runs in Python).
 
     Parameters:
         parameters: the criterion (d, T_k, delta, sigma~, mode, spread, min_valid).
