@@ -186,14 +186,30 @@ def test_contact_monitor_peak_sees_every_plant_step_and_holds_the_logged_steps()
     for k in range(window, len(force)):
         # After AdvanceTo(k ms) the ring holds steps k - 6 ... k - 1.
         np.testing.assert_allclose(peak[k], free_force[k - window:k].max(axis=0), rtol=1e-12, atol=1e-12)
-        # The held summary is the reading of the latest step j < k whose [j, j + 1) ms holds a
-        # multiple of 1/240 s.
+        # The held summary is the reading of the latest step j < k that is the last step before
+        # a multiple of 1/240 s: one in (j, j + 1] ms.
         steps = first_step + np.arange(k)
-        holds_instant = np.ceil(steps * 0.24 - 1e-9) < (steps + 1) * 0.24 - 1e-9
-        j = np.flatnonzero(holds_instant)[-1]
+        last_before_instant = np.floor(steps * 0.24 + 1e-9) + 1 <= (steps + 1) * 0.24 + 1e-9
+        j = np.flatnonzero(last_before_instant)[-1]
         np.testing.assert_allclose(held[k], truth[j], rtol=1e-12, atol=1e-12)
     assert np.all(peak[-window:] == 0.0)  # held by u1: not read
     assert held[-1][2:4].min() > 10.0  # ... but the summary still is
+    # What the hand-over's 240 Hz logs recorded: at each instant s, the reading of the last step
+    # before it, the one at t with t < s <= t + 1 ms, also when s falls on a step (every 25 ms;
+    # Drake publishes there before that step's updates).
+    context_root = simulator.get_context()
+    logged = {name: built.loggers[name].FindLog(context_root) for name in
+              ("paddle_in_contact", "paddle_normal_force", "box_on_support")}
+    times = logged["paddle_in_contact"].sample_times()
+    recorded = np.vstack([log.data() for log in logged.values()])
+    checked = on_a_step = 0
+    for column, s in enumerate(times):
+        step = int(np.ceil(s * 1e3 - 1e-9)) - 1  # the step at t = step ms, t < s <= t + 1 ms
+        if first_step <= step < first_step + len(truth) - 1:
+            np.testing.assert_allclose(recorded[:, column], truth[step - first_step], rtol=1e-12, atol=1e-12)
+            checked += 1
+            on_a_step += abs(s * 1e3 - round(s * 1e3)) < 1e-6
+    assert checked >= 35 and on_a_step >= 5
 
 
 def test_release_planner_holds_the_commanded_paddles_from_the_tick_the_release_is_seen():

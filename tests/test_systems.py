@@ -217,9 +217,9 @@ def test_compiled_estimator_tick_equals_the_window_and_probabilities(mode, sprea
 
 @pytest.mark.parametrize("mode", ["normal", "chi"])
 def test_estimator_compiled_and_python_ticks_agree_in_a_diagram(mode):
-    """The estimator's compiled tick against its Python tick (the exact mode's path, forced), on
-    the same noisy stream with dropouts, past the window's periodic refresh; and the ``estimate``
-    port is the five named outputs."""
+    """The estimator's compiled tick against its Python tick (the exact mode's path, forced), bit
+    for bit, on the same noisy stream with dropouts, past the window's periodic refresh; and the
+    ``estimate`` port is the five named outputs."""
     params = stats.CriterionParameters(6, 15, 0.17, 0.004, mode=mode)
 
     class PythonTick(ContactProbabilityEstimator):
@@ -248,4 +248,4 @@ def test_estimator_compiled_and_python_ticks_agree_in_a_diagram(mode):
     compiled, python = runs
     assert np.isnan(compiled[2]).mean() > 0.05
     np.testing.assert_array_equal(np.isnan(compiled), np.isnan(python))
-    np.testing.assert_allclose(compiled, python, rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(compiled, python)  # the same arithmetic: bit for bit

@@ -103,8 +103,12 @@ class ContactProbabilityEstimator(LeafSystem):
     def _tick_in_python(self, context, state) -> None:
         """The tick as the statistics module states it (the exact mode's path; the compiled
         tick does the same arithmetic)."""
-        # NaN propagates: a missing sample.  (math on lists beats numpy on 6-vectors here.)
-        r = math.dist(self._system.Eval(context).tolist(), self._agent.Eval(context).tolist())
+        # NaN propagates: a missing sample.  (math on lists beats numpy on 6-vectors here.)  A
+        # plain sum of squares in order, as the compiled tick sums (math.dist rounds otherwise).
+        total = 0.0
+        for a, b in zip(self._system.Eval(context).tolist(), self._agent.Eval(context).tolist()):
+            total += (a - b) * (a - b)
+        r = math.sqrt(total)
         window = self._window
         window.state = state
         self._write_outputs(state, r, *window.push(r))

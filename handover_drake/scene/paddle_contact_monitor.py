@@ -43,13 +43,14 @@ class PaddleContactMonitor(LeafSystem):
 
     When the four contact outputs are read: without ``time_step``, on demand, from the contact
     results of the moment they are read.  With ``time_step`` they are held state, read at plant
-    steps only: at the step whose interval [t, t + time_step) holds a multiple of
-    ``summary_period`` (the log's sample instants), the contact results of that step.  That is
-    what a log at those instants sees, without asking the plant for contact results between its
-    steps: with Drake's unsampled output ports (our scene's default), contact results read at
-    another instant than the step's, after the time moved, make the plant solve its contact
-    problem once more (88-257 µs in the hand-over), for a log that samples at 240 Hz on a
-    1 kHz plant 200 times a second.
+    steps only: the last step before each multiple of ``summary_period`` (the log's sample
+    instants), the step at t whose (t, t + time_step] holds it, writes the contact results it
+    reads (those of the interval from t on).  A log at that instant sees them (Drake publishes
+    at an instant before it runs that instant's updates), without asking the plant for contact
+    results between its steps: with Drake's unsampled output ports (our scene's default),
+    contact results read at another instant than the step's, after the time moved, make the
+    plant solve its contact problem once more (88-257 µs in the hand-over), for a log that
+    samples at 240 Hz on a 1 kHz plant 200 times a second.
 
     Parameters:
         box_body_index: the box's BodyIndex.
@@ -112,9 +113,11 @@ class PaddleContactMonitor(LeafSystem):
     def _record_step(self, context, discrete_state) -> None:
         t = context.get_time()
         h = self._time_step
-        # Does this step's interval [t, t + h) hold a summary instant k * period?
-        k = math.ceil(t / self._summary_period - 1e-9)
-        summary_step = k * self._summary_period < t + h * (1.0 - 1e-9)
+        # Is this the last step before a summary instant k * period, in (t, t + h]?  Drake
+        # publishes (the logs) at an instant before it runs that instant's updates, so a log at
+        # t + h still sees what this step writes.
+        k = math.floor(t / self._summary_period + 1e-9) + 1
+        summary_step = k * self._summary_period <= t + h * (1.0 + 1e-9)
         summary = self._evaluate_summary(context) if summary_step else None
         if summary_step:
             discrete_state.get_mutable_vector(self._summary_state).SetFromVector(summary)
