@@ -194,3 +194,29 @@ def test_bad_confidence_is_named(value):
 def test_distances_dimension_mismatch():
     with pytest.raises(ValueError, match="shape"):
         stats.distances(np.zeros((3, 6)), np.zeros((3, 3)))
+
+
+@pytest.mark.parametrize("dimension", [1, 2, 3, 6])
+def test_chi_mode_without_noise_is_never_nan(dimension):
+    """sigma~ = 0 and identical samples: the chi reading's z is infinite. The survival function
+    is then 0 (found NaN: 0 * inf), in the per-tick path, the batch path and the compiled tick."""
+    import math
+
+    from handover_drake.criterion import estimator_kernel
+
+    p = stats.CriterionParameters(dimension, 5, 0.05, 0.0, mode="chi")
+    assert stats._chi_sf(math.inf, dimension, math) == 0.0
+    assert stats._chi_sf(1e300, dimension, math) == 0.0
+    np.testing.assert_array_equal(stats._chi_sf(np.array([np.inf, 1e300]), dimension, np), [0.0, 0.0])
+    for distance, expected in ((0.08, (0.0, 1.0)), (0.02, (1.0, 0.0))):
+        samples = np.full(5, distance)
+        assert stats.probabilities(5, distance, 0.0, 5 * distance**2, p) == expected
+        contact, separation = stats.contact_probability_batch(samples[None, :], p)
+        assert (contact[0, -1], separation[0, -1]) == expected
+        packed = estimator_kernel.pack_parameters(p, 1024)
+        state = np.concatenate([stats.RunningWindow.initial_state(5), np.zeros(5)])
+        agent = np.zeros(dimension)
+        system = agent + distance / math.sqrt(dimension)
+        for _ in range(5):
+            estimator_kernel.estimator_tick(system, agent, state, packed)
+        assert tuple(state[-5:-3]) == pytest.approx(expected, abs=1e-12)

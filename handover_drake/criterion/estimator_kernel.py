@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
-from handover_drake.criterion.stats import CriterionParameters, RunningWindow
+from handover_drake.criterion.stats import _X_CAP, _Y_CAP, CriterionParameters, RunningWindow
 
 DONE = 0
 """:func:`estimator_tick` wrote the window and the outputs."""
@@ -51,9 +51,9 @@ def pack_parameters(p: CriterionParameters, refresh_every: int) -> np.ndarray:
 
 @njit(cache=True)
 def _chi_sf(x, d):
-    """stats._chi_sf on a float (the same series, in the same order)."""
-    x = x if x > 0.0 else 0.0
-    y = 0.5 * x * x
+    """stats._chi_sf on a float (the same caps, series and order)."""
+    x = min(x if x > 0.0 else 0.0, _X_CAP)
+    y = min(0.5 * x * x, _Y_CAP)
     k, odd = divmod(d, 2)
     series = 0.0
     if odd:
