@@ -1,6 +1,27 @@
-"""Test-wide settings: no network beyond a local Meshcat, a headless matplotlib."""
+"""Test-wide settings (no network beyond a local Meshcat, a headless matplotlib) and the
+brute-force contact truth two test files share (``from conftest import contact_truth``)."""
 
 import os
 
 os.environ.setdefault("DRAKE_ALLOW_NETWORK", "meshcat")
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+def contact_truth(plant, plant_context, box_index, paddle_indices) -> list:
+    """Brute force from the plant's contact results: [touching (2), normal force on the box (2)
+    [N], support (1: the box touches something that is not a paddle)]."""
+    results = plant.get_contact_results_output_port().Eval(plant_context)
+    summary = [0.0] * 5
+    for i in range(results.num_point_pair_contacts()):
+        info = results.point_pair_contact_info(i)
+        bodies = {info.bodyA_index(), info.bodyB_index()}
+        if box_index not in bodies:
+            continue
+        for k, paddle in enumerate(paddle_indices):
+            if paddle in bodies:
+                summary[k] = 1.0
+                summary[2 + k] += abs(info.contact_force() @ info.point_pair().nhat_BA_W)
+                break
+        else:
+            summary[4] = 1.0
+    return summary

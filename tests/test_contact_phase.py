@@ -27,6 +27,8 @@ from handover_drake.contact.projected_inverse_dynamics_controller import (
 from handover_drake.contact.spatial_force_pulses import ForcePulse
 from pydrake.multibody.tree import JacobianWrtVariable
 
+from conftest import contact_truth
+
 BOX_MASS = 2.5
 MU_DYNAMIC = 0.6
 WEIGHT = BOX_MASS * 9.81
@@ -225,25 +227,6 @@ def test_config_loads_from_yaml():
 # The shared simulation
 
 
-def _contact_summary(plant, plant_context, box_index, paddle_indices):
-    """(normal force per paddle on the box [N], True if the box touches anything else)."""
-    results = plant.get_contact_results_output_port().Eval(plant_context)
-    normal = [0.0, 0.0]
-    other = False
-    for i in range(results.num_point_pair_contacts()):
-        info = results.point_pair_contact_info(i)
-        bodies = {info.bodyA_index(), info.bodyB_index()}
-        if box_index not in bodies:
-            continue
-        for k, paddle in enumerate(paddle_indices):
-            if paddle in bodies:
-                normal[k] += abs(info.contact_force() @ info.point_pair().nhat_BA_W)
-                break
-        else:
-            other = True
-    return normal, other
-
-
 def _run(config: ContactControllerConfig, pushes, carry_offset, end: float):
     sim = build_contact_simulation(
         config, pushes=pushes, carry_offset=carry_offset, carry_start=CARRY_START,
@@ -261,7 +244,8 @@ def _run(config: ContactControllerConfig, pushes, carry_offset, end: float):
         simulator.AdvanceTo(t)
         X_WB = box_body.EvalPoseInWorld(plant_context)
         command_context.SetTime(t)
-        normal, other = _contact_summary(plant, plant_context, box_body.index(), paddles)
+        truth = contact_truth(plant, plant_context, box_body.index(), paddles)
+        normal, other = truth[2:4], truth[4] > 0.0
         log["t"].append(t)
         log["p_paddle_box"].append(
             [f.CalcPose(plant_context, scene.box_frame).translation() for f in scene.paddle_frames]

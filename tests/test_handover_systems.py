@@ -11,6 +11,8 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 from handover_drake.handover.human_carrier import HumanCarrier, minimum_jerk
 from handover_drake.sensing.mocap_sensor import MocapSensor
 
+from conftest import contact_truth
+
 MARKERS = [[0.0, 0.0125, 0.0], [0.0, -0.0125, 0.0]]
 GRASPS = [[0.0, 0.1825, 0.0], [0.0, -0.1825, 0.0]]
 BOX_STATE = np.array([1.0, 0, 0, 0, 0.5, 0.1, 0.4] + [0.0] * 6)
@@ -123,25 +125,6 @@ def test_carrier_releases_only_after_steady_contact_mode():
     assert np.all(fz[t > 4.21] == 0)
 
 
-def _contact_truth(plant, plant_context, box_index, paddle_indices):
-    """Brute force from the plant's contact results: [touching (2), normal force (2), support]."""
-    results = plant.get_contact_results_output_port().Eval(plant_context)
-    summary = [0.0] * 5
-    for i in range(results.num_point_pair_contacts()):
-        info = results.point_pair_contact_info(i)
-        bodies = {info.bodyA_index(), info.bodyB_index()}
-        if box_index not in bodies:
-            continue
-        for k, paddle in enumerate(paddle_indices):
-            if paddle in bodies:
-                summary[k] = 1.0
-                summary[2 + k] += abs(info.contact_force() @ info.point_pair().nhat_BA_W)
-                break
-        else:
-            summary[4] = 1.0
-    return summary
-
-
 def test_contact_monitor_peak_sees_every_plant_step_and_holds_the_logged_steps():
     """The logged free-space force is the per-step peak, and the contact outputs hold the plant
     step of the latest 240 Hz instant: both against a brute-force read of the plant's contact
@@ -166,7 +149,7 @@ def test_contact_monitor_peak_sees_every_plant_step_and_holds_the_logged_steps()
     for k in range(first_step, first_step + 160):
         simulator.AdvanceTo(k * 1e-3)  # exactly the plant's step times, before that step's updates
         # What the step at k * 1 ms reads: the contact results of the current state.
-        truth.append(_contact_truth(plant, plant_context, box, paddles))
+        truth.append(contact_truth(plant, plant_context, box, paddles))
         held.append(monitor.GetOutputPort("contact_summary").Eval(context).copy())
         # The one-port summary the hand-over logs is the three outputs stacked.
         np.testing.assert_array_equal(held[-1], np.concatenate(

@@ -67,18 +67,25 @@ def test_noisy_sensor_rejects_bad_parameters():
         NoisySensor(3, PERIOD, 0.1, dropout_probability=1.0)
 
 
+def _estimator_on_a_noisy_stream(builder, estimator):
+    """Add ``estimator`` (d = 6) to ``builder``, fed a robot at the origin and the grasp points
+    0.156 m away (stacked norm, inside delta = 0.17) through a NoisySensor (4 mm, 10 % dropout)."""
+    target = np.array([0.0, 0.0, 0.11, 0.0, 0.0, -0.11])
+    robot = builder.AddSystem(ConstantVectorSource(np.zeros(6)))
+    truth = builder.AddSystem(ConstantVectorSource(target))
+    sensor = builder.AddSystem(NoisySensor(6, PERIOD, 0.004, dropout_probability=0.1))
+    builder.AddSystem(estimator)
+    builder.Connect(truth.get_output_port(), sensor.get_input_port())
+    builder.Connect(robot.get_output_port(), estimator.GetInputPort("system_position"))
+    builder.Connect(sensor.GetOutputPort("measured"), estimator.GetInputPort("agent_position"))
+    return estimator
+
+
 def test_estimator_ticks_equal_the_batch_path():
     """Feed the estimator a noisy approach through a NoisySensor; compare every tick."""
     params = stats.CriterionParameters(6, 15, 0.17, 0.004, mode="normal")
     builder = DiagramBuilder()
-    target = np.array([0.0, 0.0, 0.11, 0.0, 0.0, -0.11])  # stacked norm 0.156 < delta
-    robot = builder.AddSystem(ConstantVectorSource(np.zeros(6)))
-    truth = builder.AddSystem(ConstantVectorSource(target))
-    sensor = builder.AddSystem(NoisySensor(6, PERIOD, 0.004, dropout_probability=0.1))
-    estimator = builder.AddSystem(ContactProbabilityEstimator(params, PERIOD))
-    builder.Connect(truth.get_output_port(), sensor.get_input_port())
-    builder.Connect(robot.get_output_port(), estimator.GetInputPort("system_position"))
-    builder.Connect(sensor.GetOutputPort("measured"), estimator.GetInputPort("agent_position"))
+    estimator = _estimator_on_a_noisy_stream(builder, ContactProbabilityEstimator(params, PERIOD))
     logs = {
         name: LogVectorOutput(estimator.GetOutputPort(name), builder, PERIOD)
         for name in ("contact_probability", "separation_probability", "distance_measured", "distance_mean")
@@ -229,14 +236,7 @@ def test_estimator_compiled_and_python_ticks_agree_in_a_diagram(mode):
     runs = []
     for cls in (ContactProbabilityEstimator, PythonTick):
         builder = DiagramBuilder()
-        target = np.array([0.0, 0.0, 0.11, 0.0, 0.0, -0.11])
-        robot = builder.AddSystem(ConstantVectorSource(np.zeros(6)))
-        truth = builder.AddSystem(ConstantVectorSource(target))
-        sensor = builder.AddSystem(NoisySensor(6, PERIOD, 0.004, dropout_probability=0.1))
-        estimator = builder.AddSystem(cls(params, PERIOD))
-        builder.Connect(truth.get_output_port(), sensor.get_input_port())
-        builder.Connect(robot.get_output_port(), estimator.GetInputPort("system_position"))
-        builder.Connect(sensor.GetOutputPort("measured"), estimator.GetInputPort("agent_position"))
+        estimator = _estimator_on_a_noisy_stream(builder, cls(params, PERIOD))
         named = [LogVectorOutput(estimator.GetOutputPort(name), builder, PERIOD) for name in estimator.OUTPUTS]
         estimate = LogVectorOutput(estimator.GetOutputPort("estimate"), builder, PERIOD)
         simulator = Simulator(builder.Build())

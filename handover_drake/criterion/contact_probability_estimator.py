@@ -107,7 +107,8 @@ class ContactProbabilityEstimator(LeafSystem):
         # plain sum of squares in order, as the compiled tick sums (math.dist rounds otherwise).
         total = 0.0
         for a, b in zip(self._system.Eval(context).tolist(), self._agent.Eval(context).tolist()):
-            total += (a - b) * (a - b)
+            diff = a - b
+            total += diff * diff
         r = math.sqrt(total)
         window = self._window
         window.state = state

@@ -118,8 +118,9 @@ class PaddleContactMonitor(LeafSystem):
         # t + h still sees what this step writes.
         k = math.floor(t / self._summary_period + 1e-9) + 1
         summary_step = k * self._summary_period <= t + h * (1.0 + 1e-9)
-        summary = self._evaluate_summary(context) if summary_step else None
+        summary = None
         if summary_step:
+            summary = self._evaluate_summary(context)
             discrete_state.get_mutable_vector(self._summary_state).SetFromVector(summary)
         # Zero while u1 holds the box, and on the free-space steps where nothing touches (most of
         # them: then the count is all that is read; the summary costs ~40 µs a step in place).
