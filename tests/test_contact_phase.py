@@ -189,7 +189,7 @@ def test_contact_branch_ports():
     inputs = [branch.get_input_port(i).get_name() for i in range(branch.num_input_ports())]
     outputs = [branch.get_output_port(i).get_name() for i in range(branch.num_output_ports())]
     assert inputs == ["plant_state", "box_pose_measured", "box_pose_desired",
-                      "box_velocity_desired", "box_acceleration_desired"]
+                      "box_velocity_desired", "box_acceleration_desired", "active"]
     assert outputs == ["tau", "contact_wrenches_planned", "solver_ok"]
     assert branch.GetOutputPort("tau").size() == 14
     context = branch.CreateDefaultContext()
@@ -405,6 +405,8 @@ def test_ports_path_and_float_rotations_match_the_terms(estimate_external_wrench
         desired[:4] += 0.05 * rng.standard_normal(4)
         measured[4:] += 0.005 * rng.standard_normal(3)
         velocity, acceleration = 0.05 * rng.standard_normal(6), 0.1 * rng.standard_normal(6)
+        # The port path starts from the Context's solver memory: give it the one these calls start from.
+        context.SetDiscreteState(controller.program_solver.memory())
         terms = controller.evaluate(x, measured, desired, velocity, acceleration)
         tau, wrenches, ok = controller.evaluate_outputs(x, measured, desired, velocity, acceleration)
         # The solver is warm-started by the previous call, so compare with the converged terms.

@@ -9,6 +9,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from handover_drake.handover.human_carrier import HumanCarrier, minimum_jerk
+from handover_drake.handover.scenario import CarrierConfig
 from handover_drake.sensing.mocap_sensor import MocapSensor
 
 from conftest import contact_truth
@@ -95,8 +96,9 @@ def test_minimum_jerk_profile():
 def test_carrier_releases_only_after_steady_contact_mode():
     from pydrake.multibody.tree import BodyIndex
 
-    carrier = HumanCarrier(BodyIndex(1), 2.5, [1.0, 0, 0.3], [0.5, 0, 0.45], release_delay=0.2, release_duration=0.5,
-                           sway_amplitude=0.0)
+    person = CarrierConfig(start_position=[1.0, 0, 0.3], start_jitter=0.0, start_time=0.0, release_delay=0.2,
+                           release_duration=0.5, sway_amplitude=0.0)
+    carrier = HumanCarrier(person, BodyIndex(1), 2.5, [0.5, 0, 0.45])
     builder = DiagramBuilder()
     builder.AddSystem(carrier)
     box = builder.AddSystem(ConstantVectorSource(np.array([1.0, 0, 0, 0, 0.5, 0, 0.45] + [0.0] * 6)))

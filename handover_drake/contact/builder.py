@@ -25,6 +25,7 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.solvers import Solve
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer, MatrixGain
 
@@ -80,7 +81,8 @@ def make_contact_branch(
 
     Input ports: ``plant_state`` (the full scene plant's state), ``box_pose_measured`` (7),
     ``box_pose_desired`` (7), ``box_velocity_desired`` (6), ``box_acceleration_desired`` (6)
-    (the last two may stay unconnected: zero).  Output ports: ``tau`` (14, left joints 1..7 then
+    (the last two may stay unconnected: zero), ``active`` (1, optional: the mode; while it is 0
+    the controller's solver memory is left as it is).  Output ports: ``tau`` (14, left joints 1..7 then
     right 1..7: the arms-plant order; map to the plant's actuation with
     ``arm_actuation_matrix``), ``contact_wrenches_planned`` (12), ``solver_ok`` (1).
     The controller system inside is named ``projected_inverse_dynamics``.
@@ -97,7 +99,7 @@ def make_contact_branch(
     builder.Connect(select.get_output_port(), controller.GetInputPort("arm_state"))
     builder.ExportInput(select.get_input_port(), "plant_state")
     for name in ("box_pose_measured", "box_pose_desired", "box_velocity_desired",
-                 "box_acceleration_desired"):
+                 "box_acceleration_desired", "active"):
         builder.ExportInput(controller.GetInputPort(name), name)
     for name in ("tau", "contact_wrenches_planned", "solver_ok"):
         builder.ExportOutput(controller.GetOutputPort(name), name)
@@ -346,11 +348,15 @@ def compile_contact_kernels() -> None:
     machine code.  A simulation would otherwise compile them at its first contact tick (about
     15 s, once per install; ``handover-drake compile``)."""
     scene_config, q, box = _held_box_at_the_zone()
-    controller = ProjectedInverseDynamicsController(ContactControllerConfig(), scene_config)
+    period = 1e-3
+    controller = ProjectedInverseDynamicsController(ContactControllerConfig(), scene_config, update_period=period)
     context = controller.CreateDefaultContext()
     controller.GetInputPort("box_pose_desired").FixValue(context, box)
     controller.GetInputPort("box_pose_measured").FixValue(context, box)
-    # The first tick has no warm start (interior point); the later ones take the fast path.
+    # The first tick has no warm start (interior point); the later ones start from the memory
+    # the periodic update saved (in the Context) and take the fast path.
+    simulator = Simulator(controller, context)
     for k in range(3):
         controller.GetInputPort("arm_state").FixValue(context, np.concatenate((q, np.full(14, 1e-4 * k))))
+        simulator.AdvanceTo(k * period)
         controller.GetOutputPort("tau").Eval(context)

@@ -464,9 +464,52 @@ def solve_internal_wrench(Q, b, A, w0, limits: ContactLimits, warm=None) -> Inte
     return InternalWrenchSolution(ok, x, objective, rows, cones, mult, method)
 
 
+# ----------------------------------------------------------------------------------------------
+# A solver's memory as a vector (for the controller's Context)
+
+MAX_MULTIPLIERS = NUM_ROWS + 2 * 3
+"""Most multipliers an active set can have: every row, and both cones at their apex (3 each)."""
+SET_SIZE = 1 + NUM_ROWS + 2 + 6 + MAX_MULTIPLIERS
+"""Length of one packed active set: present flag, rows mask, cone states, xi, multipliers."""
+RECENT_SETS = 6
+"""How many distinct certified active sets the dedicated solver remembers."""
+MEMORY_SIZE = 6 + (1 + RECENT_SETS) * SET_SIZE
+"""Length of the dedicated solver's memory: xi, the warm set, the remembered sets."""
+
+
+def _pack_set(active_set, out) -> None:
+    """Write (rows, cones, xi, mult) into ``out`` (SET_SIZE) in the layout of ``_unpack_set``."""
+    rows, cones, x, mult = active_set
+    out[:] = 0.0
+    out[0] = 1.0
+    for row in rows:
+        out[1 + row] = 1.0
+    out[1 + NUM_ROWS] = cones[0]
+    out[2 + NUM_ROWS] = cones[1]
+    out[3 + NUM_ROWS : 9 + NUM_ROWS] = x
+    out[9 + NUM_ROWS : 9 + NUM_ROWS + len(mult)] = mult
+
+
+def _unpack_set(packed):
+    """(rows, cones, xi, mult) from a packed set, or None if it holds none.  The rows come out
+    ascending, as every active set the solver makes has them (_active_set_from_barrier), and the
+    number of multipliers follows from the rows and cones."""
+    if packed[0] != 1.0:
+        return None
+    rows = tuple(int(i) for i in np.flatnonzero(packed[1 : 1 + NUM_ROWS]))
+    cones = (int(packed[1 + NUM_ROWS]), int(packed[2 + NUM_ROWS]))
+    count = len(rows) + sum(1 if c == BOUNDARY else 3 if c == APEX else 0 for c in cones)
+    x = packed[3 + NUM_ROWS : 9 + NUM_ROWS].copy()
+    mult = packed[9 + NUM_ROWS : 9 + NUM_ROWS + count].copy()
+    return rows, cones, x, mult
+
+
 class DedicatedContactSolver:
     """The per-tick interface the controller uses: the limits fixed, the last solution kept as
-    the next tick's warm start.  ``solve(Q, b, A, w0)`` returns ok and leaves the optimum in
+    the next tick's warm start.  What one solve leaves for the next (xi, the warm and the
+    remembered active sets) is the solver's *memory*: the controller keeps it in its Context
+    (:meth:`memory` after a solve, :meth:`restore_memory` before the next), so the object itself
+    holds nothing a run depends on.  ``solve(Q, b, A, w0)`` returns ok and leaves the optimum in
     :attr:`xi` (unchanged when infeasible: the controller keeps the last good internal wrench).
 
     The warm active set is first tried on the fast path (no linear row active, cones free or on
@@ -478,7 +521,7 @@ class DedicatedContactSolver:
     interior-point search run (module docstring).  Any certified point is the optimum (a
     strictly convex program), so which set is tried first changes the cost, not the answer."""
 
-    RECENT = 6
+    RECENT = RECENT_SETS
     """How many distinct certified active sets are remembered."""
 
     def __init__(self, limits: ContactLimits):
@@ -494,6 +537,42 @@ class DedicatedContactSolver:
         self._reduction = None
         self.xi = np.zeros(6)
         self.last_method = ""
+        # The memory above in its Context layout (memory_size), kept in step with every change:
+        # restore_memory() skips the unpacking when the Context holds exactly this vector.
+        self._memory = self.initial_memory()
+
+    # -- Memory: what one tick leaves for the next, as a vector for the caller's Context -------
+    memory_size = MEMORY_SIZE
+    """Length of :meth:`memory`: xi (6), the warm active set, then the ``RECENT`` remembered
+    ones (each ``SET_SIZE``: present, rows mask (16), cone states (2), xi (6), multipliers
+    (``MAX_MULTIPLIERS``, zero-padded))."""
+
+    @staticmethod
+    def initial_memory() -> np.ndarray:
+        """The memory of a solver that has not solved yet: xi = 0, no active set."""
+        return np.zeros(MEMORY_SIZE)
+
+    def memory(self) -> np.ndarray:
+        """The solver's memory (a read-only view: copy it into the Context)."""
+        view = self._memory.view()
+        view.flags.writeable = False
+        return view
+
+    def restore_memory(self, memory) -> None:
+        """Continue from ``memory`` (as :meth:`memory` gave it, e.g. read from a Context): the
+        next :meth:`solve` then gives exactly what it would give after the solves that left it.
+        Unpacking is exact (floats copied, active rows sorted as the solver keeps them), so
+        skipping it when ``memory`` equals the solver's own is a pure shortcut."""
+        memory = np.asarray(memory, dtype=float)
+        if memory.shape != (MEMORY_SIZE,):
+            raise ValueError(f"DedicatedContactSolver memory must have {MEMORY_SIZE} values, got {memory.shape}")
+        if np.array_equal(memory, self._memory):
+            return
+        self._memory = memory.copy()
+        self.xi = memory[:6].copy()
+        self._warm = _unpack_set(memory[6 : 6 + SET_SIZE])
+        recent = (_unpack_set(memory[6 + (k + 1) * SET_SIZE : 6 + (k + 2) * SET_SIZE]) for k in range(self.RECENT))
+        self._recent = [r for r in recent if r is not None]
 
     def set_cost(self, Q, b) -> None:
         """Set a constant cost once (then pass ``Q=None`` to :meth:`solve`)."""
@@ -563,6 +642,8 @@ class DedicatedContactSolver:
             return False
         if method == "barrier":  # not certified: no active set to start from
             self.xi, self._warm, self.last_method = x, None, method
+            self._memory[:6] = x
+            self._memory[6 : 6 + SET_SIZE] = 0.0
             return True
         return self._accept((rows, cones, x, mult), method)
 
@@ -573,10 +654,18 @@ class DedicatedContactSolver:
         self._warm = solution
         self.last_method = method
         key = solution[:2]
+        memory = self._memory
+        memory[:6] = solution[2]
+        _pack_set(solution, memory[6 : 6 + SET_SIZE])
         if not self._recent or self._recent[0][:2] != key:
             self._recent = [solution] + [r for r in self._recent if r[:2] != key][: self.RECENT - 1]
+            recent = memory[6 + SET_SIZE :]
+            recent[:] = 0.0
+            for k, remembered in enumerate(self._recent):
+                _pack_set(remembered, recent[k * SET_SIZE : (k + 1) * SET_SIZE])
         else:
             self._recent[0] = solution
+            memory[6 + SET_SIZE : 6 + 2 * SET_SIZE] = memory[6 : 6 + SET_SIZE]
         return True
 
 
@@ -639,6 +728,25 @@ class MathematicalProgramContactSolver:
         self._prog = prog
         self._result = MathematicalProgramResult()
         self.xi = np.zeros(6)
+
+    memory_size = 6
+    """Length of :meth:`memory`: the last good xi (the solver's initial guess and the fallback)."""
+
+    @staticmethod
+    def initial_memory() -> np.ndarray:
+        """The memory before the first solve: xi = 0."""
+        return np.zeros(6)
+
+    def memory(self) -> np.ndarray:
+        """The last good xi (a copy)."""
+        return self.xi.copy()
+
+    def restore_memory(self, memory) -> None:
+        """Continue from ``memory`` (the last good xi, e.g. read from a Context)."""
+        memory = np.asarray(memory, dtype=float)
+        if memory.shape != (6,):
+            raise ValueError(f"MathematicalProgramContactSolver memory must have 6 values, got {memory.shape}")
+        self.xi = memory.copy()
 
     def set_cost(self, Q, b) -> None:
         """Set a constant cost once (then pass ``Q=None`` to :meth:`solve`)."""

@@ -86,7 +86,7 @@ from typing import NamedTuple
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, ValueProducer
 
 from handover_drake.contact import grasp, projected_id_kernel
 from handover_drake.contact.internal_wrench_solver import (
@@ -262,10 +262,16 @@ class ProjectedInverseDynamicsController(LeafSystem):
         scene_config: base poses and gravity of the arms (default ``SceneConfig()``).
         arms: an arms-only plant to use (default: ``make_arms_plant(scene_config)``).
 
-    Direct feedthrough from every input to the outputs (no state): put it in a loop with a
-    discrete plant, whose state output has no feedthrough.  The last solved internal wrench is
-    kept in the system object (not the Context) as the solver's warm start and as the fallback
-    when a solve fails; outputs depend on it only in that failure case.
+    Direct feedthrough from every input to the outputs: put it in a loop with a discrete plant,
+    whose state output has no feedthrough.  What one tick leaves for the next is the eq. (27)
+    solver's memory (the last good internal wrench, the fallback when a solve fails, and the
+    warm and remembered active sets the next solve starts from): discrete state, saved by a
+    periodic update every ``update_period`` s (default: the scene's time step, so it shares the
+    plant step's evaluation of ``tau``).  So a second run of the same diagram, or a cloned
+    Context, starts from its own memory, not from what another run left.  The optional input
+    ``active`` (1) gates that update: below 0.5 the memory is kept as it is and the update does
+    not solve (wire the mode, so that free space does not pay for contact ticks nobody reads);
+    unconnected, every update solves.
     """
 
     def __init__(
@@ -273,6 +279,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
         config: ContactControllerConfig | None = None,
         scene_config: SceneConfig | None = None,
         arms: ArmsPlant | None = None,
+        update_period: float | None = None,
     ):
         super().__init__()
         config = config if config is not None else ContactControllerConfig()
@@ -293,6 +300,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
         self._pose_desired = self.DeclareVectorInputPort("box_pose_desired", 7)
         self._velocity_desired = self.DeclareVectorInputPort("box_velocity_desired", 6)
         self._acceleration_desired = self.DeclareVectorInputPort("box_acceleration_desired", 6)
+        self._active = self.DeclareVectorInputPort("active", 1)
 
         # Gains and box model as arrays, once.
         c = config
@@ -322,23 +330,31 @@ class ProjectedInverseDynamicsController(LeafSystem):
         self._dynamics_model = arms_dynamics_model(plant, self._frames).packed()
         self._M, self._h = np.empty((NUM_JOINTS, NUM_JOINTS)), np.empty(NUM_JOINTS)
         self._J, self._bias, self._X = np.empty((12, NUM_JOINTS)), np.empty(12), np.empty((2, 3, 4))
-        self._values = np.empty(NUM_JOINTS + 13)  # the cache entry's layout (_calc_solution)
         self._Rt = np.zeros((12, 12))
 
         self._build_program()
-        # Warm start and fallback (last solved internal wrench).  Not Context state: it only
-        # seeds the solver and covers a failed solve, so results do not depend on it otherwise.
-        self._xi = np.zeros(6)
+        # The solver's memory (its warm start and the fallback wrench) is Context state; the
+        # solver object is scratch, restored from the Context before each solve.
+        solver = self._program_solver
+        self._memory = self.DeclareDiscreteState(solver.initial_memory())
+        if update_period is None:
+            time_step = (scene_config or SceneConfig()).time_step
+            update_period = time_step if time_step > 0 else 1e-3
+        if not update_period > 0:
+            raise ValueError(f"ProjectedInverseDynamicsController: update_period must be > 0, got {update_period!r}")
+        self.DeclarePeriodicDiscreteUpdateEvent(float(update_period), 0.0, self._remember)
 
         # Everything is computed once per Context change into one cache entry; the outputs read
-        # slices of it.  Layout: tau (14) | wrenches (12) | solver_ok (1).
+        # slices of it.  Layout: tau (14) | wrenches (12) | solver_ok (1) | the solver's memory
+        # after this tick's solve (what the next update saves).
+        self._values = np.empty(NUM_JOINTS + 13 + solver.memory_size)
         self._cache = self.DeclareCacheEntry(
             "projected inverse dynamics solution",
             ValueProducer(
-                allocate=lambda: AbstractValue.Make(BasicVector(NUM_JOINTS + 12 + 1)),
+                allocate=lambda: AbstractValue.Make(BasicVector(NUM_JOINTS + 13 + solver.memory_size)),
                 calc=self._calc_solution,
             ),
-            {self.all_input_ports_ticket()},
+            {self.all_input_ports_ticket(), self.discrete_state_ticket(self._memory)},
         )
         self.DeclareVectorOutputPort(
             "tau", NUM_JOINTS, lambda ctx, out: out.SetFromVector(self._solution(ctx)[:14]),
@@ -350,7 +366,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
             {self._cache.ticket()},
         )
         self.DeclareVectorOutputPort(
-            "solver_ok", 1, lambda ctx, out: out.SetFromVector(self._solution(ctx)[26:]),
+            "solver_ok", 1, lambda ctx, out: out.SetFromVector(self._solution(ctx)[26:27]),
             {self._cache.ticket()},
         )
 
@@ -416,7 +432,20 @@ class ProjectedInverseDynamicsController(LeafSystem):
         return self._program_solver
 
     # ------------------------------------------------------------------------------------------
+    def _remember(self, context, discrete_state):
+        """The periodic update: save the memory this tick's solve leaves (the cache entry the
+        plant's simultaneous update evaluates too), unless ``active`` says the controller is off."""
+        if self._active.HasValue(context) and self._active.Eval(context)[0] < 0.5:
+            return EventStatus.DidNothing()
+        discrete_state.set_value(self._memory, self._solution(context)[27:])
+        return EventStatus.Succeeded()
+
+    def memory(self, context) -> np.ndarray:
+        """The solver memory held in ``context`` (this system's): what the next tick starts from."""
+        return context.get_discrete_state(self._memory).value().copy()
+
     def _calc_solution(self, context, abstract_value) -> None:
+        self._program_solver.restore_memory(context.get_discrete_state(self._memory).value())
         tau, wrenches, ok = self.evaluate_outputs(
             self._arm_state.Eval(context),
             self._box_pose.Eval(context),
@@ -428,6 +457,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
         values[:14] = tau
         values[14:26] = wrenches
         values[26] = 1.0 if ok else 0.0
+        values[27:] = self._program_solver.memory()
         abstract_value.get_mutable_value().SetFromVector(values)
 
     def evaluate_outputs(self, x, box_pose, pose_desired, velocity_desired, acceleration_desired):
@@ -447,7 +477,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
             self._R_d_matrix, self._G, self._N, self._kernel_constants)
         ok = self._solve_contact_program(a, B, A, w0)
         # a + B xi is already in range(I - P) (see evaluate).
-        tau, wrenches = projected_id_kernel.torque_and_wrenches(tau_u, a, B, A, w0, self._xi)
+        tau, wrenches = projected_id_kernel.torque_and_wrenches(tau_u, a, B, A, w0, self._program_solver.xi)
         return tau, wrenches, ok
 
     def evaluate(self, x, box_pose, pose_desired, velocity_desired, acceleration_desired):
@@ -606,7 +636,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
         Rt[0:3, 0:3] = Rt[3:6, 3:6] = R_1.T
         Rt[6:9, 6:9] = Rt[9:12, 9:12] = R_2.T
         ok = self._solve_contact_program(a, B, Rt @ N, Rt @ lam_0)
-        xi = self._xi
+        xi = self._program_solver.xi
         # a is already (I - P)(...), and B = J^T N lies in range(J_rel^T) = range(I - P) (an
         # internal wrench only loads the constraint), so (I - P)(a + B xi) = a + B xi.
         tau_c = a + B @ xi
@@ -631,16 +661,13 @@ class ProjectedInverseDynamicsController(LeafSystem):
         return port.Eval(context) if port.HasValue(context) else np.zeros(6)
 
     def _solve_contact_program(self, a, B, A, w0) -> bool:
-        """Solve this tick's program for xi; keeps the last good xi (and returns False) if it
-        is infeasible or the solver fails.  The contact-frame wrenches (12, both contacts) are
-        ``A xi + w0``."""
+        """Solve this tick's program for xi (left in ``program_solver.xi``); keeps the last good
+        xi (and returns False) if it is infeasible or the solver fails.  The contact-frame
+        wrenches (12, both contacts) are ``A xi + w0``."""
         c = self._config
         Q = b = None  # the internal-wrench cost is constant (set once)
         if c.cost != "internal_wrench":
             BtB = B.T @ B
             Q = 2.0 * (BtB + 1e-9 * np.trace(BtB) * np.eye(6))
             b = 2.0 * (B.T @ a) if c.cost == "constrained_torque" else self._zeros6
-        ok = self._program_solver.solve(Q, b, A, w0)
-        if ok:
-            self._xi = self._program_solver.xi
-        return ok
+        return self._program_solver.solve(Q, b, A, w0)

@@ -16,9 +16,10 @@ The overrides are merged into the base file's YAML (component tags such as
 ``!ThresholdSelector`` survive), checked field by field against :class:`HandoverScenario`
 (an unknown field fails with one line naming the condition and the field: an
 :class:`~handover_drake.errors.InputError`) and loaded with
-:func:`~handover_drake.scenario_file.load_scenario`.  A run is then plain data: the merged YAML
-text and a seed (:class:`RunTask`), so any process, local or on a Dask cluster, builds the
-diagram itself and returns plain numbers (:func:`run_one`).  Seeds are ``first_seed ..
+:func:`~handover_drake.scenario_file.load_scenario`.  A task is then plain data: the merged YAML
+text and some seeds (:class:`RunTask`), so any process, local or on a Dask cluster, builds the
+condition's diagram once and runs each seed on it from a fresh Context, returning plain numbers
+(:func:`run_seeds`).  Seeds are ``first_seed ..
 first_seed + seeds - 1`` in every condition (common random numbers: the same seed draws the
 same start offset and motion-capture noise wherever the condition leaves them alone).
 
@@ -160,11 +161,12 @@ class Condition:
 
 @dataclasses.dataclass(frozen=True)
 class RunTask:
-    """One run: picklable plain data (pydrake objects don't pickle)."""
+    """Runs of one condition: picklable plain data (pydrake objects don't pickle)."""
 
     condition: str
     scenario_yaml: str
-    seed: int
+    seeds: tuple
+    """The seeds to run, each from a fresh Context of one built diagram."""
 
 
 def start_position(centre, distance: float, azimuth_deg: float, height: float) -> list[float]:
@@ -348,28 +350,44 @@ def failure_reasons(metrics: dict) -> list[str]:
     return reasons
 
 
-def run_one(task: RunTask) -> dict:
-    """Simulate one run and return its CSV row (plain numbers; a module-level, picklable function).
+def run_seeds(task: RunTask) -> list[dict]:
+    """Build the task's diagram once, simulate each of its seeds on it, and return one CSV row
+    per seed (plain numbers; a module-level, picklable function).
 
-    The row: condition, seed, success, failure reasons, then every metric of
-    :func:`~handover_drake.handover.metrics.handover_metrics`, and the wall time (kept out of
-    the CSV, which must not depend on the machine).
+    A row: condition, seed, success, failure reasons, then every metric of
+    :func:`~handover_drake.handover.metrics.handover_metrics`, and the wall time of the run
+    (kept out of the CSV, which must not depend on the machine).
     """
-    from handover_drake.handover.builder import simulate_handover
+    from handover_drake.handover.builder import build_handover
     from handover_drake.handover.scenario import HandoverScenario
     from handover_drake.scenario_file import load_scenario
 
-    scenario = load_scenario(HandoverScenario, data=task.scenario_yaml)
-    scenario.seed = int(task.seed)
-    metrics = dict(simulate_handover(scenario, show_progress=False).metrics)
-    wall = metrics.pop("wall_time_s")
-    metrics.pop("sim_time_s", None)
-    reasons = failure_reasons(metrics)
-    row = {"condition": task.condition, "seed": int(task.seed), "success": not reasons,
-           "failures": "; ".join(reasons)}
-    row.update({key: _plain(value) for key, value in metrics.items()})
-    row["wall_time_s"] = float(wall)
-    return row
+    built = build_handover(load_scenario(HandoverScenario, data=task.scenario_yaml))
+    rows = []
+    for seed in task.seeds:
+        metrics = dict(built.run(int(seed)).metrics)
+        wall = metrics.pop("wall_time_s")
+        metrics.pop("sim_time_s", None)
+        reasons = failure_reasons(metrics)
+        row = {"condition": task.condition, "seed": int(seed), "success": not reasons,
+               "failures": "; ".join(reasons)}
+        row.update({key: _plain(value) for key, value in metrics.items()})
+        row["wall_time_s"] = float(wall)
+        rows.append(row)
+    return rows
+
+
+def condition_tasks(conditions, seeds, workers: int) -> list[RunTask]:
+    """The matrix as tasks: one per condition (one build), or, when there are fewer conditions
+    than ``workers``, each condition's seeds split so that every worker has one."""
+    parts = max(1, math.ceil(workers / max(1, len(conditions))))
+    tasks = []
+    for condition in conditions:
+        for k in range(parts):
+            chunk = tuple(seeds[k::parts])
+            if chunk:
+                tasks.append(RunTask(condition.name, condition.scenario_yaml, chunk))
+    return tasks
 
 
 def _plain(value):
@@ -389,8 +407,12 @@ def run_matrix(conditions, seeds: int = DEFAULT_SEEDS, first_seed: int = 0, exec
     (as :func:`~handover_drake.evaluation.montecarlo.map_tasks` takes it)."""
     if seeds < 1:
         raise InputError(f"seeds must be >= 1, got {seeds!r}")
-    tasks = [RunTask(c.name, c.scenario_yaml, first_seed + k) for c in conditions for k in range(seeds)]
-    return mc.map_tasks(run_one, tasks, executor, workers, label="robustness", quiet=quiet)
+    parallel = 1 if executor == "serial" else getattr(executor, "worker_count", workers)
+    tasks = condition_tasks(conditions, [first_seed + k for k in range(seeds)], parallel)
+    results = mc.map_tasks(run_seeds, tasks, executor, workers, label="robustness",
+                           weights=[len(task.seeds) for task in tasks], quiet=quiet)
+    rows = {(row["condition"], row["seed"]): row for result in results for row in result}
+    return [rows[(c.name, first_seed + k)] for c in conditions for k in range(seeds)]
 
 
 def summarize(rows) -> list[dict]:
@@ -575,13 +597,13 @@ def run_and_write(conditions, out, seeds: int = DEFAULT_SEEDS, first_seed: int =
 
 def _warm_up_handover() -> None:
     """Import the hand-over and build a tiny run (done once per process, outside a timing)."""
-    run_one(RunTask("warm-up", scenario_text(overrides={"duration": 0.05}), 0))
+    run_seeds(RunTask("warm-up", scenario_text(overrides={"duration": 0.05}), (0,)))
 
 
 def bench_handovers(quick: bool = False, executor: str | None = None, scheduler: str | None = None) -> dict:
     """Hand-overs per minute of wall time (``bench evaluation``): runs of the default scenario
-    as the matrix runs them (:func:`run_one`: build from YAML text and a seed, simulate,
-    metrics), serial, on a 2-process pool, and on Dask when ``executor`` is "dask" or a
+    as the matrix runs them (:func:`run_seeds`: build from YAML text once per worker, simulate
+    each seed, metrics), serial, on a 2-process pool, and on Dask when ``executor`` is "dask" or a
     ``scheduler`` is given (a 2-worker LocalCluster, or the cluster at ``scheduler``).
 
     Each run simulates ``handover_run_s`` seconds: the whole 14 s hand-over, or 3 s with
@@ -591,12 +613,11 @@ def bench_handovers(quick: bool = False, executor: str | None = None, scheduler:
     duration = 3.0 if quick else 14.0
     text = scenario_text(overrides={"duration": duration})
 
-    def tasks(count):
-        return [RunTask("bench", text, k) for k in range(count)]
-
     def per_minute(count, where):
+        parallel = 1 if where == "serial" else getattr(where, "worker_count", mc.DEFAULT_WORKERS)
+        tasks = [RunTask("bench", text, tuple(range(k, count, parallel))) for k in range(parallel)]
         start = time.perf_counter()
-        mc.map_tasks(run_one, tasks(count), where, quiet=True)
+        mc.map_tasks(run_seeds, tasks, where, quiet=True)
         return 60.0 * count / (time.perf_counter() - start)
 
     _warm_up_handover()

@@ -35,6 +35,7 @@ from typing import Optional
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, PortDataType
 from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, MatrixGain, Multiplexer
@@ -46,7 +47,7 @@ from handover_drake.criterion.mode_switch import ModeSwitch
 from handover_drake.free_space.builder import add_free_space_branch
 from handover_drake.handover.grasp_release_planner import GraspReleasePlanner
 from handover_drake.handover.handover_supervisor import HandoverSupervisor
-from handover_drake.handover.human_carrier import HumanCarrier
+from handover_drake.handover.human_carrier import HumanCarrier, start_position
 from handover_drake.handover.meshcat_view import MeshcatPause, add_meshcat_view
 from handover_drake.handover.metrics import handover_metrics
 from handover_drake.handover.scenario import CarrierConfig, HandoverScenario, TaskConfig
@@ -65,16 +66,94 @@ SLOTS = ("mocap", "estimator", "selector", "carrier", "free_space", "contact", "
 
 @dataclass
 class HandoverDiagram:
-    """The built diagram and what a caller needs from it."""
+    """The built diagram and what a caller needs from it.
+
+    One built diagram serves many runs: everything a run changes lives in its Context.  Each
+    random system keeps its seed as a numeric parameter (``set_seed``), and the state that
+    follows from the seed (the box starts in the person's hand) is set with it
+    (:meth:`set_seed`); the diagram's default Context is the run ``scenario.seed``.
+    :meth:`run` simulates one seed from a fresh Context.
+
+    Drake's ``SetRandomContext`` does not reach these seeds: pydrake lets a Python system
+    override neither ``SetRandomState`` nor ``SetRandomParameters``, whose defaults reset its
+    state and parameters to their model values, i.e. to the run ``scenario.seed``.
+    """
 
     diagram: object
     scene: object
     systems: dict
-    """Systems by slot name, plus "switch", "release_switch", "monitor", "paddles"."""
+    """Systems by slot name, plus "switch", "release_switch", "monitor", "paddles", "box_pose_held"."""
     loggers: dict
     """VectorLogSinks by signal name."""
     visualizer: Optional[MeshcatVisualizer]
     scenario: HandoverScenario
+    meshcat: Optional[Meshcat] = None
+    """Where the scene is drawn (None: headless)."""
+
+    def random_systems(self) -> list:
+        """The systems with a seed parameter (a ``set_seed(context, seed)`` method), in every
+        subdiagram."""
+        found, pending = [], [self.diagram]
+        while pending:
+            for system in pending.pop().GetSystems():
+                if hasattr(system, "set_seed"):
+                    found.append(system)
+                if hasattr(system, "GetSystems"):
+                    pending.append(system)
+        return found
+
+    def set_seed(self, context, seed: int) -> None:
+        """Make ``context`` (the diagram's) the run ``seed``: every random system's seed, and the
+        box's initial pose and the held box pose at the person's start position."""
+        if isinstance(seed, bool) or int(seed) != seed or seed < 0:
+            raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+        for system in self.random_systems():
+            system.set_seed(system.GetMyMutableContextFromRoot(context), int(seed))
+        carrier = self.systems["carrier"]
+        if not hasattr(carrier, "start_position"):
+            return  # a replaced person without a start: the scene's default box pose stands
+        start = carrier.start_position(carrier.GetMyContextFromRoot(context))
+        plant = self.scene.plant
+        box = plant.GetBodyByName("box", self.scene.box)
+        plant.SetFreeBodyPose(plant.GetMyMutableContextFromRoot(context), box, RigidTransform(start))
+        held = self.systems["box_pose_held"]
+        held.set_initial(held.GetMyMutableContextFromRoot(context), np.concatenate([[1.0, 0.0, 0.0, 0.0], start]))
+
+    def new_context(self, seed: Optional[int] = None):
+        """A fresh Context of the diagram for the run ``seed`` (default: the scenario's)."""
+        context = self.diagram.CreateDefaultContext()
+        self.set_seed(context, self.scenario.seed if seed is None else seed)
+        return context
+
+    def run(self, seed: Optional[int] = None, *, show_progress: bool = False, realtime: bool = False,
+            record: Optional[str] = None, before_step=None) -> "HandoverResult":
+        """Simulate ``scenario.duration`` s of the run ``seed`` (default: the scenario's) from a
+        fresh Context; returns its logs and metrics.  ``realtime`` paces it at the wall clock;
+        ``record`` saves a Meshcat replay there (needs a diagram built with a Meshcat);
+        ``before_step(simulator)`` runs before each 0.1 s chunk (e.g. a pause button)."""
+        seed = self.scenario.seed if seed is None else seed
+        simulator = Simulator(self.diagram, self.new_context(seed))
+        if realtime:
+            simulator.set_target_realtime_rate(1.0)
+        recording = record and self.visualizer is not None
+        if record and not recording:
+            raise ValueError("record needs a diagram built with a Meshcat (build_handover(..., meshcat=...))")
+        if recording:
+            # Keep drawing live while recording only when someone watches (realtime).
+            self.visualizer.DeleteRecording()
+            self.visualizer.StartRecording(set_transforms_while_recording=realtime)
+        wall = advance_in_steps(simulator, self.scenario.duration, "handover", show_progress, before_step=before_step)
+        if recording:
+            self.visualizer.StopRecording()
+            self.visualizer.PublishRecording()
+            Path(record).parent.mkdir(parents=True, exist_ok=True)
+            Path(record).write_text(self.meshcat.StaticHtml())
+        times, logs = read_logs(self.loggers, simulator.get_context())
+        scenario = self.scenario if seed == self.scenario.seed else dataclasses.replace(self.scenario, seed=int(seed))
+        metrics = handover_metrics(times, logs, scenario)
+        metrics["sim_time_s"] = float(scenario.duration)
+        metrics["wall_time_s"] = float(wall)
+        return HandoverResult(times, logs, metrics, scenario)
 
 
 def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, meshcat: Optional[Meshcat] = None,
@@ -92,8 +171,9 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     scenario.validate()
     s = scenario
     load_compiled_kernels()  # now, not at the first IK and contact ticks (handover_drake.handover.kernels)
-    rng = np.random.default_rng(s.seed)
-    start = np.asarray(s.carrier.start_position, dtype=float) + rng.uniform(-1, 1, 3) * s.carrier.start_jitter
+    # The default Context is the run s.seed: the plant's default box pose is that run's start
+    # (HandoverDiagram.set_seed moves it for another seed).
+    start = start_position(s.carrier, s.seed)
     scene_config = dataclasses.replace(s.scene, box_pose=PoseConfig(xyz=[float(v) for v in start], rpy=[0.0, 0.0, 0.0]))
 
     builder = DiagramBuilder()
@@ -118,7 +198,7 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     mode = selector.GetOutputPort("mode")
     # The person and the supervisor watch the mode (and the supervisor the held pose) at the
     # motion capture's rate, at which both change.
-    carrier = add_carrier(builder, scene, s.carrier, start, box_state, mode, replace, period=period)
+    carrier = add_carrier(builder, scene, s.carrier, s.seed, box_state, mode, replace, period=period)
     supervisor = add_supervisor(builder, s.task, mode, carrier.GetOutputPort("released"),
                                 held_pose.GetOutputPort("held"), replace, period=period)
 
@@ -136,7 +216,8 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
 
     systems = {"paddles": paddles, "mocap": mocap, "estimator": estimator, "selector": selector,
                "carrier": carrier, "supervisor": supervisor, "free_space": free, "contact": contact,
-               "switch": switch, "release_switch": release_switch, "monitor": monitor}
+               "switch": switch, "release_switch": release_switch, "monitor": monitor,
+               "box_pose_held": held_pose}
     # The monitor's three ground-truth signals from its one summary port, split in C++.
     summary = builder.AddNamedSystem("contact_summary_split", Demultiplexer([2, 2, 1]))
     builder.Connect(monitor.GetOutputPort("contact_summary"), summary.get_input_port())
@@ -182,7 +263,7 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
             systems["meshcat_push_button"] = view.push_button
     diagram = builder.Build()
     diagram.set_name("handover")
-    return HandoverDiagram(diagram, scene, systems, loggers, visualizer, scenario)
+    return HandoverDiagram(diagram, scene, systems, loggers, visualizer, scenario, meshcat)
 
 
 def add_contact_monitor(builder, scene, mode, period: float) -> PaddleContactMonitor:
@@ -206,20 +287,16 @@ def add_contact_monitor(builder, scene, mode, period: float) -> PaddleContactMon
     return monitor
 
 
-def add_carrier(builder, scene, c: CarrierConfig, start, box_state, mode, replace=None, *, period: float):
+def add_carrier(builder, scene, c: CarrierConfig, seed: int, box_state, mode, replace=None, *, period: float):
     """Add the ``carrier`` slot: the person's hand (a :class:`HumanCarrier` unless replaced),
-    pushing the box through the plant's applied forces.  ``start`` is where the person picks the
-    box up; ``box_state`` (13) and ``mode`` (1) are the output ports it reads; ``period`` is how
-    often the person looks at the mode (the hand's force itself is computed at every step)."""
+    pushing the box through the plant's applied forces.  ``seed`` is its default run (it draws
+    the start offset); ``box_state`` (13) and ``mode`` (1) are the output ports it reads;
+    ``period`` is how often the person looks at the mode (the hand's force itself is computed at
+    every step)."""
     plant = scene.plant
     box_body = plant.GetBodyByName("box", scene.box)
     carrier = pick("carrier", replace, lambda: HumanCarrier(
-        box_body.index(), box_body.default_mass(), start, scene.handover_zone_centre,
-        start_time=c.start_time, approach_duration=c.approach_duration, sway_amplitude=c.sway_amplitude,
-        sway_frequency=c.sway_frequency, stiffness=c.stiffness, rotational_stiffness=c.rotational_stiffness,
-        release_delay=c.release_delay, release_duration=c.release_duration, push_force=c.push_force,
-        push_delay=c.push_delay, push_duration=c.push_duration, update_period=period,
-    ))
+        c, box_body.index(), box_body.default_mass(), scene.handover_zone_centre, update_period=period, seed=seed))
     builder.AddNamedSystem("carrier", carrier)
     require_ports("carrier", carrier, inputs={"box_state": 13, "mode": 1}, outputs={"released": 1})
     forces = ports(carrier, "output").get("spatial_forces")
@@ -275,6 +352,8 @@ def add_mode_switches(builder, free, contact, supervisor, mode):
     builder.Connect(release_switch.GetOutputPort("u"), switch.GetInputPort("u_contact"))
     builder.Connect(free.GetOutputPort("tau"), switch.GetInputPort("u_free"))
     builder.Connect(mode, switch.GetInputPort("mode"))
+    if "active" in ports(contact, "input"):
+        builder.Connect(mode, contact.GetInputPort("active"))  # u1's solver memory advances in contact only
     return switch, release_switch
 
 
@@ -308,24 +387,8 @@ def simulate_handover(
     live = realtime and meshcat is not None
     built = build_handover(scenario, replace, meshcat, meshcat_controls=live)
     pause = MeshcatPause(meshcat) if live else None
-    simulator = Simulator(built.diagram)
-    if realtime:
-        simulator.set_target_realtime_rate(1.0)
-    if built.visualizer is not None and record:
-        # Keep drawing live while recording only when someone watches (--meshcat).
-        built.visualizer.StartRecording(set_transforms_while_recording=realtime)
-    wall = advance_in_steps(simulator, scenario.duration, "handover", show_progress,
-                            before_step=None if pause is None else pause.wait)
-    if built.visualizer is not None and record:
-        built.visualizer.StopRecording()
-        built.visualizer.PublishRecording()
-        Path(record).parent.mkdir(parents=True, exist_ok=True)
-        Path(record).write_text(meshcat.StaticHtml())
-    times, logs = read_logs(built.loggers, simulator.get_context())
-    metrics = handover_metrics(times, logs, scenario)
-    metrics["sim_time_s"] = float(scenario.duration)
-    metrics["wall_time_s"] = float(wall)
-    return HandoverResult(times, logs, metrics, scenario)
+    return built.run(scenario.seed, show_progress=show_progress, realtime=realtime, record=record,
+                     before_step=None if pause is None else pause.wait)
 
 
 def advance_in_steps(simulator, duration: float, label: str, show_progress: bool, before_step=None,

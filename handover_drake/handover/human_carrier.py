@@ -6,7 +6,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem, NumericParameterIndex
 
 
 def advance_release_timers(timers, t: float, in_contact, release_delay: float) -> None:
@@ -42,10 +42,19 @@ def minimum_jerk(s: float) -> tuple[float, float, float]:
     )
 
 
+def start_position(config, seed: int) -> np.ndarray:
+    """Where the person of ``config`` (a CarrierConfig) picks the box up in the run ``seed``:
+    ``start_position`` plus a uniform offset in +-``start_jitter`` per axis, drawn from
+    ``default_rng(seed)`` (what ``--seed`` has always meant)."""
+    offset = np.random.default_rng(int(seed)).uniform(-1, 1, 3) * config.start_jitter
+    return np.asarray(config.start_position, dtype=float) + offset
+
+
 class HumanCarrier(LeafSystem):
     """A person moving the box by a spatial force, as a compliant hand would.
 
-    The hand tracks a human-like path: a minimum-jerk approach from ``start_position`` to
+    The hand tracks a human-like path: a minimum-jerk approach from the start position (the
+    config's ``start_position`` plus this run's random offset, :func:`start_position`) to
     ``handover_position`` over ``approach_duration`` seconds, starting at ``start_time``, plus a
     slow sway (``sway_amplitude`` at ``sway_frequency``, in y and z) that never stops while the
     person holds the box.  The force is an impedance (``stiffness``, critically damped with the
@@ -60,6 +69,18 @@ class HumanCarrier(LeafSystem):
     ``push_duration`` seconds, ``push_delay`` seconds after the release finished (no push when
     ``push_force`` is zero).
 
+    The run's seed is a numeric parameter (:meth:`set_seed`; ``seed`` is its default): one
+    built diagram serves every seed.  The box must start where the person holds it:
+    :meth:`start_position` gives that point for a Context (HandoverDiagram.new_context sets the
+    plant's box pose to it).
+
+    Parameters:
+        config: the person (:class:`~handover_drake.handover.scenario.CarrierConfig`, checked
+            by its ``validate()``).
+        box_body_index, box_mass: the box's body in the plant and its mass [kg].
+        handover_position: where the hand brings the box (box centre, world) [m].
+        gravity: [m/s^2]; update_period: how often the person looks at the mode [s].
+
     Input ports:
         ``box_state`` (13): [qw qx qy qz x y z, w (3), v (3)] of the box.
         ``mode`` (1): the robots' transition mode (0 free, 1 contact).
@@ -70,55 +91,35 @@ class HumanCarrier(LeafSystem):
         ``hand_force`` (3): the person's force on the box [N] (for plots; push excluded).
     """
 
-    def __init__(
-        self,
-        box_body_index,
-        box_mass: float,
-        start_position,
-        handover_position,
-        start_time: float = 0.0,
-        approach_duration: float = 3.0,
-        sway_amplitude: float = 0.005,
-        sway_frequency: float = 0.4,
-        stiffness: float = 400.0,
-        rotational_stiffness: float = 10.0,
-        release_delay: float = 0.5,
-        release_duration: float = 0.5,
-        push_force=(0.0, 0.0, 0.0),
-        push_delay: float = 1.0,
-        push_duration: float = 0.3,
-        gravity: float = 9.81,
-        update_period: float = 1e-3,
-    ):
+    def __init__(self, config, box_body_index, box_mass: float, handover_position, *,
+                 gravity: float = 9.81, update_period: float = 1e-3, seed: int = 0):
         super().__init__()
-        positives = dict(box_mass=box_mass, approach_duration=approach_duration, stiffness=stiffness,
-                         release_duration=release_duration, update_period=update_period)
-        for name, value in positives.items():
-            if not value > 0:
-                raise ValueError(f"HumanCarrier: {name} must be > 0, got {value!r}")
-        for name, value in dict(release_delay=release_delay, push_delay=push_delay, push_duration=push_duration,
-                                sway_amplitude=sway_amplitude, rotational_stiffness=rotational_stiffness).items():
-            if not value >= 0:
-                raise ValueError(f"HumanCarrier: {name} must be >= 0, got {value!r}")
+        config.validate()
+        if not box_mass > 0:
+            raise ValueError(f"HumanCarrier: box_mass must be > 0, got {box_mass!r}")
+        if not update_period > 0:
+            raise ValueError(f"HumanCarrier: update_period must be > 0, got {update_period!r}")
+        c = config
+        self._config = config
         self._body = box_body_index
         self._mass = float(box_mass)
-        self._p0 = np.asarray(start_position, dtype=float)
         self._p1 = np.asarray(handover_position, dtype=float)
-        self._p0_list, self._delta_list = self._p0.tolist(), (self._p1 - self._p0).tolist()
-        self._t0 = float(start_time)
-        self._T = float(approach_duration)
-        self._sway = float(sway_amplitude)
-        self._omega = 2 * math.pi * float(sway_frequency)
-        self._k = float(stiffness)
+        self._seed_index = self.DeclareNumericParameter(BasicVector([float(seed)]))
+        self._paths = {}  # seed -> (start, hand-over - start) as float lists: a pure function of the seed
+        self._t0 = float(c.start_time)
+        self._T = float(c.approach_duration)
+        self._sway = float(c.sway_amplitude)
+        self._omega = 2 * math.pi * float(c.sway_frequency)
+        self._k = float(c.stiffness)
         self._d = 2.0 * math.sqrt(self._k * self._mass)
-        self._kr = float(rotational_stiffness)
+        self._kr = float(c.rotational_stiffness)
         # Critical damping for the rotational impedance with the box's largest inertia (~0.04).
         self._dr = 2.0 * math.sqrt(self._kr * 0.04)
-        self._release_delay = float(release_delay)
-        self._release_duration = float(release_duration)
-        self._push = np.asarray(push_force, dtype=float)
-        self._push_delay = float(push_delay)
-        self._push_duration = float(push_duration)
+        self._release_delay = float(c.release_delay)
+        self._release_duration = float(c.release_duration)
+        self._push = np.asarray(c.push_force, dtype=float)
+        self._push_delay = float(c.push_delay)
+        self._push_duration = float(c.push_duration)
         self._g = float(gravity)
         self._box_state = self.DeclareVectorInputPort("box_state", 13)
         self._mode = self.DeclareVectorInputPort("mode", 1)
@@ -129,7 +130,8 @@ class HumanCarrier(LeafSystem):
         # ``mode``, which only the periodic update reads).  Each output computes it itself: the
         # plant reads ``spatial_forces`` at every step and ``hand_force`` is only logged, so a
         # shared cache entry would be one more call back into Python per step, not one less.
-        wrench_deps = {self.time_ticket(), self.discrete_state_ticket(self._timers), self._box_state.ticket()}
+        wrench_deps = {self.time_ticket(), self.discrete_state_ticket(self._timers), self._box_state.ticket(),
+                       self.numeric_parameter_ticket(NumericParameterIndex(self._seed_index))}
         self._has_push = bool(np.any(self._push))
         self._applied = ExternallyAppliedSpatialForce()  # reused: set_value copies it
         self._applied.body_index = self._body
@@ -149,13 +151,35 @@ class HumanCarrier(LeafSystem):
                                      prerequisites_of_calc={self.time_ticket(), self.discrete_state_ticket(self._timers)})
         self.DeclareVectorOutputPort("hand_force", 3, self._calc_hand_force, prerequisites_of_calc=wrench_deps)
 
-    def hand_path(self, t: float):
-        """Position, velocity and acceleration of the hand's target at time t."""
-        return tuple(np.array(c) for c in self._hand_path_floats(t))
+    def set_seed(self, context, seed: int) -> None:
+        """Set the run's seed in ``context`` (this system's): it draws the start offset."""
+        context.get_mutable_numeric_parameter(self._seed_index).SetAtIndex(0, float(seed))
 
-    def _hand_path_floats(self, t: float):
+    def get_seed(self, context) -> int:
+        """The run's seed in ``context``."""
+        return int(context.get_numeric_parameter(self._seed_index).GetAtIndex(0))
+
+    def start_position(self, context) -> np.ndarray:
+        """Where the person picks the box up in ``context``'s run [m]."""
+        return np.array(self._path_ends(context)[0])
+
+    def _path_ends(self, context):
+        """(start, hand-over - start) of ``context``'s run, as float lists."""
+        seed = self.get_seed(context)
+        ends = self._paths.get(seed)
+        if ends is None:
+            start = start_position(self._config, seed)
+            ends = self._paths[seed] = (start.tolist(), (self._p1 - start).tolist())
+        return ends
+
+    def hand_path(self, context, t: float):
+        """Position, velocity and acceleration of the hand's target at time t in ``context``'s run."""
+        return tuple(np.array(c) for c in self._hand_path_floats(context, t))
+
+    def _hand_path_floats(self, context, t: float):
         """:meth:`hand_path` as three lists of floats (the same operations, element by element;
         numpy on 3-vectors costs more than the arithmetic)."""
+        p0_list, delta_list = self._path_ends(context)
         s, ds, dds = minimum_jerk((t - self._t0) / self._T)
         T = self._T
         v_scale, a_scale = ds / T, dds / T**2
@@ -165,9 +189,9 @@ class HumanCarrier(LeafSystem):
         sway_p = (sway * 0.0, sway * sin_1, sway * (0.5 * sin_2))
         sway_v = ((sway * w) * 0.0, (sway * w) * cos_1, (sway * w) * (0.35 * cos_2))
         sway_a = ((-sway * w * w) * 0.0, (-sway * w * w) * sin_1, (-sway * w * w) * (0.245 * sin_2))
-        p = [p0 + s * d + e for p0, d, e in zip(self._p0_list, self._delta_list, sway_p)]
-        v = [v_scale * d + e for d, e in zip(self._delta_list, sway_v)]
-        a = [a_scale * d + e for d, e in zip(self._delta_list, sway_a)]
+        p = [p0 + s * d + e for p0, d, e in zip(p0_list, delta_list, sway_p)]
+        v = [v_scale * d + e for d, e in zip(delta_list, sway_v)]
+        a = [a_scale * d + e for d, e in zip(delta_list, sway_a)]
         return p, v, a
 
     def grip_scale(self, context) -> float:
@@ -192,7 +216,7 @@ class HumanCarrier(LeafSystem):
             # Let go (most of a run): the hand's wrench is zero; skip the path and the impedance.
             return [0.0] * 6
         x = self._box_state.Eval(context).tolist()
-        p_d, v_d, a_d = self._hand_path_floats(context.get_time())
+        p_d, v_d, a_d = self._hand_path_floats(context, context.get_time())
         k, d, m = self._k, self._d, self._mass
         gravity = (0.0, 0.0, self._g)
         force = [k * (p_d[i] - x[4 + i]) + d * (v_d[i] - x[10 + i]) + m * (a_d[i] + gravity[i]) for i in range(3)]

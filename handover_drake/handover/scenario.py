@@ -72,6 +72,20 @@ class CarrierConfig:
     push_duration: float = 0.3
     """[s]."""
 
+    def validate(self, prefix: str = "carrier.") -> None:
+        """Raise InputError naming the first bad field, e.g. ``carrier.stiffness must be > 0``."""
+        sf.check_limits(self, CARRIER_LIMITS, prefix)
+
+
+CARRIER_LIMITS = {
+    "start_position": sf.vector(3), "start_jitter": sf.at_least(0),
+    "start_time": sf.at_least(0), "approach_duration": sf.above(0),
+    "sway_amplitude": sf.at_least(0), "sway_frequency": sf.at_least(0),
+    "stiffness": sf.above(0), "rotational_stiffness": sf.at_least(0),
+    "release_delay": sf.at_least(0), "release_duration": sf.above(0),
+    "push_force": sf.vector(3), "push_delay": sf.at_least(0), "push_duration": sf.at_least(0),
+}
+
 
 @dataclass
 class TaskConfig:
@@ -106,7 +120,8 @@ class HandoverScenario:
     duration: float = 14.0
     """Simulated time [s]."""
     seed: int = 0
-    """Random seed: motion-capture noise and the person's start offset."""
+    """Random seed: motion-capture noise and the person's start offset.  It is the built
+    diagram's default; ``HandoverDiagram.run(seed)`` runs any other seed on the same diagram."""
     scene: SceneConfig = field(default_factory=SceneConfig)
     """The plant (arms, box, table); the box starts at the carrier's start position."""
     mocap: MocapConfig = field(default_factory=MocapConfig)
@@ -154,12 +169,7 @@ LIMITS = {
     "mocap.occlusion_distance": sf.above(0), "mocap.outlier_probability": sf.probability(),
     "mocap.outlier_magnitude": sf.at_least(0), "mocap.forced_dropouts": sf.time_windows(),
     "mocap.burst_dropout_fraction": sf.probability(), "mocap.burst_duration": sf.positive_range(),
-    "carrier.start_position": sf.vector(3), "carrier.start_jitter": sf.at_least(0),
-    "carrier.start_time": sf.at_least(0), "carrier.approach_duration": sf.above(0),
-    "carrier.sway_amplitude": sf.at_least(0), "carrier.sway_frequency": sf.at_least(0),
-    "carrier.stiffness": sf.above(0), "carrier.rotational_stiffness": sf.at_least(0),
-    "carrier.release_delay": sf.at_least(0), "carrier.release_duration": sf.above(0),
-    "carrier.push_force": sf.vector(3), "carrier.push_delay": sf.at_least(0), "carrier.push_duration": sf.at_least(0),
+    **{f"carrier.{key}": limit for key, limit in CARRIER_LIMITS.items()},
     "free_space.planner_period": sf.above(0), "free_space.ik_period": sf.above(0),
     "free_space.measurement_period": sf.above(0), "free_space.filter_bandwidth": sf.above(0),
     "free_space.object_gain": sf.above(0), "free_space.end_effector_gain": sf.above(0),

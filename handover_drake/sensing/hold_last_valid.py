@@ -35,6 +35,13 @@ class HoldLastValid(LeafSystem):
         )
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._sample)
 
+    def set_initial(self, context, value) -> None:
+        """Set what ``held`` reports in ``context`` (this system's) until the first valid sample."""
+        value = np.asarray(value, dtype=float)
+        if value.shape != (self._input.size(),) or not np.all(np.isfinite(value)):
+            raise ValueError(f"HoldLastValid: initial must be {self._input.size()} finite values, got {value!r}")
+        context.get_mutable_discrete_state(self._held).SetFromVector(value)
+
     def _sample(self, context, discrete_state):
         value = self._input.Eval(context)
         if all(map(math.isfinite, value.tolist())):  # floats: cheaper than two numpy calls
