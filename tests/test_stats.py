@@ -101,7 +101,8 @@ def test_probabilities_are_monotone_and_saturate():
 
 
 def test_per_sample_spread_saturates_below_confidence_in_1d_contact():
-    # DESIGN section 3: with the per-sample spread, holding at the true distance 0 in the 1-D
+    # docs/design.md, 'The spread: standard error or per sample': with the per-sample spread,
+    # holding at the true distance 0 in the 1-D
     # example (r = |noise|) never reaches 0.99; the standard error does.
     sigma = 0.007 * math.sqrt(2)
     rng = np.random.default_rng(3)

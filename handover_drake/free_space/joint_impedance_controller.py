@@ -43,7 +43,8 @@ class JointImpedanceController(LeafSystem):
             against ~12 hot, and less of the caches at 1 kHz). The builders pass it for the
             arms plant.
 
-    Speed (DESIGN §5): one plant Context and one MultibodyForces are allocated here and reused;
+    Speed (docs/design.md, 'Python systems at 1 kHz'): one plant Context and one MultibodyForces
+    are allocated here and reused;
     the output's prerequisites are the three input ports only (not "all sources"), so changing a
     parameter or time does not recompute it.
     """

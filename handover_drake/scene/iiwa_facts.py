@@ -1,4 +1,4 @@
-"""Public KUKA LBR iiwa 14 numbers (DESIGN.md section 4), the single source of truth in code.
+"""Public KUKA LBR iiwa 14 numbers (docs/design.md, 'Public iiwa numbers'), the single source in code.
 
 ``models/iiwa_style_arm.sdf`` is written from these numbers and ``tests/test_plant.py`` checks the
 parsed SDF against them, so a typo in either place is caught.  Every joint axis is +z of its child
@@ -57,7 +57,7 @@ class JointFacts:
 
 _PI = math.pi
 
-# Links 0 (base) .. 7, DESIGN.md section 4 table 1.
+# Links 0 (base) .. 7: docs/design.md, 'Public iiwa numbers'.
 LINKS: tuple[LinkFacts, ...] = (
     LinkFacts(5.0, (-0.1, 0.0, 0.07), (0.05, 0.06, 0.03)),
     LinkFacts(5.76, (0.0, -0.03, 0.12), (0.033, 0.0333, 0.0123)),
@@ -69,7 +69,7 @@ LINKS: tuple[LinkFacts, ...] = (
     LinkFacts(1.2, (0.0, 0.0, 0.02), (0.001, 0.001, 0.001)),
 )
 
-# Joints 1 .. 7 (joint i connects link i-1 to link i), DESIGN.md section 4 table 2.
+# Joints 1 .. 7 (joint i connects link i-1 to link i): docs/design.md, 'Public iiwa numbers'.
 JOINTS: tuple[JointFacts, ...] = (
     JointFacts((0.0, 0.0, 0.1575), (0.0, 0.0, 0.0), 2.96706, 320.0, 1.48353),
     JointFacts((0.0, 0.0, 0.2025), (_PI / 2, 0.0, _PI), 2.09440, 320.0, 1.48353),

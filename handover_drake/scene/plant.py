@@ -101,7 +101,8 @@ class SceneConfig:
     time_step: float = 1e-3
     """Plant discrete time step [s]; 0 makes a continuous plant (no SAP, slow with contact)."""
     discrete_contact_approximation: str = "sap"
-    """MultibodyPlantConfig.discrete_contact_approximation: "sap" holds stiction best (DESIGN §5);
+    """MultibodyPlantConfig.discrete_contact_approximation: "sap" holds stiction best
+    (docs/design.md, 'Holding a box by friction');
     "tamsi", "similar", "lagged" are the alternatives."""
     contact_model: str = "point"
     """MultibodyPlantConfig.contact_model; the paddles' sphere pads are designed for "point"."""
