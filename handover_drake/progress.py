@@ -58,7 +58,7 @@ class Progress:
         if self.enabled and step:
             self._bar.update(step)
 
-    def advance(self, step: float = 1.0) -> None:
+    def advance(self, step: float = 1) -> None:
         """Add ``step`` to the progress."""
         self.update(self.value + step)
 

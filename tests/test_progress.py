@@ -3,10 +3,8 @@
 import io
 import subprocess
 import sys
+import time
 
-import tqdm
-
-from handover_drake import progress as progress_module
 from handover_drake.progress import Progress, progress
 
 
@@ -68,8 +66,30 @@ def test_default_stream_is_stderr_and_a_pipe_is_quiet():
     assert result.stderr == ""
 
 
-def test_it_is_tqdm():
-    bar = Progress(3, "x", stream=Terminal())
-    assert isinstance(bar._bar, tqdm.tqdm)
+def test_a_count_advanced_by_default_steps_prints_as_a_count():
+    # bench advances one step per benchmark with advance(): a count, shown as 3/3, never 3.0/3.
+    out = Terminal()
+    with Progress(3, "bench", stream=out) as bar:
+        for _ in range(3):
+            bar.advance()
+    final = out.getvalue().split("\r")[-1]
+    assert "| 3/3 " in final and "3.0" not in final, final
+
+
+def test_redraws_are_rate_limited_and_close_draws_the_end_once():
+    out = Terminal()
+    bar = Progress(20_000, "trials", stream=out, interval=0.1)
+    start = time.perf_counter()
+    for _ in range(20_000):
+        bar.advance(1)
+    elapsed = time.perf_counter() - start
+    drawn = out.getvalue()
+    # At most one redraw per 0.1 s (plus the first draw and one at a boundary), not one per step.
+    assert drawn.count("\r") <= 2 + elapsed / 0.1, (drawn.count("\r"), elapsed)
+    assert "20000/20000" not in drawn  # the last steps came within the interval: not drawn yet
     bar.close()
-    assert "tqdm" in progress_module.__doc__
+    end = out.getvalue()[len(drawn):]
+    assert end.startswith("\r") and end.endswith("\n"), repr(end)  # the final state, on its own line
+    assert "trials: 100%" in end and "20000/20000" in end
+    bar.close()
+    assert out.getvalue() == drawn + end  # a second close draws nothing
