@@ -11,8 +11,8 @@ What :class:`RecordedPath` does to the samples, in order:
 
 1. Gaps.  A row with a NaN position is a gap, and so is a *held frame*: a row that repeats the
    previous position exactly.  Motion capture noise never repeats a position to the last digit,
-   so a repeat means the capture ran slower than the logger (the KTH sample repeats about every
-   fifth row at 120 Hz); keeping it would put a one-tick stall into the velocity.  Gaps at either
+   so a repeat means the capture ran slower than the logger (39 of the 386 rows of the KTH giver
+   at 120 Hz repeat the row before); keeping it would put a one-tick stall into the velocity.  Gaps at either
    end are dropped (nothing to interpolate between); inner gaps are filled by a cubic fitted by
    least squares to the valid samples around each gap (noise-robust, unlike an interpolant through
    the two neighbours).  Non-uniform times are then resampled onto a uniform grid at the median
