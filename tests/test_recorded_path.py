@@ -188,7 +188,7 @@ def test_leading_and_trailing_gaps_are_dropped():
 
 def test_held_frames_do_not_stall_the_path():
     # Every fifth row repeats the one before (the capture ran slower than the logger; the KTH
-    # giver has one in ten).  A repeat is a stale sample, up to v / 120 = 2 mm behind here.
+    # giver has one in ten).  A repeat is a stale sample, up to v / 120 = 5 mm behind here.
     t, p = recorded(seed=3)
     held = p.copy()
     held[5::5] = held[4::5][: held[5::5].shape[0]]
