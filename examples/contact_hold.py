@@ -15,7 +15,7 @@ import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 
-from handover_drake.contact.builder import build_contact_simulation
+from handover_drake.contact.hold_bench import build_contact_simulation
 from handover_drake.contact.spatial_force_pulses import ForcePulse
 
 F_MIN = 2.5 * 9.81 / (2 * 0.6)  # friction minimum per paddle [N]

@@ -14,7 +14,8 @@ import sys
 
 import numpy as np
 
-from handover_drake.free_space.builder import FreeSpaceConfig, simulate_free_space_reach
+from handover_drake.free_space.config import FreeSpaceConfig
+from handover_drake.free_space.reach_bench import simulate_free_space_reach
 from handover_drake.free_space.box_path_follower import ScriptedBoxPath
 
 

@@ -13,8 +13,10 @@ bad input into an :class:`~handover_drake.errors.InputError` that names the file
 4. load it with Drake's typed loader (``yaml_load_typed``) and call the scenario's
    ``validate()``, which checks the ranges of the numbers (:func:`check_limits`).
 
-The range checks are tables of field path -> :class:`Limit` (``{"mocap.rate": above(0)}``), so a
-scenario's ``validate()`` lists what a user may set and what is allowed, in one place.
+The range checks are tables of field name -> :class:`Limit` (``{"rate": above(0)}``) that each
+config dataclass keeps with its fields (its ``LIMITS``), checked by its ``validate(path)``; a
+scenario's ``validate()`` checks its own fields and calls each entry's with the entry's path, so
+a message names the field as the file does (``mocap.rate must be > 0, got 0.0``).
 """
 
 from __future__ import annotations
@@ -198,7 +200,7 @@ def _scalar_ok(value, schema) -> bool:
 
 
 # ----------------------------------------------------------------------------------------------
-# Ranges: tables of field path -> Limit, checked by the scenarios' validate().
+# Ranges: tables of field path -> Limit, checked by the configs' validate().
 
 @dataclasses.dataclass(frozen=True)
 class Limit:
@@ -214,6 +216,11 @@ class Limit:
         except (TypeError, ValueError):
             ok = False
         return None if ok else f"{self.text}, got {value!r}"
+
+
+def _sequence(value) -> bool:
+    """A list (as YAML gives it) or a tuple (as Python callers may)."""
+    return isinstance(value, (list, tuple))
 
 
 def _number(value) -> bool:
@@ -264,27 +271,27 @@ def vector(size: int, each: Limit | None = None) -> Limit:
     each = each or finite()
 
     def test(v):
-        return isinstance(v, list) and len(v) == size and all(each.problem(x) is None for x in v)
+        return _sequence(v) and len(v) == size and all(each.problem(x) is None for x in v)
     return Limit(test, f"must be {size} values that each {each.text.removeprefix('must ')}")
 
 
 def each(limit: Limit) -> Limit:
     """A list (any length) whose every value ``limit`` accepts."""
-    return Limit(lambda v: isinstance(v, list) and all(limit.problem(x) is None for x in v),
+    return Limit(lambda v: _sequence(v) and all(limit.problem(x) is None for x in v),
                  f"must be a list whose values each {limit.text.removeprefix('must ')}")
 
 
 def positive_range() -> Limit:
     """``[low, high]`` with 0 < low <= high (e.g. the shortest and longest burst)."""
-    return Limit(lambda v: isinstance(v, list) and len(v) == 2 and all(map(_number, v)) and 0 < v[0] <= v[1],
+    return Limit(lambda v: _sequence(v) and len(v) == 2 and all(map(_number, v)) and 0 < v[0] <= v[1],
                  "must be [low, high] with 0 < low <= high")
 
 
 def time_windows() -> Limit:
     """A list of ``[start, end]`` windows with 0 <= start <= end."""
     def test(v):
-        return isinstance(v, list) and all(
-            isinstance(w, list) and len(w) == 2 and all(map(_number, w)) and 0 <= w[0] <= w[1] for w in v)
+        return _sequence(v) and all(
+            _sequence(w) and len(w) == 2 and all(map(_number, w)) and 0 <= w[0] <= w[1] for w in v)
     return Limit(test, "must be a list of [start, end] windows with 0 <= start <= end")
 
 
@@ -314,46 +321,3 @@ def check_limits(obj, limits: dict[str, Limit], prefix: str = "") -> None:
         problem = limit.problem(value)
         if problem is not None:
             raise InputError(f"{prefix}{key} {problem}")
-
-
-# The criterion's entries (handover_drake.criterion.config), shared by every scenario that has an
-# ``estimator`` and a ``selector``.  Keyed by class name: this module sits below the criterion
-# package and does not import it.
-ESTIMATOR_LIMITS = {
-    "window_size (T_k)": integer_at_least(2),
-    "contact_distance (delta)": above(0),
-    "mode": one_of("normal", "chi", "exact"),
-    "spread": one_of("standard_error", "per_sample"),
-    "noise_std (sigma~)": at_least(0),
-    "min_valid": integer_at_least(2),
-}
-
-SELECTOR_LIMITS = {
-    "ConfidenceSelector": {
-        "confidence (delta_p)": between(0, 1, low_open=True, high_open=True),
-        "release_confidence (delta_p)": between(0, 1, low_open=True, high_open=True),
-    },
-    "ThresholdSelector": {"contact_distance (delta)": above(0)},
-    "HysteresisSelector": {"enter_distance": above(0), "exit_distance": above(0)},
-    "DebounceSelector": {"contact_distance (delta)": above(0), "samples (k)": integer_at_least(1)},
-    "DwellSelector": {"contact_distance (delta)": above(0), "min_dwell": at_least(0)},
-    "CusumSelector": {"contact_distance (delta)": above(0), "noise_std (sigma)": above(0),
-                      "drift_sigmas": at_least(0), "threshold_sigmas": above(0)},
-}
-
-
-def check_criterion(estimator, selector, *, estimator_field: str = "estimator",
-                    selector_field: str = "selector") -> None:
-    """Check a scenario's estimator and selector entries, ranges and the relations between fields."""
-    e, s = f"{estimator_field}.", f"{selector_field}."
-    check_limits(estimator, ESTIMATOR_LIMITS, prefix=e)
-    if estimator.min_valid > estimator.window_size:
-        raise InputError(f"{e}min_valid must be <= {e}window_size ({estimator.window_size}), "
-                         f"got {estimator.min_valid!r}")
-    if estimator.mode == "exact" and estimator.noise_std == 0:
-        raise InputError(f"{e}noise_std must be > 0 with mode 'exact', got 0")
-    check_limits(selector, SELECTOR_LIMITS.get(type(selector).__name__, {}), prefix=s)
-    enter, leave = getattr(selector, "enter_distance", None), getattr(selector, "exit_distance", None)
-    if enter is not None and leave is not None and not leave > enter:
-        raise InputError(f"{selector_field}.exit_distance must exceed {selector_field}.enter_distance "
-                         f"({enter!r}), got {leave!r}")

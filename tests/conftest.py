@@ -1,5 +1,6 @@
-"""Test-wide settings (no network beyond a local Meshcat, a headless matplotlib) and the
-brute-force contact truth two test files share (``from conftest import contact_truth``)."""
+"""Test-wide settings (no network beyond a local Meshcat, a headless matplotlib) and what several
+test files share (``from conftest import contact_truth``): the brute-force contact truth and a
+motion capture without dropouts."""
 
 import os
 
@@ -25,3 +26,11 @@ def contact_truth(plant, plant_context, box_index, paddle_indices) -> list:
         else:
             summary[4] = 1.0
     return summary
+
+
+def mocap_without_dropouts(**fields):
+    """A MocapConfig with the dropouts off unless ``fields`` turn them on (its other defaults
+    kept): a sensor test turns on only the imperfection it checks."""
+    from handover_drake.sensing.config import MocapConfig
+
+    return MocapConfig(**{"dropout_probability": 0.0, "occluded_dropout_probability": 0.0, **fields})

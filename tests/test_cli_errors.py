@@ -15,9 +15,9 @@ import pytest
 
 from handover_drake import cli, handover, scenario_file
 from handover_drake.cli import run as run_command
-from handover_drake.contact.projected_inverse_dynamics_controller import SOLVERS
+from handover_drake.contact.config import SOLVERS
 from handover_drake.errors import InputError
-from handover_drake.handover.scenario import LIMITS
+from handover_drake.handover.scenario import field_limits
 
 DATA = Path(__file__).parent / "data" / "kth-handover-sample"
 OBJECT = DATA / "baton_pose_saved.csv"
@@ -172,9 +172,13 @@ def test_a_bug_keeps_its_traceback(monkeypatch, bug):
 
 
 def test_every_limit_is_wired_to_its_field():
-    """Each entry of the hand-over's LIMITS rejects a bad value at its own path (no stale paths)."""
+    """Each range check of the hand-over's entries (their ``LIMITS``, gathered by field_limits:
+    the selector's and the estimator's too) rejects a bad value at its own path (no stale paths)."""
     candidates = [math.nan, [], "not-a-choice", -1]
-    for key, limit in LIMITS.items():
+    limits = field_limits(handover.load_handover())
+    assert {"mocap.rate", "contact.solver", "task.carry_duration", "free_space.approach.dodge_horizon",
+            "estimator.window_size (T_k)", "selector.confidence (delta_p)"} <= set(limits)
+    for key, limit in limits.items():
         path = key.split(" (")[0]
         scenario = handover.load_handover()
         *parents, name = path.split(".")

@@ -16,14 +16,13 @@ from pydrake.systems.analysis import Simulator
 
 from handover_drake.contact import grasp
 from handover_drake.scene import iiwa_facts
-from handover_drake.contact.builder import build_contact_simulation, grasp_configuration
+from handover_drake.contact.grasp_ik import grasp_configuration
+from handover_drake.contact.hold_bench import build_contact_simulation
 from handover_drake.scene.controller_plant import make_arms_plant
 from handover_drake.scene.plant import PoseConfig, SceneConfig
 from handover_drake.contact.min_jerk_pose_trajectory import pose_to_vector
-from handover_drake.contact.projected_inverse_dynamics_controller import (
-    ContactControllerConfig,
-    ProjectedInverseDynamicsController,
-)
+from handover_drake.contact.config import ContactControllerConfig
+from handover_drake.contact.projected_inverse_dynamics_controller import ProjectedInverseDynamicsController
 from handover_drake.contact.spatial_force_pulses import ForcePulse
 from pydrake.multibody.tree import JacobianWrtVariable
 

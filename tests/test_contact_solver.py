@@ -27,10 +27,8 @@ from handover_drake.contact.internal_wrench_solver import (
     linear_rows,
     solve_internal_wrench,
 )
-from handover_drake.contact.projected_inverse_dynamics_controller import (
-    ContactControllerConfig,
-    ProjectedInverseDynamicsController,
-)
+from handover_drake.contact.config import ContactControllerConfig
+from handover_drake.contact.projected_inverse_dynamics_controller import ProjectedInverseDynamicsController
 
 CONFIG = ContactControllerConfig()
 LIMITS = ContactLimits(
@@ -271,7 +269,7 @@ def test_solver_config_is_validated_and_loads_from_yaml():
     controller = ProjectedInverseDynamicsController(config)
     assert isinstance(controller.program_solver, MathematicalProgramContactSolver)
     assert isinstance(ProjectedInverseDynamicsController().program_solver, DedicatedContactSolver)
-    with pytest.raises(ValueError, match="contact solver must be one of dedicated, clarabel, osqp") as error:
+    with pytest.raises(ValueError, match="contact.solver must be one of 'dedicated', 'clarabel', 'osqp', got 'ecos'") as error:
         ProjectedInverseDynamicsController(ContactControllerConfig(solver="ecos"))
     assert "\n" not in str(error.value)
 

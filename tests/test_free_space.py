@@ -29,7 +29,8 @@ from handover_drake.scene import iiwa_facts
 from handover_drake.scene.arms_dynamics_kernel import arms_dynamics_model_of
 from handover_drake.scene.controller_plant import make_arms_plant
 from handover_drake.free_space.normal_approach import NormalApproachParameters
-from handover_drake.free_space.builder import FreeSpaceConfig, simulate_free_space_reach
+from handover_drake.free_space.config import FreeSpaceConfig
+from handover_drake.free_space.reach_bench import simulate_free_space_reach
 from handover_drake.scene.plant import SceneConfig
 from handover_drake.free_space.box_path_follower import ScriptedBoxPath
 from handover_drake.free_space.centralized_ik import CentralizedIK
@@ -238,8 +239,8 @@ def test_centralized_ik_respects_joint_limits_for_an_unreachable_target(arms):
     q0 = np.asarray(SceneConfig().left_arm_q0 + SceneConfig().right_arm_q0)
     builder = DiagramBuilder()
     # The IK's own translational gains default to 0 (eq. 16 closes that loop in u2); give it some.
-    ik = builder.AddSystem(CentralizedIK(plant, arms.paddle_frames, 0.001, q0, accel_limit=40.0,
-                                         position_gains=(100.0, 20.0)))
+    ik = builder.AddSystem(CentralizedIK(plant, arms.paddle_frames, q0, FreeSpaceConfig(
+        ik_period=0.001, ik_accel_limit=40.0, ik_position_gains=[100.0, 20.0])))
     far = np.array([1.6, 1.0, 1.2, 1.6, -1.0, -0.4])  # out of reach for both arms
     for name, value in (
         ("grasp_position_desired", far),
@@ -325,7 +326,8 @@ def test_compiled_ik_tick_matches_the_numpy_statement(arms):
 
     plant = arms.plant
     q0 = np.asarray(SceneConfig().left_arm_q0 + SceneConfig().right_arm_q0)
-    ik = CentralizedIK(plant, arms.paddle_frames, 0.001, q0, accel_limit=40.0, position_gains=(100.0, 20.0))
+    ik = CentralizedIK(plant, arms.paddle_frames, q0, FreeSpaceConfig(
+        ik_period=0.001, ik_accel_limit=40.0, ik_position_gains=[100.0, 20.0]))
     rng = np.random.default_rng(4)
     q_lo, q_hi = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
     v_max = plant.GetVelocityUpperLimits()
@@ -437,7 +439,7 @@ def test_centralized_ik_tracks_the_measured_state_and_resumes_without_a_jump(arm
 
     def run(track):
         builder = DiagramBuilder()
-        ik = builder.AddSystem(CentralizedIK(plant, arms.paddle_frames, dt, q0))
+        ik = builder.AddSystem(CentralizedIK(plant, arms.paddle_frames, q0, FreeSpaceConfig(ik_period=dt)))
         for name, value in (("grasp_position_desired", home_p), ("grasp_orientation_desired", home_quat),
                             ("grasp_velocity_desired", np.zeros(12)), ("grasp_acceleration_desired", np.zeros(12))):
             builder.Connect(builder.AddSystem(ConstantVectorSource(value)).get_output_port(), ik.GetInputPort(name))
@@ -496,7 +498,7 @@ def test_ik_desired_state_between_ticks_moves_along_the_ticks_acceleration(arms)
     n = plant.num_positions()
     q0 = np.asarray(SceneConfig().left_arm_q0 + SceneConfig().right_arm_q0)
     period = 1.0 / 240.0
-    ik = CentralizedIK(plant, arms.paddle_frames, period, q0)
+    ik = CentralizedIK(plant, arms.paddle_frames, q0, FreeSpaceConfig(ik_period=period))
     context = ik.CreateDefaultContext()
     p0 = ik.GetOutputPort("end_effector_position").Eval(context).copy()
     ik.GetInputPort("grasp_position_desired").FixValue(context, p0 + np.array([0.05, 0.02, -0.03, 0.05, -0.02, -0.03]))

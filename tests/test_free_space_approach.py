@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
-from handover_drake.free_space.builder import FreeSpaceConfig
+from handover_drake.free_space.config import FreeSpaceConfig
 from handover_drake.free_space.normal_approach import (
     CLOSE,
     PREGRASP,

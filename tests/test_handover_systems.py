@@ -9,9 +9,10 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from handover_drake.handover.human_carrier import HumanCarrier, minimum_jerk
+from handover_drake.sensing.config import MocapConfig
 from handover_drake.sensing.mocap_sensor import MocapSensor
 
-from conftest import contact_truth
+from conftest import contact_truth, mocap_without_dropouts
 
 MARKERS = [[0.0, 0.0125, 0.0], [0.0, -0.0125, 0.0]]
 GRASPS = [[0.0, 0.1825, 0.0], [0.0, -0.1825, 0.0]]
@@ -20,7 +21,7 @@ BOX_STATE = np.array([1.0, 0, 0, 0, 0.5, 0.1, 0.4] + [0.0] * 6)
 
 def _run_mocap(paddles, duration=2.0, seed=0, **kwargs):
     builder = DiagramBuilder()
-    mocap = builder.AddSystem(MocapSensor(MARKERS, GRASPS, seed=seed, **kwargs))
+    mocap = builder.AddSystem(MocapSensor(mocap_without_dropouts(**kwargs), MARKERS, GRASPS, seed=seed))
     box = builder.AddSystem(ConstantVectorSource(BOX_STATE))
     paddle_source = builder.AddSystem(ConstantVectorSource(np.asarray(paddles, dtype=float)))
     builder.Connect(box.get_output_port(), mocap.GetInputPort("box_state"))
@@ -74,6 +75,22 @@ def test_mocap_outliers_are_far_and_rare():
     assert np.mean(wrong.any(axis=0)) == pytest.approx(0.05, abs=0.015)
     assert not np.any(wrong.all(axis=0)), "an outlier hits one marker"
     assert np.all(np.abs(error[wrong] - 0.05) < 0.006)
+
+
+def test_mocap_takes_its_numbers_from_the_config():
+    """One place for each default: a sensor built from ``MocapConfig()`` loses samples with the
+    config's probabilities (far, and with both paddles on their grasp points), and a bad field is
+    refused with its path, by the config's own check."""
+    config = MocapConfig()
+    sensor = MocapSensor(config, MARKERS, GRASPS)
+    context = sensor.CreateDefaultContext()
+    p_box = BOX_STATE[4:7]
+    for paddles, expected in ((FAR, config.dropout_probability), (TOUCHING, config.occluded_dropout_probability)):
+        sensor.GetInputPort("paddle_positions").FixValue(context, paddles)
+        assert sensor.dropout_probability(context, np.eye(3), p_box) == pytest.approx(expected, abs=1e-12)
+    assert (config.dropout_probability, config.occluded_dropout_probability) == (0.005, 0.05)
+    with pytest.raises(ValueError, match=r"^mocap\.occlusion_distance must be > 0, got 0\.0$"):
+        MocapSensor(MocapConfig(occlusion_distance=0.0), MARKERS, GRASPS)
 
 
 def test_mocap_is_reproducible_per_seed():
@@ -203,10 +220,11 @@ def test_release_planner_holds_the_commanded_paddles_from_the_tick_the_release_i
     planner's (stale: the planner idles while u1 holds the box); the latched stage gives the same
     at that instant, then opens along -z."""
     from handover_drake.handover.grasp_release_planner import GraspReleasePlanner
+    from handover_drake.handover.config import TaskConfig
 
     rng = np.random.default_rng(5)
     period, gain = 1.0 / 240.0, 10.0
-    planner = GraspReleasePlanner(np.zeros(6), opening=0.06, gain=gain, period=period)
+    planner = GraspReleasePlanner(np.zeros(6), TaskConfig(opening=0.06), period=period, gain=gain)
     context = planner.CreateDefaultContext()
     stale = {"grasp_position_desired": rng.uniform(-1, 1, 6), "grasp_orientation_desired": np.tile([1.0, 0, 0, 0], 2),
              "grasp_velocity_desired": rng.uniform(-1, 1, 12), "grasp_acceleration_desired": rng.uniform(-1, 1, 12)}
@@ -259,9 +277,11 @@ def test_supervisor_phase_flags_are_state_and_follow_the_phase():
     from pydrake.trajectories import PiecewisePolynomial
 
     from handover_drake.handover.handover_supervisor import HandoverSupervisor, Phase
+    from handover_drake.handover.config import TaskConfig
 
-    supervisor = HandoverSupervisor([0.5, 0.0, 0.3], load_delay=0.1, carry_duration=0.2, lower_duration=0.2,
-                                    settle_duration=0.1)
+    task = TaskConfig(place_position=[0.5, 0.0, 0.3], load_delay=0.1, carry_duration=0.2, lower_duration=0.2,
+                      settle_duration=0.1)
+    supervisor = HandoverSupervisor(task)
     builder = DiagramBuilder()
     builder.AddSystem(supervisor)
     # Contact mode from 0.1 s to 1.5 s; the person has let go from 0.3 s.

@@ -150,7 +150,7 @@ def _eval(system, port="tau", **inputs):
 def _monitor_run(samples, timeout=0.05):
     """Feed (time, stamp, q, v, tau) per 1 ms tick; returns (state, status_ok, rejected) after each."""
     q0 = np.full(7, 0.1)
-    monitor = IiwaStatusMonitor("test", 1e-3, timeout, q0)
+    monitor = IiwaStatusMonitor("test", LcmBoundaryConfig(status_timeout=timeout), 1e-3, q0)
     context = monitor.CreateDefaultContext()
     context.SetTime(0.5e-3)  # between two ticks: each AdvanceTo below crosses exactly one
     simulator = Simulator(monitor, context)
@@ -208,7 +208,7 @@ ARMS = make_arms_plant(SceneConfig())
 
 
 def _guard(inputs_by_tick, hold_stiffness=100.0):
-    guard = CommandGuard(ARMS.plant, 1e-3, hold_stiffness)
+    guard = CommandGuard(ARMS.plant, LcmBoundaryConfig(command_period=1e-3, hold_stiffness=hold_stiffness))
     context = guard.CreateDefaultContext()
     context.SetTime(-0.5e-3)  # each AdvanceTo below crosses exactly one tick, the first at t = 0
     simulator = Simulator(guard, context)

@@ -17,7 +17,10 @@ from handover_drake.handover.handover_supervisor import Phase
 from handover_drake.handover.metrics import handover_metrics
 from handover_drake.handover.scenario import DEFAULT_SCENARIO, HandoverScenario, load_handover
 from handover_drake.scenario_file import load_scenario
+from handover_drake.sensing.config import MocapConfig
 from handover_drake.sensing.mocap_sensor import MocapSensor
+
+from conftest import mocap_without_dropouts
 
 MARKERS = [[0.0, 0.0125, 0.0], [0.0, -0.0125, 0.0]]
 GRASPS = [[0.0, 0.1825, 0.0], [0.0, -0.1825, 0.0]]
@@ -29,7 +32,7 @@ HALF_OCCLUDED = [0.5, 0.1 + 0.1825 + 0.05, 0.4, 0.5, 0.1 - 0.1825 - 0.05, 0.4]
 def _run_mocap(paddles, duration, seed=0, **kwargs):
     """The sensor alone on a still box; returns (valid flags, markers) per 240 Hz sample."""
     builder = DiagramBuilder()
-    mocap = builder.AddSystem(MocapSensor(MARKERS, GRASPS, seed=seed, **kwargs))
+    mocap = builder.AddSystem(MocapSensor(mocap_without_dropouts(**kwargs), MARKERS, GRASPS, seed=seed))
     box = builder.AddSystem(ConstantVectorSource(BOX_STATE))
     paddle_source = builder.AddSystem(ConstantVectorSource(np.asarray(paddles, dtype=float)))
     builder.Connect(box.get_output_port(), mocap.GetInputPort("box_state"))
@@ -107,7 +110,7 @@ def test_burst_dropouts_are_seeded_and_reach_the_sensor_from_the_scenario():
     assert sensor.burst_start_probability() == pytest.approx(0.01 / (14.5 * 0.99))
     assert build_handover(load_handover()).systems["mocap"].burst_start_probability() == 0.0
     with pytest.raises(ValueError, match="burst_duration"):
-        MocapSensor(MARKERS, GRASPS, burst_duration=[0.1, 0.02])
+        MocapSensor(MocapConfig(burst_duration=[0.1, 0.02]), MARKERS, GRASPS)
 
 
 # --------------------------------------------------------------------------------------------

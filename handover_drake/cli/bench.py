@@ -12,8 +12,8 @@ from handover_drake.progress import Progress
 BENCHES = {
     "estimator": ["handover_drake.evaluation.benchmarks:bench_estimator"],
     "controllers": [
-        "handover_drake.free_space.builder:bench_controllers_free_space",
-        "handover_drake.contact.builder:bench_controllers_contact",
+        "handover_drake.evaluation.controller_benchmarks:bench_controllers_free_space",
+        "handover_drake.evaluation.controller_benchmarks:bench_controllers_contact",
     ],
     "evaluation": [
         "handover_drake.evaluation.montecarlo:bench_evaluation",

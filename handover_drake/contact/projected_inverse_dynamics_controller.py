@@ -77,10 +77,7 @@ the commanded one, and ``J^T N xi`` already lies in the range of ``I - P``.  The
 cost ~33 us hot, the compiled dynamics terms ~3.5; the program ~4 (``bench controllers``).
 """
 
-# No ``from __future__ import annotations``: yaml_load_typed reads the dataclass field types at
-# run time and cannot resolve string annotations.
 import math
-from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
@@ -89,6 +86,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from handover_drake.contact import grasp, projected_id_kernel
+from handover_drake.contact.config import BOX_INERTIA_DIAG, ContactControllerConfig
 from handover_drake.contact.internal_wrench_solver import (
     ContactLimits,
     DedicatedContactSolver,
@@ -105,70 +103,7 @@ __all__ = [
     "BOX_INERTIA_DIAG",
 ]
 
-BOX_INERTIA_DIAG = [0.0407760, 0.0276510, 0.0423854]
-"""Principal inertia of models/box.sdf about its centre, box axes [kg m^2]."""
-
 NUM_JOINTS = 14
-SOLVERS = ("dedicated", "clarabel", "osqp")
-COSTS = ("internal_wrench", "squeeze_torque", "constrained_torque")
-
-
-@dataclass
-class ContactControllerConfig:
-    """Parameters of :class:`ProjectedInverseDynamicsController` (plain types: YAML-loadable)."""
-
-    translational_stiffness: float = 800.0
-    """K_d, box position [N/m] (eq. 26); a 20 N push moves the held box about 2.5 cm."""
-    rotational_stiffness: float = 60.0
-    """K_d, box orientation [N m/rad]."""
-    translational_damping: float = 150.0
-    """D_d, box linear velocity [N s/m]; near critical for the ~7-10 kg apparent mass."""
-    rotational_damping: float = 8.0
-    """D_d, box angular velocity [N m s/rad]."""
-    null_space_damping: float = 2.0
-    """Joint damping [N m s/rad] acting only in the null space of the box task (elbows)."""
-    mu: float = 0.6
-    """Paddle-box friction coefficient assumed by the controller; 0.6 is the pair's dynamic
-    coefficient, the one Drake's SAP solver uses (the static 0.8 would promise too much)."""
-    friction_safety_factor: float = 1.25
-    """The cone used is mu / friction_safety_factor (>= 1): the planned squeeze is this many
-    times the friction minimum for the predicted load."""
-    disturbance_reserve: float = 10.0
-    """Tangential force [N] the two contacts together keep in reserve for an unmeasured push:
-    each cone becomes |f_xy| <= (mu / safety) f_z - reserve / 2.  A push reaches the contacts at
-    once but shows in the motion (hence in the estimate below) only tens of ms later."""
-    min_normal_force: float = 5.0
-    """Smallest planned normal force per paddle [N], whatever the load (keeps the contact)."""
-    max_normal_force: float = 150.0
-    """Largest planned normal force per paddle [N] (do not crush); if the program is infeasible
-    within it, the last feasible internal wrench is kept."""
-    torsional_coefficient: float = 0.02
-    """gamma [m]: |m_z| <= gamma f_z.  The five pad spheres (4 at 92 mm from the centre) give
-    about mu * 0.07 m of torsional friction; 0.02 m leaves a margin."""
-    cop_half_sizes: list[float] = field(default_factory=lambda: [0.065, 0.065])
-    """(d_x, d_y) [m]: the centre of pressure stays inside +-d_x, +-d_y of the paddle_contact
-    origin.  The paddle plate is 0.15 x 0.15 m but it touches only through its pad spheres at
-    +-0.065 m, so the support polygon is 0.13 x 0.13 m."""
-    solver: str = "dedicated"
-    """How eq. (27)'s program is solved.  "dedicated": its own active-set/Newton solver
-    (``contact/internal_wrench_solver.py``; the same second-order-cone program as "clarabel",
-    ~10x faster); "clarabel": Drake's ClarabelSolver on the SOCP; "osqp": an inscribed friction
-    pyramid (a QP) for OSQP."""
-    pyramid_facets: int = 8
-    """Facets of the inscribed friction pyramid used with "osqp" (>= 3)."""
-    cost: str = "internal_wrench"
-    """"internal_wrench": minimise |xi_f|^2 + |xi_m / l|^2, the internal force and moment (l =
-    the larger CoP half-size), so the squeeze is the least the cones allow and the centre of
-    pressure stays central.  "squeeze_torque": minimise |J^T N xi|^2, the joint torque spent on
-    the internal wrench.  "constrained_torque": the paper's literal u^T (I - P) u.  See the
-    module docstring."""
-    estimate_external_wrench: bool = True
-    """Treat the impedance's restoring wrench as balancing an unmodelled push on the box when
-    predicting the contact wrenches (no force sensor; see the module docstring)."""
-    box_mass: float = 2.5
-    """Mass of the box model [kg] (models/box.sdf)."""
-    box_inertia: list[float] = field(default_factory=lambda: list(BOX_INERTIA_DIAG))
-    """Principal moments of inertia of the box about its centre, box axes [kg m^2]."""
 
 
 class ControllerTerms(NamedTuple):
@@ -357,20 +292,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
     # ------------------------------------------------------------------------------------------
     @staticmethod
     def _check(c: ContactControllerConfig) -> None:
-        if c.solver not in SOLVERS:
-            raise ValueError(f"contact solver must be one of {', '.join(SOLVERS)}; got {c.solver!r}")
-        if c.cost not in COSTS:
-            raise ValueError(f"cost must be one of {COSTS}, got {c.cost!r}")
-        if not c.mu > 0 or not c.friction_safety_factor >= 1.0:
-            raise ValueError("need mu > 0 and friction_safety_factor >= 1")
-        if not 0 <= c.min_normal_force < c.max_normal_force:
-            raise ValueError("need 0 <= min_normal_force < max_normal_force")
-        if len(c.cop_half_sizes) != 2 or min(c.cop_half_sizes) < 0 or c.torsional_coefficient < 0:
-            raise ValueError("cop_half_sizes needs two values >= 0; torsional_coefficient >= 0")
-        if c.solver == "osqp" and c.pyramid_facets < 3:
-            raise ValueError("pyramid_facets must be >= 3")
-        if not c.box_mass > 0 or len(c.box_inertia) != 3:
-            raise ValueError("box_mass > 0 and three box_inertia values are needed")
+        c.validate()
 
     @property
     def config(self) -> ContactControllerConfig:

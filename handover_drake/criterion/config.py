@@ -7,19 +7,45 @@ e.g. ``selector: !ConfidenceSelector {confidence: 0.99}``; each entry here has a
 method that returns that ``LeafSystem`` (from :mod:`handover_drake.criterion`), so the tag in the
 file and the class in Python are the same name.  Every selector entry builds with
 ``build(*, contact_distance, period, noise_std)``: the estimator's delta and sigma~ and the tick,
-which the entry may use as defaults for its own fields.
+which the entry may use as defaults for its own fields.  Each entry checks its own fields with
+``validate(path)`` (``path``: where the scenario keeps it, e.g. ``"selector"``), which raises an
+:class:`~handover_drake.errors.InputError` naming the field: ``selector.confidence (delta_p) must
+be in (0, 1), got 1.0``.  ``LIMITS`` lists what each field accepts (a label after the field name,
+``confidence (delta_p)``, names the paper's symbol in the message).
 """
 
 
 import dataclasses
 import typing
-from typing import Optional, Union
+from typing import ClassVar, Optional, Union
 
+from handover_drake import scenario_file as sf
 from handover_drake.criterion import confidence_selector, hysteresis_selector, stats, threshold_selector
+from handover_drake.errors import InputError
+
+
+class _Entry:
+    """What every entry here shares: ``validate(path)`` against its ``LIMITS`` table, then the
+    relations between its fields (:meth:`_check_relations`, none by default)."""
+
+    LIMITS: ClassVar[dict] = {}
+    PATH: ClassVar[str] = "selector"
+    """Where a scenario keeps the entry: the default ``path`` of :meth:`validate`."""
+
+    def validate(self, path: str | None = None) -> None:
+        """Raise :class:`~handover_drake.errors.InputError` at the first bad field, named by
+        ``path`` (default :attr:`PATH`; e.g. ``estimator.window_size (T_k) must be an integer
+        >= 2, got 1``)."""
+        prefix = f"{path or self.PATH}."
+        sf.check_limits(self, self.LIMITS, prefix=prefix)
+        self._check_relations(prefix)
+
+    def _check_relations(self, prefix: str) -> None:
+        """Raise InputError if two fields disagree (``prefix`` is ``"<path>."``)."""
 
 
 @dataclasses.dataclass
-class ContactProbabilityEstimator:
+class ContactProbabilityEstimator(_Entry):
     """Builds a :class:`~handover_drake.criterion.contact_probability_estimator.ContactProbabilityEstimator`."""
 
     window_size: int = 15
@@ -34,6 +60,23 @@ class ContactProbabilityEstimator:
     """sigma~ [m], per-axis noise of the difference; None: derived from the scenario's sensors."""
     min_valid: int = 2
     """Fewest valid samples in the window for any evidence."""
+
+    PATH: ClassVar[str] = "estimator"
+    LIMITS: ClassVar[dict] = {
+        "window_size (T_k)": sf.integer_at_least(2),
+        "contact_distance (delta)": sf.above(0),
+        "mode": sf.one_of("normal", "chi", "exact"),
+        "spread": sf.one_of("standard_error", "per_sample"),
+        "noise_std (sigma~)": sf.at_least(0),
+        "min_valid": sf.integer_at_least(2),
+    }
+
+    def _check_relations(self, prefix: str) -> None:
+        if self.min_valid > self.window_size:
+            raise InputError(f"{prefix}min_valid must be <= {prefix}window_size ({self.window_size}), "
+                             f"got {self.min_valid!r}")
+        if self.mode == "exact" and self.noise_std == 0:
+            raise InputError(f"{prefix}noise_std must be > 0 with mode 'exact', got 0")
 
     def parameters(self, dimension: int, default_noise_std: float) -> stats.CriterionParameters:
         """The criterion, with ``default_noise_std`` standing in for an unset ``noise_std``."""
@@ -50,7 +93,7 @@ class ContactProbabilityEstimator:
 
 
 @dataclasses.dataclass
-class ConfidenceSelector:
+class ConfidenceSelector(_Entry):
     """Builds a :class:`~handover_drake.criterion.confidence_selector.ConfidenceSelector` (eq. 9)."""
 
     confidence: float = 0.99
@@ -60,6 +103,11 @@ class ConfidenceSelector:
     release_confidence: Optional[float] = None
     """Threshold for breaking contact; None: the same as ``confidence``."""
 
+    LIMITS: ClassVar[dict] = {
+        "confidence (delta_p)": sf.between(0, 1, low_open=True, high_open=True),
+        "release_confidence (delta_p)": sf.between(0, 1, low_open=True, high_open=True),
+    }
+
     def build(self, *, contact_distance: float, period: float, noise_std: Optional[float] = None):
         return confidence_selector.ConfidenceSelector(
             self.confidence, period, release=self.release, release_confidence=self.release_confidence
@@ -67,11 +115,15 @@ class ConfidenceSelector:
 
 
 @dataclasses.dataclass
-class ThresholdSelector:
+class ThresholdSelector(_Entry):
     """Builds a :class:`~handover_drake.criterion.threshold_selector.ThresholdSelector` (eq. 2)."""
 
     contact_distance: Optional[float] = None
     """delta [m]; None: the estimator's contact_distance."""
+
+    LIMITS: ClassVar[dict] = {
+        "contact_distance (delta)": sf.above(0),
+    }
 
     def build(self, *, contact_distance: float, period: float, noise_std: Optional[float] = None):
         delta = contact_distance if self.contact_distance is None else self.contact_distance
@@ -79,13 +131,22 @@ class ThresholdSelector:
 
 
 @dataclasses.dataclass
-class HysteresisSelector:
+class HysteresisSelector(_Entry):
     """Builds a :class:`~handover_drake.criterion.hysteresis_selector.HysteresisSelector`."""
 
     enter_distance: Optional[float] = None
     """Make contact at or below it [m]; None: the estimator's contact_distance."""
     exit_distance: Optional[float] = None
     """Break contact above it [m]; None: 1.5 x the enter distance."""
+
+    LIMITS: ClassVar[dict] = {
+        "enter_distance": sf.above(0), "exit_distance": sf.above(0),
+    }
+
+    def _check_relations(self, prefix: str) -> None:
+        enter, leave = self.enter_distance, self.exit_distance
+        if enter is not None and leave is not None and not leave > enter:
+            raise InputError(f"{prefix}exit_distance must exceed {prefix}enter_distance ({enter!r}), got {leave!r}")
 
     def build(self, *, contact_distance: float, period: float, noise_std: Optional[float] = None):
         enter = contact_distance if self.enter_distance is None else self.enter_distance
@@ -94,13 +155,17 @@ class HysteresisSelector:
 
 
 @dataclasses.dataclass
-class DebounceSelector:
+class DebounceSelector(_Entry):
     """Builds a :class:`~handover_drake.criterion.debounce_selector.DebounceSelector` (baseline)."""
 
     contact_distance: Optional[float] = None
     """delta [m]; None: the estimator's contact_distance."""
     samples: int = 5
     """k: consecutive valid samples on one side of delta needed to switch."""
+
+    LIMITS: ClassVar[dict] = {
+        "contact_distance (delta)": sf.above(0), "samples (k)": sf.integer_at_least(1),
+    }
 
     def build(self, *, contact_distance: float, period: float, noise_std: Optional[float] = None):
         from handover_drake.criterion.debounce_selector import DebounceSelector as System
@@ -110,13 +175,17 @@ class DebounceSelector:
 
 
 @dataclasses.dataclass
-class DwellSelector:
+class DwellSelector(_Entry):
     """Builds a :class:`~handover_drake.criterion.dwell_selector.DwellSelector` (baseline)."""
 
     contact_distance: Optional[float] = None
     """delta [m]; None: the estimator's contact_distance."""
     min_dwell: float = 0.05
     """Minimum time in a mode [s]."""
+
+    LIMITS: ClassVar[dict] = {
+        "contact_distance (delta)": sf.above(0), "min_dwell": sf.at_least(0),
+    }
 
     def build(self, *, contact_distance: float, period: float, noise_std: Optional[float] = None):
         from handover_drake.criterion.dwell_selector import DwellSelector as System
@@ -126,7 +195,7 @@ class DwellSelector:
 
 
 @dataclasses.dataclass
-class CusumSelector:
+class CusumSelector(_Entry):
     """Builds a :class:`~handover_drake.criterion.cusum_selector.CusumSelector` (baseline).
 
     Drift and alarm level are given in multiples of the noise sigma of r: ``noise_std`` here if
@@ -141,6 +210,11 @@ class CusumSelector:
     """Drift nu = drift_sigmas * sigma (half a one-sigma shift, the classic choice)."""
     threshold_sigmas: float = 5.0
     """Alarm level h = threshold_sigmas * sigma."""
+
+    LIMITS: ClassVar[dict] = {
+        "contact_distance (delta)": sf.above(0), "noise_std (sigma)": sf.above(0),
+        "drift_sigmas": sf.at_least(0), "threshold_sigmas": sf.above(0),
+    }
 
     def build(self, *, contact_distance: float, period: float, noise_std: Optional[float] = None):
         from handover_drake.criterion.cusum_selector import CusumSelector as System

@@ -583,7 +583,8 @@ def plot_frontiers(rows, path, title: str = "", select=None) -> Path:
 
 def _closed_loop_trial(args) -> dict:
     selector, base_seed, index = args
-    from handover_drake.example_1d.builder import Example1dScenario, simulate_example_1d
+    from handover_drake.example_1d.builder import simulate_example_1d
+    from handover_drake.example_1d.scenario import Example1dScenario
 
     result = simulate_example_1d(Example1dScenario(seed=trial_seed(base_seed, index), selector=selector))
     return result.metrics

@@ -1,9 +1,11 @@
 """Free-space control u2 (paper Appendix A): the virtual-object planner, a centralized
 differential IK over both arms, and joint impedance (eq. 18).
 
-Exports ``VirtualObjectPlanner`` (with the along-the-normal approach, ``NormalApproach``), ``CentralizedIK``, ``JointImpedanceController``, the branch
-(``FreeSpaceConfig``, ``make_free_space_controller``, ``add_free_space_branch``) and the reach test
-bench (``simulate_free_space_reach``, ``ScriptedBoxPath``).
+Exports ``VirtualObjectPlanner`` (with the along-the-normal approach, ``NormalApproach``),
+``CentralizedIK``, ``JointImpedanceController``, the branch's settings (``FreeSpaceConfig``, in
+``config.py``) and wiring (``make_free_space_controller``, ``add_free_space_branch``, in
+``builder.py``), and the reach test bench (``simulate_free_space_reach``, ``ScriptedBoxPath``, in
+``reach_bench.py``).
 """
 
 from handover_drake._exports import lazy_exports
@@ -17,8 +19,9 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "JointImpedanceController": "joint_impedance_controller",
     "ScriptedBoxPath": "box_path_follower",
     "BoxPathFollower": "box_path_follower",
-    "FreeSpaceConfig": "builder",
+    "FreeSpaceConfig": "config",
     "make_free_space_controller": "builder",
     "add_free_space_branch": "builder",
-    "simulate_free_space_reach": "builder",
+    "ReachResult": "reach_bench",
+    "simulate_free_space_reach": "reach_bench",
 })

@@ -11,6 +11,7 @@ from pydrake.systems.framework import LeafSystem
 from scipy.linalg import lapack as _lapack
 
 from handover_drake.free_space import ik_kernel
+from handover_drake.free_space.config import FreeSpaceConfig
 from handover_drake.scene.arms_dynamics_kernel import arms_dynamics_model, paddle_kinematics
 
 __all__ = ["CentralizedIK", "rotation_error"]
@@ -121,58 +122,52 @@ class CentralizedIK(LeafSystem):
     Parameters:
         plant: finalized arms-only plant (nq == nv == n); its joint limits are used.
         frames: (left, right) end-effector frames of ``plant`` (the paddle contact frames).
-        period: tick [s].
         q_default: initial q_d (and the default posture), n values [rad].
-        damping: lambda (>= 0) [unitless, rows are scaled by ``W``].
-        position_gains: (K_p, K_d) for the translational rows [1/s^2, 1/s].
-        orientation_gains: (K_p, K_d) for the rotational rows [1/s^2, 1/s].
-        rotation_weight: W for the rotational rows (translational rows have weight 1) [m/rad].
-        null_gains: (k_null, d_null) of the posture servo [1/s^2, 1/s].
+        config: the branch's :class:`~handover_drake.free_space.config.FreeSpaceConfig`
+            (default: its defaults); this system reads its ``ik_*`` fields: the tick
+            ``ik_period`` [s], lambda = ``ik_damping`` (>= 0, unitless: rows are scaled by W),
+            (K_p, K_d) of the translational rows = ``ik_position_gains`` and of the rotational
+            rows = ``ik_orientation_gains`` [1/s^2, 1/s], W of the rotational rows =
+            ``ik_rotation_weight`` (translational rows have weight 1) [m/rad], (k_null, d_null)
+            of the posture servo = ``ik_null_gains`` [1/s^2, 1/s], the per-joint |qdd_d| bound
+            ``ik_accel_limit`` [rad/s^2], the fraction ``ik_velocity_scale`` of the plant's
+            velocity limits used, and the distance ``ik_position_margin`` kept from its
+            position limits [rad].
         q_posture: posture target (default ``q_default``).
-        accel_limit: per-joint |qdd_d| bound [rad/s^2].
-        velocity_scale: fraction of the plant's velocity limits used (0, 1].
-        position_margin: distance kept from the plant's position limits [rad].
     """
 
     def __init__(
         self,
         plant: MultibodyPlant,
         frames: tuple[Frame, Frame],
-        period: float,
         q_default,
-        damping: float = 0.05,
-        position_gains: tuple[float, float] = (0.0, 0.0),
-        orientation_gains: tuple[float, float] = (100.0, 20.0),
-        rotation_weight: float = 0.5,
-        null_gains: tuple[float, float] = (10.0, 2.0 * math.sqrt(10.0)),
+        config: FreeSpaceConfig | None = None,
         q_posture=None,
-        accel_limit: float = 20.0,
-        velocity_scale: float = 0.9,
-        position_margin: float = 0.05,
     ):
         super().__init__()
+        config = config if config is not None else FreeSpaceConfig()
+        config.validate()
         n = plant.num_velocities()
         if plant.num_positions() != n:
             raise ValueError("CentralizedIK: plant must have nq == nv")
-        if not period > 0:
-            raise ValueError(f"CentralizedIK: period must be > 0, got {period!r}")
+        period = config.ik_period
         self._n = n
         self._dt = float(period)
         self._plant = plant
         self._frames = tuple(frames)
         q_default = np.asarray(q_default, dtype=float).reshape(n)
         self._q_posture = q_default.copy() if q_posture is None else np.asarray(q_posture, float).reshape(n)
-        self._lambda2 = float(damping) ** 2
-        self._kp_pos, self._kd_pos = map(float, position_gains)
-        self._kp_rot, self._kd_rot = map(float, orientation_gains)
+        self._lambda2 = float(config.ik_damping) ** 2
+        self._kp_pos, self._kd_pos = map(float, config.ik_position_gains)
+        self._kp_rot, self._kd_rot = map(float, config.ik_orientation_gains)
         w = np.ones(12)
-        w[0:3] = w[6:9] = rotation_weight
+        w[0:3] = w[6:9] = config.ik_rotation_weight
         self._w2 = w**2
-        self._k_null, self._d_null = map(float, null_gains)
-        self._a_max = float(accel_limit)
-        self._v_max = np.abs(plant.GetVelocityUpperLimits()) * float(velocity_scale)
-        self._q_lo = plant.GetPositionLowerLimits() + position_margin
-        self._q_hi = plant.GetPositionUpperLimits() - position_margin
+        self._k_null, self._d_null = map(float, config.ik_null_gains)
+        self._a_max = float(config.ik_accel_limit)
+        self._v_max = np.abs(plant.GetVelocityUpperLimits()) * float(config.ik_velocity_scale)
+        self._q_lo = plant.GetPositionLowerLimits() + config.ik_position_margin
+        self._q_hi = plant.GetPositionUpperLimits() - config.ik_position_margin
         self._eye_l2 = self._lambda2 * np.eye(n)
         self._two_a_max = 2.0 * self._a_max
         self._neg_v_max = -self._v_max

@@ -42,8 +42,11 @@ is the box's.  Closing both together from the same offset makes them touch toget
 
 # No ``from __future__ import annotations``: NormalApproachParameters is read by yaml_load_typed.
 import math
-from typing import Optional
+from typing import ClassVar, Optional
 from dataclasses import dataclass, field
+
+from handover_drake import scenario_file as sf
+from handover_drake.errors import InputError
 
 __all__ = ["NormalApproachParameters", "NormalApproach", "PREGRASP", "CLOSE", "face_errors", "keep_out_offset"]
 
@@ -126,34 +129,31 @@ class NormalApproachParameters:
     dodge_horizon: float = 0.4
     """How far ahead along its velocity the box's path counts for the dodge [s]."""
 
-    def validate(self) -> None:
-        """Raise ValueError naming a bad field."""
-        if not self.pregrasp_standoff >= 0.05:
-            raise ValueError(f"approach.pregrasp_standoff must be >= 0.05 m, got {self.pregrasp_standoff!r}")
-        positive = ("lateral_tolerance", "gap_tolerance", "speed_tolerance", "orientation_tolerance",
-                    "closing_speed", "closing_gain", "touch_zone", "touch_speed", "tracking_gain", "retreat_speed", "acceleration_limit",
-                    "smoothing_gain", "clearance", "clearance_normal", "clearance_gain")
-        for name in positive:
-            if not getattr(self, name) > 0:
-                raise ValueError(f"approach.{name} must be > 0, got {getattr(self, name)!r}")
-        if not self.clearance_lookahead >= 0:
-            raise ValueError(f"approach.clearance_lookahead must be >= 0, got {self.clearance_lookahead!r}")
-        if not self.align_dwell >= 0:
-            raise ValueError(f"approach.align_dwell must be >= 0, got {self.align_dwell!r}")
+    LIMITS: ClassVar[dict] = {
+        "pregrasp_standoff": sf.at_least(0.05),
+        **{name: sf.above(0) for name in (
+            "lateral_tolerance", "gap_tolerance", "speed_tolerance", "orientation_tolerance", "closing_speed",
+            "closing_gain", "touch_zone", "touch_speed", "tracking_gain", "retreat_speed", "acceleration_limit",
+            "smoothing_gain", "clearance", "clearance_normal", "clearance_gain", "dodge_speed", "dodge_horizon")},
+        "clearance_lookahead": sf.at_least(0), "align_dwell": sf.at_least(0),
+        "box_half_size": sf.vector(3, sf.above(0)),
+    }
+    """What each field accepts (checked by :meth:`validate`, with the relations between them)."""
+
+    def validate(self, path: str = "approach") -> None:
+        """Raise :class:`~handover_drake.errors.InputError` at the first bad field, named by
+        ``path`` (the scenario's is ``free_space.approach``)."""
+        sf.check_limits(self, self.LIMITS, prefix=f"{path}.")
         for wide, narrow in (("backoff_lateral", "lateral_tolerance"), ("backoff_orientation", "orientation_tolerance"),
                              ("backoff_speed", "speed_tolerance")):
             if not getattr(self, wide) > getattr(self, narrow):
-                raise ValueError(f"approach.{wide} must exceed approach.{narrow} (hysteresis)")
+                raise InputError(f"{path}.{wide} must exceed {path}.{narrow} (hysteresis), got {getattr(self, wide)!r}")
         if not 0.0 <= self.backoff_coordination < self.coordination_threshold <= 1.0:
-            raise ValueError("approach: need 0 <= backoff_coordination < coordination_threshold <= 1")
-        if len(self.box_half_size) != 3 or not all(h > 0 for h in self.box_half_size):
-            raise ValueError("approach.box_half_size needs 3 positive values")
+            raise InputError(f"{path}: need 0 <= backoff_coordination < coordination_threshold <= 1, got "
+                             f"{self.backoff_coordination!r} and {self.coordination_threshold!r}")
         if not self.clearance_normal < self.pregrasp_standoff:
-            raise ValueError("approach.clearance_normal must be < approach.pregrasp_standoff")
-        if self.dodge_speed is not None and not self.dodge_speed > 0:
-            raise ValueError(f"approach.dodge_speed must be > 0 or null, got {self.dodge_speed!r}")
-        if not self.dodge_horizon > 0:
-            raise ValueError(f"approach.dodge_horizon must be > 0, got {self.dodge_horizon!r}")
+            raise InputError(f"{path}.clearance_normal must be < {path}.pregrasp_standoff ({self.pregrasp_standoff!r}), "
+                             f"got {self.clearance_normal!r}")
 
 
 def face_errors(p, v, face, normal_in, axis_x, axis_y, v_box):

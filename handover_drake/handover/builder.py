@@ -236,11 +236,7 @@ def add_supervisor(builder, t: TaskConfig, mode, carrier_released, box_pose_held
     :class:`HandoverSupervisor` unless replaced), reading the output ports ``mode`` (1),
     ``carrier_released`` (1) and ``box_pose_held`` (7); ``period`` is its phase logic's tick (the
     reference it outputs is a function of time, read at every step)."""
-    supervisor = pick("supervisor", replace, lambda: HandoverSupervisor(
-        t.place_position, lift_clearance=t.lift_clearance, load_delay=t.load_delay,
-        carry_duration=t.carry_duration, lower_duration=t.lower_duration,
-        settle_duration=t.settle_duration, press_depth=t.press_depth, period=period,
-    ))
+    supervisor = pick("supervisor", replace, lambda: HandoverSupervisor(t, period=period))
     builder.AddNamedSystem("supervisor", supervisor)
     require_ports("supervisor", supervisor, inputs={"mode": 1, "carrier_released": 1, "box_pose_measured": 7},
                   outputs={"box_pose_desired": 7, "box_velocity_desired": 6, "box_acceleration_desired": 6,
@@ -257,8 +253,7 @@ def make_release_planner(scene, t: TaskConfig, ik_period: float) -> GraspRelease
     there)."""
     home = np.concatenate([frame.CalcPoseInWorld(scene.plant.CreateDefaultContext()).translation()
                            for frame in scene.paddle_frames])
-    return GraspReleasePlanner(home, opening=t.opening, opening_duration=t.opening_duration,
-                               retreat_duration=t.retreat_duration, period=ik_period)
+    return GraspReleasePlanner(home, t, period=ik_period)
 
 
 def add_mode_switches(builder, free, contact, supervisor, mode):

@@ -5,6 +5,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from handover_drake.handover.human_carrier import minimum_jerk
+from handover_drake.handover.config import TaskConfig
 from handover_drake.free_space.virtual_object_planner import quat_to_matrix
 
 _TARGETS = (("grasp_position_desired", 6), ("grasp_orientation_desired", 8),
@@ -15,7 +16,8 @@ class GraspReleasePlanner(LeafSystem):
     """Sits between the virtual-object planner and the IK: passes its targets through until
     ``release_command``, then moves the paddles straight back from the box faces by ``opening``
     (minimum jerk over ``opening_duration``), and once ``retreat_command`` arrives (contact
-    confirmed broken) moves them to ``home_positions`` over ``retreat_duration``.  Orientations
+    confirmed broken) moves them to ``home_positions`` over ``retreat_duration``: the three
+    fields of the task's :class:`~handover_drake.handover.config.TaskConfig`.  Orientations
     are held at their values when the release began: the IK's commanded paddle orientations
     (``end_effector_orientation``, which are the measured paddles' when the IK was following
     them), or, if that port is unconnected, the planner's targets.
@@ -52,16 +54,15 @@ class GraspReleasePlanner(LeafSystem):
     ``period``: the update tick [s]; give the IK's (both read the same release command).
     """
 
-    def __init__(self, home_positions, opening: float = 0.06, opening_duration: float = 1.0,
-                 retreat_duration: float = 2.0, gain: float = 10.0, period: float = 1e-3):
+    def __init__(self, home_positions, config: TaskConfig, period: float, gain: float = 10.0):
         super().__init__()
-        for name, value in dict(opening=opening, opening_duration=opening_duration,
-                                retreat_duration=retreat_duration, gain=gain, period=period).items():
+        config.validate()
+        for name, value in dict(gain=gain, period=period).items():
             if not value > 0:
                 raise ValueError(f"GraspReleasePlanner: {name} must be > 0, got {value!r}")
         self._home = np.asarray(home_positions, dtype=float).reshape(6)
-        self._opening = float(opening)
-        self._durations = (float(opening_duration), float(retreat_duration))
+        self._opening = float(config.opening)
+        self._durations = (float(config.opening_duration), float(config.retreat_duration))
         self._kp, self._kd = float(gain) ** 2, 2.0 * float(gain)
         self._in = {name: self.DeclareVectorInputPort(name, size) for name, size in _TARGETS}
         self._ee_position = self.DeclareVectorInputPort("end_effector_position", 6)

@@ -7,6 +7,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from handover_drake.handover.human_carrier import minimum_jerk
+from handover_drake.handover.config import TaskConfig
 
 
 class Phase(IntEnum):
@@ -33,6 +34,8 @@ class HandoverSupervisor(LeafSystem):
     The desired box motion is a minimum-jerk path in position and a slerp in orientation from
     the held pose to upright (yaw kept) above the place pose, then straight down to
     ``press_depth`` below the resting height, so the table takes the weight before the release.
+    The place pose, the delay and the durations are the task's
+    :class:`~handover_drake.handover.config.TaskConfig`; ``period`` is the phase logic's tick [s].
 
     Input ports:
         ``mode`` (1): the selector's mode.
@@ -51,27 +54,17 @@ class HandoverSupervisor(LeafSystem):
             the free-space branch is not in control and its IK should follow the measured arms.
     """
 
-    def __init__(
-        self,
-        place_position,
-        period: float = 1e-3,
-        lift_clearance: float = 0.08,
-        load_delay: float = 0.3,
-        carry_duration: float = 2.5,
-        lower_duration: float = 1.5,
-        settle_duration: float = 0.5,
-        press_depth: float = 0.004,
-    ):
+    def __init__(self, config: TaskConfig, period: float = 1e-3):
         super().__init__()
-        for name, value in dict(period=period, carry_duration=carry_duration, lower_duration=lower_duration).items():
-            if not value > 0:
-                raise ValueError(f"HandoverSupervisor: {name} must be > 0, got {value!r}")
-        self._place = np.asarray(place_position, dtype=float)
-        self._above = self._place + np.array([0.0, 0.0, lift_clearance])
-        self._down = self._place - np.array([0.0, 0.0, press_depth])
-        self._load_delay = float(load_delay)
-        self._durations = {Phase.CARRY: float(carry_duration), Phase.LOWER: float(lower_duration),
-                           Phase.SETTLE: float(settle_duration)}
+        config.validate()
+        if not period > 0:
+            raise ValueError(f"HandoverSupervisor: period must be > 0, got {period!r}")
+        self._place = np.asarray(config.place_position, dtype=float)
+        self._above = self._place + np.array([0.0, 0.0, config.lift_clearance])
+        self._down = self._place - np.array([0.0, 0.0, config.press_depth])
+        self._load_delay = float(config.load_delay)
+        self._durations = {Phase.CARRY: float(config.carry_duration), Phase.LOWER: float(config.lower_duration),
+                           Phase.SETTLE: float(config.settle_duration)}
         self._mode = self.DeclareVectorInputPort("mode", 1)
         self._released = self.DeclareVectorInputPort("carrier_released", 1)
         self._pose = self.DeclareVectorInputPort("box_pose_measured", 7)

@@ -21,11 +21,11 @@ def load_compiled_kernels() -> float:
     Returns the seconds it took."""
     import numpy as np
 
-    from handover_drake.contact.builder import compile_contact_kernels
+    from handover_drake.contact.contact_kernels_warmup import compile_contact_kernels
     from handover_drake.criterion.contact_probability_estimator import ContactProbabilityEstimator
     from handover_drake.criterion.stats import CriterionParameters
     from pydrake.systems.analysis import Simulator
-    from handover_drake.free_space.builder import compile_ik_kernel
+    from handover_drake.free_space.ik_kernel_warmup import compile_ik_kernel
     from handover_drake.scene.controller_plant import make_arms_plant
     from handover_drake.scene.paddle_positions import PaddlePositions
     from handover_drake.sensing.tick_generator import TickGenerator

@@ -5,6 +5,7 @@ import logging
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from handover_drake.hardware.config import LcmBoundaryConfig
 from handover_drake.scene import iiwa_facts
 
 LOG = logging.getLogger(__name__)
@@ -25,6 +26,9 @@ class CommandGuard(LeafSystem):
       heavy shoulder ones at 1 kHz); for an arm with no status at all that is zero torque, the
       robot's own gravity compensation holding it.
 
+    ``k`` is ``hold_stiffness`` and the tick ``command_period``, both of the boundary's
+    :class:`~handover_drake.hardware.config.LcmBoundaryConfig`.
+
     The hold ends at the first tick with everything fresh again.  Every output is finite and
     within the effort limits, whatever the inputs.
 
@@ -39,14 +43,14 @@ class CommandGuard(LeafSystem):
         ``holding`` (1): 1 while holding.
     """
 
-    def __init__(self, arms_plant, period: float, hold_stiffness: float = 100.0):
+    def __init__(self, arms_plant, config: LcmBoundaryConfig):
         super().__init__()
-        if not (period > 0 and hold_stiffness > 0):
-            raise ValueError(f"CommandGuard: period and hold_stiffness must be > 0, got {period!r}, {hold_stiffness!r}")
+        config.validate()
+        period = config.command_period
         self._limit = np.tile(np.asarray(iiwa_facts.effort_limits(), dtype=float), 2)
         self._plant = arms_plant
         self._plant_context = arms_plant.CreateDefaultContext()
-        self._k = float(hold_stiffness)
+        self._k = float(config.hold_stiffness)
         self._d = 2.0 * np.sqrt(self._k)
         self._tau = self.DeclareVectorInputPort("tau", 14)
         self._mode = self.DeclareVectorInputPort("mode", 1)

@@ -1,7 +1,9 @@
 """Settings of the LCM boundary between the hand-over controller and a robot station."""
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
+from handover_drake import scenario_file as sf
 from handover_drake.errors import InputError
 
 
@@ -44,22 +46,23 @@ class LcmBoundaryConfig:
     station_status_nan_windows: list[list[float]] = field(default_factory=list)
     """Test hook of the simulated station: [start, end] windows [s] in which the status is NaN."""
 
+    LIMITS: ClassVar[dict] = {
+        **{name: sf.above(0) for name in ("command_period", "status_period", "status_timeout", "mocap_timeout",
+                                          "velocity_factor", "torque_factor", "hold_stiffness")},
+        "position_margin": sf.at_least(0),
+        "station_status_blackouts": sf.time_windows(), "station_status_nan_windows": sf.time_windows(),
+    }
+    """What each field accepts (checked by :meth:`validate`)."""
+
     def suffixes(self) -> tuple[str, str]:
+        """The (left, right) channel suffixes; InputError unless they are two non-empty names."""
         suffixes = self.arm_suffixes
         if len(suffixes) != 2 or not all(isinstance(s, str) and s for s in suffixes):
             raise InputError(f"LcmBoundaryConfig.arm_suffixes needs two non-empty names, got {suffixes!r}")
         return suffixes[0], suffixes[1]
 
-    def validate(self) -> None:
-        """Raise InputError naming a bad field."""
+    def validate(self, path: str = "LcmBoundaryConfig") -> None:
+        """Raise InputError naming a bad field by ``path`` (the settings are a file of their own,
+        so the default names the class): ``LcmBoundaryConfig.status_timeout must be > 0, got 0.0``."""
         self.suffixes()
-        for name in ("command_period", "status_period", "status_timeout", "mocap_timeout", "velocity_factor",
-                     "torque_factor", "hold_stiffness"):
-            if not getattr(self, name) > 0:
-                raise InputError(f"LcmBoundaryConfig.{name} must be > 0, got {getattr(self, name)!r}")
-        for name in ("station_status_blackouts", "station_status_nan_windows"):
-            for window in getattr(self, name):
-                if len(window) != 2 or not window[0] < window[1]:
-                    raise InputError(f"LcmBoundaryConfig.{name}: each window is [start, end] with start < end, got {window!r}")
-        if not self.position_margin >= 0:
-            raise InputError(f"LcmBoundaryConfig.position_margin must be >= 0, got {self.position_margin!r}")
+        sf.check_limits(self, self.LIMITS, prefix=f"{path}.")

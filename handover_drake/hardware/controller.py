@@ -103,8 +103,7 @@ def build_controller(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig 
         receiver = builder.AddNamedSystem(f"status_receiver_{side}", IiwaStatusReceiver(7))
         builder.Connect(subscriber.get_output_port(), receiver.get_input_port())
         monitor = builder.AddNamedSystem(f"status_monitor_{side}", IiwaStatusMonitor(
-            f"IIWA_STATUS_{suffix}", s.scene.time_step, config.status_timeout, q0[side], config.position_margin,
-            config.velocity_factor, config.torque_factor))
+            f"IIWA_STATUS_{suffix}", config, s.scene.time_step, q0[side]))
         for name in ("time_measured", "position_measured", "velocity_estimated", "torque_measured"):
             builder.Connect(receiver.GetOutputPort(name), monitor.GetInputPort(name))
         monitors[side] = monitor
@@ -163,7 +162,7 @@ def build_controller(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig 
     without_gravity = builder.AddNamedSystem("remove_gravity", GravityTorques(arms.plant, -1.0))
     builder.Connect(switch.GetOutputPort("u"), without_gravity.GetInputPort("tau"))
     builder.Connect(arm_state, without_gravity.GetInputPort("arm_state"))
-    guard = builder.AddNamedSystem("command_guard", CommandGuard(arms.plant, config.command_period, config.hold_stiffness))
+    guard = builder.AddNamedSystem("command_guard", CommandGuard(arms.plant, config))
     builder.Connect(without_gravity.get_output_port(), guard.GetInputPort("tau"))
     builder.Connect(mode, guard.GetInputPort("mode"))
     builder.Connect(status_ok.get_output_port(), guard.GetInputPort("status_ok"))

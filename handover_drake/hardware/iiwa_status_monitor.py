@@ -6,6 +6,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from handover_drake.hardware.config import LcmBoundaryConfig
 from handover_drake.scene import iiwa_facts
 
 LOG = logging.getLogger(__name__)
@@ -21,7 +22,9 @@ class IiwaStatusMonitor(LeafSystem):
     finite and within the arm's limits (position within ``position_margin`` of the limits,
     velocity within ``velocity_factor`` and torque within ``torque_factor`` times the limits);
     otherwise it is rejected and logged.  ``status_ok`` is 1 while the last accepted status is at
-    most ``timeout`` old (by the Context's clock).
+    most ``status_timeout`` old (by the Context's clock).  The margin, the factors and the timeout
+    are the boundary's :class:`~handover_drake.hardware.config.LcmBoundaryConfig`; ``name`` labels
+    the log lines, ``initial_position`` (7) is reported until the first accepted status.
 
     Input ports:
         ``time_measured`` (1), ``position_measured`` (7), ``velocity_estimated`` (7),
@@ -34,18 +37,18 @@ class IiwaStatusMonitor(LeafSystem):
         ``rejected`` (1): number of status messages rejected so far.
     """
 
-    def __init__(self, name: str, period: float, timeout: float, initial_position, position_margin: float = 0.1,
-                 velocity_factor: float = 1.5, torque_factor: float = 1.5):
+    def __init__(self, name: str, config: LcmBoundaryConfig, period: float, initial_position):
         super().__init__()
-        if not (period > 0 and timeout > 0):
-            raise ValueError(f"IiwaStatusMonitor: period and timeout must be > 0, got {period!r}, {timeout!r}")
+        config.validate()
+        if not period > 0:
+            raise ValueError(f"IiwaStatusMonitor: period must be > 0, got {period!r}")
         self._name = name
-        self._timeout = float(timeout)
+        self._timeout = float(config.status_timeout)
         lower, upper = iiwa_facts.position_limits()
-        self._q_max = np.asarray(upper) + position_margin
-        self._q_min = np.asarray(lower) - position_margin
-        self._v_max = np.asarray(iiwa_facts.velocity_limits()) * velocity_factor
-        self._tau_max = np.asarray(iiwa_facts.effort_limits()) * torque_factor
+        self._q_max = np.asarray(upper) + config.position_margin
+        self._q_min = np.asarray(lower) - config.position_margin
+        self._v_max = np.asarray(iiwa_facts.velocity_limits()) * config.velocity_factor
+        self._tau_max = np.asarray(iiwa_facts.effort_limits()) * config.torque_factor
         self._stamp = self.DeclareVectorInputPort("time_measured", 1)
         self._q = self.DeclareVectorInputPort("position_measured", 7)
         self._v = self.DeclareVectorInputPort("velocity_estimated", 7)

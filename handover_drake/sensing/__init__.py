@@ -13,7 +13,7 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "NoisySensor": "noisy_sensor",
     "MocapSensor": "mocap_sensor",
     "HoldLastValid": "hold_last_valid",
-    "MocapConfig": "builder",
+    "MocapConfig": "config",
     "add_motion_capture": "builder",
     "PoseRecording": "recording",
     "WrenchRecording": "recording",

@@ -4,11 +4,16 @@ import math
 
 import numpy as np
 
+from handover_drake.sensing.config import MocapConfig
 from handover_drake.sensing.seeded import SeededSystem
 
 
 class MocapSensor(SeededSystem):
     """Samples the box's rigid-body pose at ``rate`` Hz (zero-order hold) as a mocap system would.
+
+    Built from a :class:`~handover_drake.sensing.config.MocapConfig` (the fields named below are
+    its; their defaults and ranges are there, checked here by its ``validate()``), the markers'
+    and the grasp points' box-frame positions (2 x 3 each, left then right) and a seed.
 
     Each marker is triangulated on its own, so each gets independent Gaussian noise
     (``noise_std`` per axis); the rigid-body pose is the markers' fit: its position error is the
@@ -51,60 +56,28 @@ class MocapSensor(SeededSystem):
         ``valid`` (1): 1 for a delivered sample, 0 for a lost one (and before the first).
     """
 
-    def __init__(
-        self,
-        marker_positions_in_box,
-        grasp_positions_in_box,
-        rate: float = 240.0,
-        noise_std: float = 0.002,
-        rotation_noise_std: float = 0.005,
-        dropout_probability: float = 0.0,
-        occluded_dropout_probability: float = 0.0,
-        occlusion_distance: float = 0.1,
-        outlier_probability: float = 0.0,
-        outlier_magnitude: float = 0.05,
-        forced_dropouts=(),
-        burst_dropout_fraction: float = 0.0,
-        burst_duration=(0.02, 0.1),
-        seed: int = 0,
-    ):
+    def __init__(self, config: MocapConfig, marker_positions_in_box, grasp_positions_in_box, seed: int = 0):
         super().__init__(seed)
+        config.validate()
         markers = np.asarray(marker_positions_in_box, dtype=float).reshape(2, 3)
         grasps = np.asarray(grasp_positions_in_box, dtype=float).reshape(2, 3)
-        checks = {
-            "rate": rate > 0,
-            "noise_std": noise_std >= 0,
-            "rotation_noise_std": rotation_noise_std >= 0,
-            "dropout_probability": 0 <= dropout_probability < 1,
-            "occluded_dropout_probability": 0 <= occluded_dropout_probability < 1,
-            "occlusion_distance": occlusion_distance > 0,
-            "outlier_probability": 0 <= outlier_probability < 1,
-            "outlier_magnitude": outlier_magnitude >= 0,
-            "burst_dropout_fraction": 0 <= burst_dropout_fraction < 1,
-            "burst_duration": len(burst_duration) == 2 and 0 < burst_duration[0] <= burst_duration[1],
-        }
-        for name, ok in checks.items():
-            if not ok:
-                raise ValueError(f"MocapSensor: bad {name}: {locals()[name]!r}")
-        windows = [tuple(map(float, w)) for w in forced_dropouts]
-        if any(len(w) != 2 or w[1] < w[0] for w in windows):
-            raise ValueError(f"MocapSensor: forced_dropouts must be [start, end] pairs, got {forced_dropouts!r}")
+        rate = config.rate
         self._markers = markers
         self._grasps = grasps
         self._marker_list = markers.tolist()  # box-frame points as floats (_sample)
         self._grasp_list = grasps.tolist()
-        self._noise = float(noise_std)
-        self._rotation_noise = float(rotation_noise_std)
-        self._dropout = float(dropout_probability)
-        self._occluded_dropout = float(occluded_dropout_probability)
-        self._occlusion_distance = float(occlusion_distance)
-        self._outlier = float(outlier_probability)
-        self._outlier_magnitude = float(outlier_magnitude)
-        self._windows = windows
+        self._noise = float(config.noise_std)
+        self._rotation_noise = float(config.rotation_noise_std)
+        self._dropout = float(config.dropout_probability)
+        self._occluded_dropout = float(config.occluded_dropout_probability)
+        self._occlusion_distance = float(config.occlusion_distance)
+        self._outlier = float(config.outlier_probability)
+        self._outlier_magnitude = float(config.outlier_magnitude)
+        self._windows = [(float(start), float(end)) for start, end in config.forced_dropouts]
         # Burst lengths in whole samples (at least one), and the per-sample start probability.
-        self._burst_fraction = float(burst_dropout_fraction)
-        self._burst_min = max(1, int(round(float(burst_duration[0]) * rate)))
-        self._burst_max = max(self._burst_min, int(round(float(burst_duration[1]) * rate)))
+        self._burst_fraction = float(config.burst_dropout_fraction)
+        self._burst_min = max(1, int(round(float(config.burst_duration[0]) * rate)))
+        self._burst_max = max(self._burst_min, int(round(float(config.burst_duration[1]) * rate)))
         self._burst_start = self.burst_start_probability()
         self._box_state = self.DeclareVectorInputPort("box_state", 13)
         self._paddles = self.DeclareVectorInputPort("paddle_positions", 6)

@@ -1,0 +1,103 @@
+"""The hand-over's own settings: the person's (the scenario's ``carrier:`` entry) and the task's
+after the take-over (``task:``), with their defaults and checks.
+
+:class:`CarrierConfig` is what :class:`~handover_drake.handover.human_carrier.HumanCarrier` is
+built from, :class:`TaskConfig` what
+:class:`~handover_drake.handover.handover_supervisor.HandoverSupervisor` and
+:class:`~handover_drake.handover.grasp_release_planner.GraspReleasePlanner` are; each one's
+``validate(path)`` is the one place the ranges of its fields are checked.  The whole scenario
+(:class:`~handover_drake.handover.scenario.HandoverScenario`) gathers them with the other
+folders' configs.
+"""
+
+# No ``from __future__ import annotations``: the configs are read by yaml_load_typed.
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+from handover_drake import scenario_file as sf
+
+__all__ = ["CarrierConfig", "TaskConfig"]
+
+
+@dataclass
+class CarrierConfig:
+    """The person (see :class:`~handover_drake.handover.human_carrier.HumanCarrier`)."""
+
+    start_position: list[float] = field(default_factory=lambda: [1.1, 0.05, 0.35])
+    """Where the person picks the box up (box centre, world) [m]."""
+    start_jitter: float = 0.03
+    """Seeded random offset of the start position, per axis, uniform in +-this [m]."""
+    start_time: float = 0.3
+    """When the person starts walking [s]."""
+    approach_duration: float = 3.0
+    """Minimum-jerk approach to the hand-over zone [s]."""
+    sway_amplitude: float = 0.005
+    """Sway of the hand while holding [m]."""
+    sway_frequency: float = 0.4
+    """[Hz]."""
+    stiffness: float = 400.0
+    """Hand impedance [N/m] (critically damped with the box mass)."""
+    rotational_stiffness: float = 10.0
+    """Hand rotational impedance [N m/rad]."""
+    release_delay: float = 0.5
+    """Contact mode must hold this long before the person lets go [s]."""
+    release_duration: float = 0.5
+    """The hand's force ramps to zero over this time [s]."""
+    push_force: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    """A second person's push during the carry (paper Fig. 4d-f), world [N]; zeros: none."""
+    push_delay: float = 1.0
+    """Push start after the release has finished [s]."""
+    push_duration: float = 0.3
+    """[s]."""
+
+    LIMITS: ClassVar[dict] = {
+        "start_position": sf.vector(3), "start_jitter": sf.at_least(0), "start_time": sf.at_least(0),
+        "approach_duration": sf.above(0), "sway_amplitude": sf.at_least(0), "sway_frequency": sf.at_least(0),
+        "stiffness": sf.above(0), "rotational_stiffness": sf.at_least(0), "release_delay": sf.at_least(0),
+        "release_duration": sf.above(0), "push_force": sf.vector(3), "push_delay": sf.at_least(0),
+        "push_duration": sf.at_least(0),
+    }
+    """What each field accepts (checked by :meth:`validate`)."""
+
+    def validate(self, path: str = "carrier") -> None:
+        """Raise :class:`~handover_drake.errors.InputError` at the first bad field, named by ``path``."""
+        sf.check_limits(self, self.LIMITS, prefix=f"{path}.")
+
+
+@dataclass
+class TaskConfig:
+    """What happens after the take-over (see :class:`~handover_drake.handover.handover_supervisor.HandoverSupervisor`)."""
+
+    place_position: list[float] = field(default_factory=lambda: [0.5, 0.0, 0.127])
+    """Box centre when placed: on the table top (z = 0) with the box half-height 0.125 [m]."""
+    lift_clearance: float = 0.08
+    """Height above the place pose the box is carried to before lowering [m]."""
+    load_delay: float = 0.3
+    """Wait after the person let go, before the carry [s]."""
+    carry_duration: float = 2.5
+    """[s]."""
+    lower_duration: float = 1.5
+    """[s]."""
+    settle_duration: float = 0.5
+    """[s]."""
+    press_depth: float = 0.004
+    """Commanded depth below the resting height, so the table takes the weight [m]."""
+    opening: float = 0.06
+    """How far the paddles back off the faces when releasing [m]."""
+    opening_duration: float = 1.0
+    """[s]."""
+    retreat_duration: float = 2.0
+    """Return home after the criterion confirms the release [s]."""
+
+    LIMITS: ClassVar[dict] = {
+        "place_position": sf.vector(3), "lift_clearance": sf.at_least(0), "load_delay": sf.at_least(0),
+        "carry_duration": sf.above(0), "lower_duration": sf.above(0), "settle_duration": sf.at_least(0),
+        "press_depth": sf.at_least(0), "opening": sf.above(0), "opening_duration": sf.above(0),
+        "retreat_duration": sf.above(0),
+    }
+    """What each field accepts (checked by :meth:`validate`)."""
+
+    def validate(self, path: str = "task") -> None:
+        """Raise :class:`~handover_drake.errors.InputError` at the first bad field, named by
+        ``path``: ``task.carry_duration must be > 0, got 0.0``."""
+        sf.check_limits(self, self.LIMITS, prefix=f"{path}.")
