@@ -1,6 +1,8 @@
 """The command line: the JSON it promises, the files it writes, the errors it gives."""
 
 import json
+import math
+import re
 import subprocess
 import sys
 
@@ -8,6 +10,11 @@ import pytest
 
 from handover_drake import cli
 from handover_drake.paths import DIAGRAMS_DIR
+
+CLARABEL_SOLUTION_TOLERANCE = 1e-4
+"""Largest relative difference allowed between the dedicated solver's internal wrench and
+Clarabel's on the same program: ten times Clarabel's own error near the cones' edges (~1e-5
+relative; see tests/test_contact_solver.py), far below any wrong solution."""
 
 
 def _run(*args):
@@ -39,17 +46,29 @@ def test_unknown_selector_is_refused():
         cli.main(["example-1d", "--selector", "magic"])
 
 
-def test_bench_estimator_json_keys():
+def test_bench_estimator_times_estimators_that_computed_the_criterion():
+    """The timed estimators saw their inputs (the window mean is the constant r = sqrt(0.02) m of
+    the bench's grasp points) and the compiled and the Python tick gave the same probability;
+    the ratios are of the figures printed beside them."""
     out = _run("bench", "estimator", "--quick", "--json")
     assert out.returncode == 0, out.stderr
     figures = json.loads(out.stdout)
     for key in ("estimator_us", "passthrough_us", "batch_samples_per_s"):
         assert figures[key] > 0
+    assert figures["estimator_distance_mean"] == pytest.approx(math.sqrt(0.02), rel=1e-12)
+    assert figures["estimator_python_tick_probability"] == figures["estimator_probability"]
+    assert 0.0 <= figures["estimator_probability"] <= 1.0
+    assert figures["estimator_over_passthrough"] == pytest.approx(figures["estimator_us"] / figures["passthrough_us"])
+    assert figures["batch_samples_per_s"] == figures["batch_normal_samples_per_s"]
 
 
-def test_bench_controllers_json_reports_every_controller():
+def test_bench_controllers_times_controllers_that_agree_with_their_references():
     # Each of the benchmark's functions must run to the end (one of them once failed on a name
-    # its shared setup no longer defined, and nothing ran it); every figure is a positive time.
+    # its shared setup no longer defined, and nothing ran it); every figure is a positive time,
+    # and what was timed computed the right thing: eq. (18) in Python gave Drake's C++ torques
+    # (to the 1e-8 of tests/test_free_space.py), the Clarabel controller solved one fresh
+    # program per tick (quick: 200 timed + 20 warm-up ticks, none served from the cache), and
+    # the dedicated solver solved each of them as Clarabel did.
     result = _run("bench", "controllers", "--quick", "--json")
     assert result.returncode == 0, result.stderr
     figures = json.loads(result.stdout)
@@ -59,13 +78,33 @@ def test_bench_controllers_json_reports_every_controller():
         assert figures[key] > 0.0, key
     assert figures["contact_program_speedup"] == pytest.approx(
         figures["contact_program_clarabel_us"] / figures["contact_program_us"])
+    assert figures["joint_impedance_max_difference"] <= 1e-8
+    assert figures["contact_programs"] == 220
+    assert figures["contact_programs_solved_by_both"] == 220
+    assert figures["contact_program_max_solution_difference"] <= CLARABEL_SOLUTION_TOLERANCE
 
 
-def test_demo_writes_the_figure(tmp_path):
+def test_demo_writes_the_figure_and_reproduces_fig2(tmp_path):
+    """The printed rows are the paper's Fig. 2: without noise both rules switch once, and not
+    before the true distance falls below delta (t = ln(10/6) s: the window lags a falling
+    distance); with noise the threshold rule chatters and the confidence rule still switches
+    once, never early."""
     out = _run("demo", "--skip-handover", "--out", str(tmp_path))
     assert out.returncode == 0, out.stderr
     assert (tmp_path / "fig2.png").stat().st_size > 10_000
-    assert "switches" in out.stdout
+    rows = {}
+    for line in out.stdout.splitlines():
+        found = re.match(r"(.+?)\s+switches\s+(\d+)\s+first contact ([\d.]+) s\s+false contact ([\d.]+) s", line)
+        if found:
+            label, switches, first, false = found.groups()
+            rows[label] = (int(switches), float(first), float(false))
+    assert len(rows) == 4, out.stdout
+    crossing = math.log(10 / 6)
+    for label, (switches, first, false) in rows.items():
+        if label.startswith("noise-free") or "confidence" in label:
+            assert switches == 1 and false == 0.0 and first >= round(crossing, 3), (label, rows[label])
+    noisy_threshold = next(row for label, row in rows.items() if label.startswith("noisy") and "threshold" in label)
+    assert noisy_threshold[0] >= 10 and noisy_threshold[2] > 0.0
 
 
 def test_draw_writes_the_handover_block_diagram(tmp_path):

@@ -100,8 +100,11 @@ def test_closed_loop_1d_parallel_equals_serial():
     assert len({m["first_contact_time"] for m in serial}) > 1  # the seeds differ per trial
 
 
-def test_bench_evaluation_keys():
+def test_bench_evaluation_times_the_same_work_on_every_path():
+    """The rates are of agreeing runs: the pool's trials gave the serial ones' metrics, the batch
+    path the per-sample loop's modes (each flag computed from the timed runs themselves)."""
     result = mc.bench_evaluation(quick=True)
     for key in ("mc_1d_trials_per_s_serial", "mc_1d_trials_per_s_parallel", "batch_speedup_vs_loop"):
         assert result[key] > 0
-    assert result["batch_equals_loop"]
+    assert result["batch_equals_loop"] is True
+    assert result["parallel_equals_serial"] is True

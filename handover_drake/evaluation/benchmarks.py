@@ -59,9 +59,10 @@ class EstimatorPythonTick(ContactProbabilityEstimator):
         self._tick_in_python(context, discrete_state.get_mutable_value(self._state))
 
 
-def _one_run_us_per_tick(make_system, inputs: dict, ticks: int) -> float:
+def _one_run_us_per_tick(make_system, inputs: dict, ticks: int) -> tuple[float, dict]:
     """Wall time per tick [µs] of a Simulator running ``make_system()`` alone, fed by constant
-    sources."""
+    sources, and the system's outputs at the end of the run (name -> its first value: every
+    output port here has size 1 or is read for its first entry)."""
     builder = DiagramBuilder()
     system = builder.AddSystem(make_system())
     for name, value in inputs.items():
@@ -71,24 +72,37 @@ def _one_run_us_per_tick(make_system, inputs: dict, ticks: int) -> float:
     simulator.Initialize()
     start = time.perf_counter()
     simulator.AdvanceTo(ticks * PERIOD)
-    return (time.perf_counter() - start) / ticks * 1e6
+    us = (time.perf_counter() - start) / ticks * 1e6
+    context = system.GetMyContextFromRoot(simulator.get_context())
+    outputs = {system.get_output_port(i).get_name(): float(system.get_output_port(i).Eval(context)[0])
+               for i in range(system.num_output_ports())}
+    return us, outputs
 
 
-def _us_per_tick(candidates: dict, ticks: int, repeats: int) -> dict:
+def _us_per_tick(candidates: dict, ticks: int, repeats: int) -> tuple[dict, dict]:
     """Median µs per tick of each ``name: (make_system, inputs)``, measured in turns (one run of
     each per round), so that a change of the machine's speed within the benchmark touches all
-    of them alike."""
+    of them alike; and each one's outputs at the end of its last run (see
+    :func:`_one_run_us_per_tick`)."""
     samples = {name: [] for name in candidates}
+    outputs = {}
     for _ in range(repeats):
         for name, (make_system, inputs) in candidates.items():
-            samples[name].append(_one_run_us_per_tick(make_system, inputs, ticks))
-    return {name: statistics.median(values) for name, values in samples.items()}
+            us, outputs[name] = _one_run_us_per_tick(make_system, inputs, ticks)
+            samples[name].append(us)
+    return {name: statistics.median(values) for name, values in samples.items()}, outputs
 
 
 def bench_estimator(quick: bool = False) -> dict:
     """µs per ContactProbabilityEstimator tick (d = 6, T_k = 15) next to a pass-through system
     measured in the same rounds, and samples per second of the batch path (normal mode; chi and
-    exact reported too)."""
+    exact reported too).
+
+    What the timed estimators computed, at the end of their runs (the inputs are constant, the
+    grasp points 0.1 m apart along z on each side, so r = sqrt(0.02) m at every tick):
+    ``estimator_distance_mean`` (the compiled normal tick's window mean of r) and the contact
+    probability of the compiled tick and of the Python tick (``estimator_probability``,
+    ``estimator_python_tick_probability``: the same arithmetic, so the same number)."""
     ticks, repeats = (2000, 3) if quick else (20000, 7)
     rng = np.random.default_rng(0)
     inputs = {"system_position": np.zeros(6), "agent_position": np.array([0.0, 0.0, 0.1, 0.0, 0.0, -0.1])}
@@ -100,7 +114,10 @@ def bench_estimator(quick: bool = False) -> dict:
     candidates["estimator_python_tick_us"] = (functools.partial(EstimatorPythonTick, normal, PERIOD), inputs)
     candidates["passthrough_us"] = (functools.partial(PassThroughSampler, 6, PERIOD),
                                     {"value": inputs["agent_position"]})
-    figures = _us_per_tick(candidates, ticks, repeats)
+    figures, outputs = _us_per_tick(candidates, ticks, repeats)
+    figures["estimator_distance_mean"] = outputs["estimator_normal_us"]["distance_mean"]
+    figures["estimator_probability"] = outputs["estimator_normal_us"]["contact_probability"]
+    figures["estimator_python_tick_probability"] = outputs["estimator_python_tick_us"]["contact_probability"]
     figures["estimator_us"] = figures["estimator_normal_us"]
     figures["estimator_over_passthrough"] = figures["estimator_us"] / figures["passthrough_us"]
     figures["estimator_python_tick_over_passthrough"] = figures["estimator_python_tick_us"] / figures["passthrough_us"]

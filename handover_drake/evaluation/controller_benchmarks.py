@@ -32,11 +32,30 @@ def _median_us(samples) -> float:
     return statistics.median(samples) * 1e6
 
 
+def _largest_torque_difference(first, second, inputs) -> float:
+    """max over ``inputs`` of |tau_first - tau_second| / max(1, |tau_second|) (inf-norms), each
+    of ``first`` and ``second`` a (system, its three input ports, its torque output)."""
+    contexts = [system.CreateDefaultContext() for system, _, _ in (first, second)]
+    worst = 0.0
+    for values in inputs:
+        torques = []
+        for (_, ports, output), context in zip((first, second), contexts):
+            for port, value in zip(ports, values):
+                port.FixValue(context, value)
+            torques.append(np.array(output.Eval(context)))
+        worst = max(worst, np.abs(torques[0] - torques[1]).max() / max(1.0, np.abs(torques[1]).max()))
+    return float(worst)
+
+
 def bench_controllers_free_space(quick: bool = False) -> dict:
     """Median µs per tick, same run: JointImpedanceController (Python, eq. 18) next to Drake's C++
     InverseDynamicsController on the same arms plant (both through the same Python harness: fix
     new input values, evaluate the torque output), one CentralizedIK tick (its periodic
-    discrete update) and one VirtualObjectPlanner tick (its planner event)."""
+    discrete update) and one VirtualObjectPlanner tick (its planner event).
+
+    ``joint_impedance_max_difference``: the largest difference between the two torques on the
+    timed inputs, relative to max(1, |tau|) [1], so the figures are known to time the same
+    computation (the two agree to 1e-8: tests/test_free_space.py)."""
 
     ticks = 300 if quick else 3000
     rng = np.random.default_rng(7)
@@ -83,6 +102,8 @@ def bench_controllers_free_space(quick: bool = False) -> dict:
     figures["joint_impedance_us"] = statistics.median(jic_runs)
     figures["inverse_dynamics_controller_us"] = statistics.median(idc_runs)
     figures["joint_impedance_over_idc"] = figures["joint_impedance_us"] / figures["inverse_dynamics_controller_us"]
+    figures["joint_impedance_max_difference"] = _largest_torque_difference(
+        (jic, jic_ports, jic.get_output_port()), (idc, idc_ports, idc.get_output_port_generalized_force()), inputs)
 
     # One IK tick at the default posture, desired = a small offset (the solve path is the same
     # at every tick; clamping passes are the exception).
@@ -124,7 +145,11 @@ def bench_controllers_contact(quick: bool = False) -> dict:
     ``contact_program_us`` / ``contact_program_clarabel_us``: the median µs of eq. (27)'s
     program solve alone, the dedicated solver and Clarabel on the same recorded program data
     (the Clarabel controller's ticks, in order, each solver warm-started by its previous
-    tick as in the controller), and their ratio."""
+    tick as in the controller), and their ratio.  ``contact_programs``: how many programs the
+    Clarabel controller solved (one per tick when no tick is served from the cache);
+    ``contact_programs_solved_by_both`` of them, and ``contact_program_max_solution_difference``
+    between the two solvers' internal wrenches there (inf-norm, relative to max(1, |xi|)), so
+    the two figures are known to time the same programs, solved."""
     ticks = 200 if quick else 2000
     scene_config, q, box = held_box_at_the_zone()
     arms = make_arms_plant(scene_config)
@@ -170,12 +195,20 @@ def bench_controllers_contact(quick: bool = False) -> dict:
         ContactControllerConfig(solver="clarabel"), scene_config, arms
     ).program_solver
     times = {"dedicated": [], "clarabel": []}
+    solved_by_both, worst = 0, 0.0
     for k, (A, w0) in enumerate(programs):
+        ok = {}
         for name, solver in (("dedicated", dedicated), ("clarabel", clarabel)):
             start = time.perf_counter()
-            solver.solve(None, None, A, w0)
+            ok[name] = solver.solve(None, None, A, w0)
             if k >= 20:
                 times[name].append((time.perf_counter() - start) * 1e6)
+        if ok["dedicated"] and ok["clarabel"]:
+            solved_by_both += 1
+            worst = max(worst, np.abs(dedicated.xi - clarabel.xi).max() / max(1.0, np.abs(clarabel.xi).max()))
+    figures["contact_programs"] = len(programs)
+    figures["contact_programs_solved_by_both"] = solved_by_both
+    figures["contact_program_max_solution_difference"] = float(worst)
     figures["contact_program_us"] = statistics.median(times["dedicated"])
     figures["contact_program_clarabel_us"] = statistics.median(times["clarabel"])
     figures["contact_program_speedup"] = (figures["contact_program_clarabel_us"]

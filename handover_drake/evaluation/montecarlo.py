@@ -618,17 +618,19 @@ def bench_evaluation(quick: bool = False) -> dict:
     - ``batch_speedup_vs_loop``: the batch path over trials x steps against the per-sample
       Python loop (:func:`handover_drake.criterion.batch.modes_loop`) on the same 1-D trials and
       criteria; ``batch_equals_loop`` says whether they agreed.
+    - ``parallel_equals_serial``: whether the pool's first trials gave the serial trials' metrics
+      (the same seeds), so the two rates are of the same work.
     """
     trials = 4 if quick else 16
     run_1d_closed_loop(1, executor="serial", base_seed=1)  # imports and first-build costs outside the timing
     start = time.perf_counter()
-    run_1d_closed_loop(trials, executor="serial")
+    serial_metrics = run_1d_closed_loop(trials, executor="serial")
     serial = trials / (time.perf_counter() - start)
     pool = make_executor(DEFAULT_WORKERS)
     try:
         pool.submit(math.sqrt, 1.0).result()  # start the workers outside the timing
         start = time.perf_counter()
-        run_1d_closed_loop(2 * trials, executor=pool)
+        parallel_metrics = run_1d_closed_loop(2 * trials, executor=pool)
         parallel = 2 * trials / (time.perf_counter() - start)
     finally:
         pool.shutdown()
@@ -653,6 +655,7 @@ def bench_evaluation(quick: bool = False) -> dict:
         "mc_1d_offline_trials_per_s": offline,
         "batch_speedup_vs_loop": loop_time / batch_time,
         "batch_equals_loop": bool(agree),
+        "parallel_equals_serial": parallel_metrics[:trials] == serial_metrics,
         "workers": DEFAULT_WORKERS,
         "cpu_count": os.cpu_count(),
     }
