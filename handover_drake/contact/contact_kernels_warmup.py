@@ -9,6 +9,7 @@ types of a diagram, so Numba compiles them (or loads them from its cache) now.
 from __future__ import annotations
 
 import numpy as np
+from pydrake.systems.analysis import Simulator
 
 from handover_drake.contact.grasp_ik import held_box_at_the_zone
 from handover_drake.contact.config import ContactControllerConfig
@@ -24,11 +25,15 @@ def compile_contact_kernels() -> None:
     machine code.  A simulation would otherwise compile them at its first contact tick (about
     15 s, once per install; ``handover-drake compile``)."""
     scene_config, q, box = held_box_at_the_zone()
-    controller = ProjectedInverseDynamicsController(ContactControllerConfig(), scene_config)
+    period = 1e-3
+    controller = ProjectedInverseDynamicsController(ContactControllerConfig(), scene_config, update_period=period)
     context = controller.CreateDefaultContext()
     controller.GetInputPort("box_pose_desired").FixValue(context, box)
     controller.GetInputPort("box_pose_measured").FixValue(context, box)
-    # The first tick has no warm start (interior point); the later ones take the fast path.
+    # The first tick has no warm start (interior point); the later ones start from the memory
+    # the periodic update saved (in the Context) and take the fast path.
+    simulator = Simulator(controller, context)
     for k in range(3):
         controller.GetInputPort("arm_state").FixValue(context, np.concatenate((q, np.full(14, 1e-4 * k))))
+        simulator.AdvanceTo(k * period)
         controller.GetOutputPort("tau").Eval(context)

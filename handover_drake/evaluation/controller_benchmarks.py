@@ -139,8 +139,10 @@ def bench_controllers_free_space(quick: bool = False) -> dict:
 def bench_controllers_contact(quick: bool = False) -> dict:
     """µs per tick of :class:`ProjectedInverseDynamicsController` (dynamics terms, projections,
     impedance and the contact program), evaluated on its own at a grasp configuration with
-    fresh, slightly perturbed inputs every tick so nothing is served from the cache: with the
-    dedicated program solver (the default, ``projected_id``), Clarabel and the OSQP pyramid.
+    fresh, slightly perturbed inputs every tick so nothing is served from the cache, each tick
+    starting from the solver memory the previous one left (saved into the Context as the
+    controller's periodic update saves it): with the dedicated program solver (the default,
+    ``projected_id``), Clarabel and the OSQP pyramid.
 
     ``contact_program_us`` / ``contact_program_clarabel_us``: the median µs of eq. (27)'s
     program solve alone, the dedicated solver and Clarabel on the same recorded program data
@@ -185,6 +187,10 @@ def bench_controllers_contact(quick: bool = False) -> dict:
             tau_port.Eval(context)
             if k >= 20:  # warm-up ticks excluded
                 samples.append((time.perf_counter() - start) * 1e6)
+            # Save the solver memory this tick left, as the controller's periodic update does in
+            # a diagram (outside the timing: it reads the tick's cached solution), so the next
+            # tick starts warm from it.
+            context.SetDiscreteState(controller.EvalUniquePeriodicDiscreteUpdate(context))
         samples.sort()
         figures[f"{key}_us_median"] = statistics.median(samples)
         figures[f"{key}_us_p95"] = samples[int(0.95 * (len(samples) - 1))]

@@ -55,7 +55,8 @@ class HandoverScenario:
     duration: float = 14.0
     """Simulated time [s]."""
     seed: int = 0
-    """Random seed: motion-capture noise and the person's start offset."""
+    """Random seed: motion-capture noise and the person's start offset.  It is the built
+    diagram's default; ``HandoverDiagram.run(seed)`` runs any other seed on the same diagram."""
     scene: SceneConfig = field(default_factory=SceneConfig)
     """The plant (arms, box, table); the box starts at the carrier's start position."""
     mocap: MocapConfig = field(default_factory=MocapConfig)
