@@ -51,6 +51,14 @@ GRASP_OFFSETS = (
 )
 
 
+def planner_parameters(**fields) -> PlannerParameters:
+    """The planner's numbers as the branch makes them, from a FreeSpaceConfig (where their
+    defaults are), the intercept point the default scene's hand-over zone centre; the open-loop
+    planner tests use a faster filter and a softer virtual object than the hand-over (bandwidth
+    12 rad/s, g = 5 1/s) unless ``fields`` (FreeSpaceConfig's) say otherwise."""
+    return FreeSpaceConfig(**{"filter_bandwidth": 12.0, "object_gain": 5.0, **fields}).planner_parameters(SceneConfig())
+
+
 @pytest.fixture(scope="module")
 def arms():
     return make_arms_plant()
@@ -162,7 +170,7 @@ def test_coordination_is_c1_and_its_derivatives_match_finite_differences():
 def _open_loop_planner(path_positions, duration, parameters=None):
     """Planner driven by a box trajectory, with ideal arms: double integrators whose acceleration
     is exactly the planner's eq. (16) output."""
-    parameters = parameters or PlannerParameters()
+    parameters = parameters or planner_parameters()
     builder = DiagramBuilder()
     planner = builder.AddSystem(VirtualObjectPlanner(parameters, GRASP_OFFSETS))
     source = builder.AddSystem(TrajectorySource(path_positions))
@@ -198,7 +206,7 @@ def _open_loop_planner(path_positions, duration, parameters=None):
 
 
 def test_virtual_object_converges_to_the_moving_object():
-    parameters = PlannerParameters()
+    parameters = planner_parameters()
     x_i = np.array(parameters.intercept_point)
     start = x_i + np.array([0.6, 0.1, 0.1])
     direction = (x_i - start) / np.linalg.norm(x_i - start)
@@ -227,7 +235,7 @@ def test_planner_waits_at_intercept_point_before_any_measurement():
     _, vo = logs["virtual_object_state"]
     _, gamma = logs["coordination"]
     assert np.all(gamma[0] == 0.0) and np.all(np.isfinite(vo))
-    np.testing.assert_allclose(vo[:3, -1], PlannerParameters().intercept_point, atol=1e-3)
+    np.testing.assert_allclose(vo[:3, -1], planner_parameters().intercept_point, atol=1e-3)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -547,7 +555,7 @@ def test_ik_desired_state_between_ticks_moves_along_the_ticks_acceleration(arms)
 
 
 def _fixed_planner_inputs(planner, context, ee_p, ee_v):
-    box = np.concatenate([[1.0, 0.0, 0.0, 0.0], np.array(PlannerParameters().intercept_point) + [0.3, 0.0, 0.0]])
+    box = np.concatenate([[1.0, 0.0, 0.0, 0.0], np.array(planner_parameters().intercept_point) + [0.3, 0.0, 0.0]])
     planner.GetInputPort("box_pose_measured").FixValue(context, box)
     planner.GetInputPort("end_effector_position").FixValue(context, ee_p)
     planner.GetInputPort("end_effector_velocity").FixValue(context, ee_v)
@@ -558,7 +566,7 @@ def test_idle_planner_only_filters_holds_the_end_effectors_and_restarts_from_the
     """``idle`` high (u1 holds the box): a tick runs the filter, skips the planner (no grasp
     kinematics, no approach, no virtual object), and publishes a stop at the commanded
     end-effectors; back to low, the planner starts afresh from the end-effectors."""
-    parameters = PlannerParameters(approach=None)
+    parameters = planner_parameters(approach=None)
     planner = VirtualObjectPlanner(parameters, GRASP_OFFSETS)
     context = planner.CreateDefaultContext()
     ee_p = np.array([0.55, 0.30, 0.45, 0.55, -0.30, 0.45])
@@ -626,11 +634,11 @@ def test_idle_planner_only_filters_holds_the_end_effectors_and_restarts_from_the
 
 
 def test_planner_merges_its_measurement_and_tick_only_for_equal_periods():
-    merged = VirtualObjectPlanner(PlannerParameters(), GRASP_OFFSETS)
-    split = VirtualObjectPlanner(PlannerParameters(period=0.001), GRASP_OFFSETS)
+    merged = VirtualObjectPlanner(planner_parameters(), GRASP_OFFSETS)
+    split = VirtualObjectPlanner(planner_parameters(planner_period=0.001), GRASP_OFFSETS)
     assert merged._merged and not split._merged
     # One period for the merged planner (its one event); none common to the split one's two.
-    assert merged.GetUniquePeriodicDiscreteUpdateAttribute().period_sec() == PlannerParameters().period
+    assert merged.GetUniquePeriodicDiscreteUpdateAttribute().period_sec() == planner_parameters().period
     assert split.GetUniquePeriodicDiscreteUpdateAttribute() is None
 
 

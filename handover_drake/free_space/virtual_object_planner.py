@@ -4,8 +4,8 @@ Pure-numpy pieces (the alpha-beta-gamma filter, the coordination parameter, quat
 sit next to the LeafSystem so they can be tested and reused without a Diagram.
 """
 
-# No ``from __future__ import annotations``: PlannerParameters is a dataclass that
-# yaml_load_typed may read, which needs real (not string) annotations.
+# No ``from __future__ import annotations``: PlannerParameters' field types stay real types (as
+# in the configs that yaml_load_typed reads).
 import math
 from dataclasses import dataclass, field
 from typing import Optional
@@ -237,18 +237,23 @@ def _coordination_floats(x_rel, v, a, radius: float, sharpness: float):
 # ---------------------------------------------------------------------------------------------
 
 
-@dataclass
+@dataclass(kw_only=True)
 class PlannerParameters:
-    """Numbers of the virtual-object planner (see :class:`VirtualObjectPlanner`)."""
+    """Numbers of the virtual-object planner (see :class:`VirtualObjectPlanner`).
 
-    period: float = 1.0 / 240.0
+    Made by :meth:`~handover_drake.free_space.config.FreeSpaceConfig.planner_parameters` from the
+    branch's settings, where their defaults are (the scenario's ``free_space:`` entry): each field
+    but ``intercept_orientation`` must be given.
+    """
+
+    period: float
     """Planner tick [s] (the authors' code: 2 ms).  Give the IK's period: the one-tick
     publication delay the planner compensates is then exactly one IK tick.  Equal to
-    ``measurement_period`` (the default: its input changes only then), the filter update and the
-    tick are one event, and the tick uses the sample of that instant."""
-    measurement_period: float = 1.0 / 240.0
+    ``measurement_period`` (FreeSpaceConfig's default: its input changes only then), the filter
+    update and the tick are one event, and the tick uses the sample of that instant."""
+    measurement_period: float
     """Motion-capture sample period [s]: the filter's tick (paper: 240 Hz)."""
-    measurement_delay: Optional[float] = None
+    measurement_delay: Optional[float]
     """Age of the sample the filter reads at its tick [s]; None: one ``measurement_period``.
     A sampler on the same grid (the motion capture's, a state output updated at the same
     instants) shows, when read in the instant it updates, the sample it took one period before
@@ -256,28 +261,28 @@ class PlannerParameters:
     sample with its capture time and the planner extrapolates the estimate from there (at
     constant acceleration), so the box estimate is not a sample late: 4.2 ms at 240 Hz, which
     at the planner's 240 Hz made the reach of a moving box miss by cm."""
-    filter_bandwidth: float = 12.0
+    filter_bandwidth: float
     """Alpha-beta-gamma filter bandwidth [rad/s] (triple error pole at exp(-bandwidth T))."""
-    object_gain: float = 5.0
+    object_gain: float
     """g of the virtual object's critically damped gains: A1 = -g^2 I, A2 = -2 g I [1/s]."""
-    end_effector_gain: float = 10.0
+    end_effector_gain: float
     """g_R of the end-effector tracking gains (eqs. 15-16): A1R = -g_R^2 I, A2R = -2 g_R I [1/s]."""
-    intercept_point: list[float] = field(default_factory=lambda: [0.55, 0.0, 0.45])
+    intercept_point: list[float]
     """x_I, the origin of eq. (14): where the arms wait and meet the object, world [m]."""
     intercept_orientation: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.0, 0.0])
     """Box orientation (w, x, y, z) the virtual object has while gamma = 0."""
-    coordination_radius: float = 0.35
+    coordination_radius: float
     """gamma = 1 within this distance of x_I [m]."""
-    coordination_sharpness: float = 20.0
+    coordination_sharpness: float
     """c in gamma = exp(-c (d - r)^2) outside the radius [1/m^2]."""
-    standoff: float = 0.0
+    standoff: float
     """Distance kept between each paddle and its face when gamma = 1, along the face normal [m];
     0 grasps; a few mm stops just short of contact (free-space demonstrations)."""
-    pregrasp_opening: float = -1.0
+    pregrasp_opening: float
     """Extra opening of each paddle along the face normal at gamma = 0, closing linearly in gamma
     [m].  Negative: taken at the first tick from the end-effectors' actual gap, so the paddles
     start where they are."""
-    approach: Optional[NormalApproachParameters] = None
+    approach: Optional[NormalApproachParameters]
     """None: the paper's approach, the offset along the normal is ``standoff + opening (1 -
     gamma)``, the same for both paddles.  Given: the along-the-normal approach of
     :mod:`~handover_drake.free_space.normal_approach` (pre-grasp ``pregrasp_standoff + opening
