@@ -29,7 +29,8 @@ from handover_drake.scene import iiwa_facts
 from handover_drake.scene.arms_dynamics_kernel import arms_dynamics_model_of
 from handover_drake.scene.controller_plant import make_arms_plant
 from handover_drake.free_space.normal_approach import NormalApproachParameters
-from handover_drake.free_space.builder import FreeSpaceConfig, simulate_free_space_reach
+from handover_drake.free_space.config import FreeSpaceConfig
+from handover_drake.free_space.reach_bench import simulate_free_space_reach
 from handover_drake.scene.plant import SceneConfig
 from handover_drake.free_space.box_path_follower import ScriptedBoxPath
 from handover_drake.free_space.centralized_ik import CentralizedIK
@@ -48,6 +49,14 @@ GRASP_OFFSETS = (
     RigidTransform(RollPitchYaw(math.pi / 2, 0, 0), [0.0, 0.1825, 0.0]),  # models/box.sdf
     RigidTransform(RollPitchYaw(-math.pi / 2, 0, 0), [0.0, -0.1825, 0.0]),
 )
+
+
+def planner_parameters(**fields) -> PlannerParameters:
+    """The planner's numbers as the branch makes them, from a FreeSpaceConfig (where their
+    defaults are), the intercept point the default scene's hand-over zone centre; the open-loop
+    planner tests use a faster filter and a softer virtual object than the hand-over (bandwidth
+    12 rad/s, g = 5 1/s) unless ``fields`` (FreeSpaceConfig's) say otherwise."""
+    return FreeSpaceConfig(**{"filter_bandwidth": 12.0, "object_gain": 5.0, **fields}).planner_parameters(SceneConfig())
 
 
 @pytest.fixture(scope="module")
@@ -161,7 +170,7 @@ def test_coordination_is_c1_and_its_derivatives_match_finite_differences():
 def _open_loop_planner(path_positions, duration, parameters=None):
     """Planner driven by a box trajectory, with ideal arms: double integrators whose acceleration
     is exactly the planner's eq. (16) output."""
-    parameters = parameters or PlannerParameters()
+    parameters = parameters or planner_parameters()
     builder = DiagramBuilder()
     planner = builder.AddSystem(VirtualObjectPlanner(parameters, GRASP_OFFSETS))
     source = builder.AddSystem(TrajectorySource(path_positions))
@@ -197,7 +206,7 @@ def _open_loop_planner(path_positions, duration, parameters=None):
 
 
 def test_virtual_object_converges_to_the_moving_object():
-    parameters = PlannerParameters()
+    parameters = planner_parameters()
     x_i = np.array(parameters.intercept_point)
     start = x_i + np.array([0.6, 0.1, 0.1])
     direction = (x_i - start) / np.linalg.norm(x_i - start)
@@ -226,7 +235,7 @@ def test_planner_waits_at_intercept_point_before_any_measurement():
     _, vo = logs["virtual_object_state"]
     _, gamma = logs["coordination"]
     assert np.all(gamma[0] == 0.0) and np.all(np.isfinite(vo))
-    np.testing.assert_allclose(vo[:3, -1], PlannerParameters().intercept_point, atol=1e-3)
+    np.testing.assert_allclose(vo[:3, -1], planner_parameters().intercept_point, atol=1e-3)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -238,8 +247,8 @@ def test_centralized_ik_respects_joint_limits_for_an_unreachable_target(arms):
     q0 = np.asarray(SceneConfig().left_arm_q0 + SceneConfig().right_arm_q0)
     builder = DiagramBuilder()
     # The IK's own translational gains default to 0 (eq. 16 closes that loop in u2); give it some.
-    ik = builder.AddSystem(CentralizedIK(plant, arms.paddle_frames, 0.001, q0, accel_limit=40.0,
-                                         position_gains=(100.0, 20.0)))
+    ik = builder.AddSystem(CentralizedIK(plant, arms.paddle_frames, q0, FreeSpaceConfig(
+        ik_period=0.001, ik_accel_limit=40.0, ik_position_gains=[100.0, 20.0])))
     far = np.array([1.6, 1.0, 1.2, 1.6, -1.0, -0.4])  # out of reach for both arms
     for name, value in (
         ("grasp_position_desired", far),
@@ -325,7 +334,8 @@ def test_compiled_ik_tick_matches_the_numpy_statement(arms):
 
     plant = arms.plant
     q0 = np.asarray(SceneConfig().left_arm_q0 + SceneConfig().right_arm_q0)
-    ik = CentralizedIK(plant, arms.paddle_frames, 0.001, q0, accel_limit=40.0, position_gains=(100.0, 20.0))
+    ik = CentralizedIK(plant, arms.paddle_frames, q0, FreeSpaceConfig(
+        ik_period=0.001, ik_accel_limit=40.0, ik_position_gains=[100.0, 20.0]))
     rng = np.random.default_rng(4)
     q_lo, q_hi = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
     v_max = plant.GetVelocityUpperLimits()
@@ -437,7 +447,7 @@ def test_centralized_ik_tracks_the_measured_state_and_resumes_without_a_jump(arm
 
     def run(track):
         builder = DiagramBuilder()
-        ik = builder.AddSystem(CentralizedIK(plant, arms.paddle_frames, dt, q0))
+        ik = builder.AddSystem(CentralizedIK(plant, arms.paddle_frames, q0, FreeSpaceConfig(ik_period=dt)))
         for name, value in (("grasp_position_desired", home_p), ("grasp_orientation_desired", home_quat),
                             ("grasp_velocity_desired", np.zeros(12)), ("grasp_acceleration_desired", np.zeros(12))):
             builder.Connect(builder.AddSystem(ConstantVectorSource(value)).get_output_port(), ik.GetInputPort(name))
@@ -496,7 +506,7 @@ def test_ik_desired_state_between_ticks_moves_along_the_ticks_acceleration(arms)
     n = plant.num_positions()
     q0 = np.asarray(SceneConfig().left_arm_q0 + SceneConfig().right_arm_q0)
     period = 1.0 / 240.0
-    ik = CentralizedIK(plant, arms.paddle_frames, period, q0)
+    ik = CentralizedIK(plant, arms.paddle_frames, q0, FreeSpaceConfig(ik_period=period))
     context = ik.CreateDefaultContext()
     p0 = ik.GetOutputPort("end_effector_position").Eval(context).copy()
     ik.GetInputPort("grasp_position_desired").FixValue(context, p0 + np.array([0.05, 0.02, -0.03, 0.05, -0.02, -0.03]))
@@ -545,7 +555,7 @@ def test_ik_desired_state_between_ticks_moves_along_the_ticks_acceleration(arms)
 
 
 def _fixed_planner_inputs(planner, context, ee_p, ee_v):
-    box = np.concatenate([[1.0, 0.0, 0.0, 0.0], np.array(PlannerParameters().intercept_point) + [0.3, 0.0, 0.0]])
+    box = np.concatenate([[1.0, 0.0, 0.0, 0.0], np.array(planner_parameters().intercept_point) + [0.3, 0.0, 0.0]])
     planner.GetInputPort("box_pose_measured").FixValue(context, box)
     planner.GetInputPort("end_effector_position").FixValue(context, ee_p)
     planner.GetInputPort("end_effector_velocity").FixValue(context, ee_v)
@@ -556,7 +566,7 @@ def test_idle_planner_only_filters_holds_the_end_effectors_and_restarts_from_the
     """``idle`` high (u1 holds the box): a tick runs the filter, skips the planner (no grasp
     kinematics, no approach, no virtual object), and publishes a stop at the commanded
     end-effectors; back to low, the planner starts afresh from the end-effectors."""
-    parameters = PlannerParameters(approach=None)
+    parameters = planner_parameters(approach=None)
     planner = VirtualObjectPlanner(parameters, GRASP_OFFSETS)
     context = planner.CreateDefaultContext()
     ee_p = np.array([0.55, 0.30, 0.45, 0.55, -0.30, 0.45])
@@ -624,11 +634,11 @@ def test_idle_planner_only_filters_holds_the_end_effectors_and_restarts_from_the
 
 
 def test_planner_merges_its_measurement_and_tick_only_for_equal_periods():
-    merged = VirtualObjectPlanner(PlannerParameters(), GRASP_OFFSETS)
-    split = VirtualObjectPlanner(PlannerParameters(period=0.001), GRASP_OFFSETS)
+    merged = VirtualObjectPlanner(planner_parameters(), GRASP_OFFSETS)
+    split = VirtualObjectPlanner(planner_parameters(planner_period=0.001), GRASP_OFFSETS)
     assert merged._merged and not split._merged
     # One period for the merged planner (its one event); none common to the split one's two.
-    assert merged.GetUniquePeriodicDiscreteUpdateAttribute().period_sec() == PlannerParameters().period
+    assert merged.GetUniquePeriodicDiscreteUpdateAttribute().period_sec() == planner_parameters().period
     assert split.GetUniquePeriodicDiscreteUpdateAttribute() is None
 
 
