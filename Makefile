@@ -34,5 +34,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(ENV) $(BIN)/handover-drake bench all
 
+# Numba's caches of the compiled kernels (handover_drake/kernel_mode.py) go with the venv.
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache
+	find handover_drake \( -name '*.nbi' -o -name '*.nbc' \) -delete

@@ -9,17 +9,20 @@ of the diagram keeps evicting the libraries' code from the cache, from about 55 
 The results equal numpy's to rounding (the tests hold them to 1e-12 relative), not bit for bit:
 sums are taken in a different order.
 
-Numba caches a kernel by its own file only: after editing this module, delete the callers'
-``__pycache__/*.nbi``/``*.nbc`` files (or touch the callers' sources) so they recompile with it.
+Its kernels follow :mod:`handover_drake.kernel_mode`'s pattern: constants through the arguments,
+no other module's globals, runnable uncompiled (``HANDOVER_DRAKE_KERNELS=reference``); a cache
+holding an edited callee's old code is deleted before use, and ``handover-drake compile``
+deletes every cache first.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from handover_drake.kernel_mode import kernel
 
 
-@njit(cache=True)
+@kernel
 def matmul(A, B):  # pragma: no cover (compiled)
     """A @ B for 2-D A (n x k) and B (k x m)."""
     n, k = A.shape
@@ -34,7 +37,7 @@ def matmul(A, B):  # pragma: no cover (compiled)
     return C
 
 
-@njit(cache=True)
+@kernel
 def matvec(A, x):  # pragma: no cover (compiled)
     """A @ x for 2-D A (n x k) and 1-D x (k)."""
     n, k = A.shape
@@ -47,7 +50,7 @@ def matvec(A, x):  # pragma: no cover (compiled)
     return y
 
 
-@njit(cache=True)
+@kernel
 def solve(A, B):  # pragma: no cover (compiled)
     """A^{-1} B for square A (n x n) and 2-D B (n x m): Gaussian elimination with partial
     pivoting (as LAPACK's dgesv).  A and B are not modified."""
@@ -85,7 +88,7 @@ def solve(A, B):  # pragma: no cover (compiled)
     return X
 
 
-@njit(cache=True)
+@kernel
 def solve_vector(A, b):  # pragma: no cover (compiled)
     """A^{-1} b for square A (n x n) and 1-D b (n); see :func:`solve`."""
     return solve(A, b.copy().reshape((b.shape[0], 1)))[:, 0]

@@ -15,6 +15,8 @@ or after the command, adds the traceback).  Bad input means (:data:`BAD_INPUT`):
   value a command checks itself;
 - the OSErrors of opening a path the user gave: FileNotFoundError, PermissionError,
   IsADirectoryError, NotADirectoryError, FileExistsError (they name the file).
+- an unknown ``HANDOVER_DRAKE_KERNELS`` (:mod:`~handover_drake.kernel_mode`), checked before
+  the commands' modules are imported (``handover-drake: error: ...``).
 
 Any other exception, including a bare ValueError, ZeroDivisionError or RuntimeError from deep
 inside a simulation, keeps its traceback and exit status 1: it is a bug, or an input check still
@@ -91,6 +93,11 @@ def one_line(error: BaseException) -> str:
 
 def main(argv=None) -> int:
     """Run ``handover-drake`` with ``argv`` (default: ``sys.argv[1:]``); return the exit status."""
+    try:  # HANDOVER_DRAKE_KERNELS is read at this import; the parser's modules import kernels
+        import handover_drake.kernel_mode  # noqa: F401
+    except InputError as error:
+        print(f"handover-drake: error: {one_line(error)}", file=sys.stderr)
+        return USAGE_ERROR
     args = make_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)

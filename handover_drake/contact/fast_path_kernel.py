@@ -12,8 +12,13 @@ feasible, every boundary multiplier >= 0 (see the solver module for why that is 
 
 Why compiled: the same arithmetic on Python floats took ~25 µs a tick, almost all of it
 interpreter overhead on a few hundred float operations; compiled, the call costs about as much
-as the call itself.  ``cache=True`` keeps the machine code next to this file, so only the first
+as the call itself.  Numba caches the machine code next to this file, so only the first
 process after an install compiles it (about a second).
+
+Its kernels follow :mod:`handover_drake.kernel_mode`'s pattern: constants through the arguments,
+no other module's globals, runnable uncompiled (``HANDOVER_DRAKE_KERNELS=reference``); a cache
+holding an edited callee's old code is deleted before use, and ``handover-drake compile``
+deletes every cache first.
 """
 
 from __future__ import annotations
@@ -21,7 +26,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from handover_drake.kernel_mode import kernel
 
 BOUNDARY = 1
 """A cone on its boundary (the solver module's cone states: 0 inactive, 1 boundary, 2 apex)."""
@@ -42,14 +48,14 @@ def pack_constants(Hs, gs, K, k, limits) -> np.ndarray:
     return const
 
 
-@njit(cache=True)
+@kernel
 def _symmetric_product(i11, i12, i13, i22, i23, i33, x1, x2, x3):  # pragma: no cover (compiled)
     """[[i11, i12, i13], [i12, i22, i23], [i13, i23, i33]] @ (x1, x2, x3)."""
     return (i11 * x1 + i12 * x2 + i13 * x3, i12 * x1 + i22 * x2 + i23 * x3,
             i13 * x1 + i23 * x2 + i33 * x3)
 
 
-@njit(cache=True)
+@kernel
 def solve_fast_path(A, w0, const, cone_1, cone_2, y0, beta_1, beta_2):  # pragma: no cover (compiled)
     """The program's optimum on the fast path from a warm start, or a failure.
 

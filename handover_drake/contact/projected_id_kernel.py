@@ -16,6 +16,11 @@ What it returns is what the rest of the tick needs: the unconstrained torque tau
 a = (I - P)(M qdd + h + J^T lambda_0), B = J^T N, and the program's data A = R^T N and
 w0 = R^T lambda_0 (contact-frame wrenches w = A xi + w0), so that after eq. (27) gives xi the
 torque is tau = tau_u + a + B xi and the contact-frame wrenches are w0 + A xi.
+
+Its kernels follow :mod:`handover_drake.kernel_mode`'s pattern: constants through the arguments,
+no other module's globals, runnable uncompiled (``HANDOVER_DRAKE_KERNELS=reference``); a cache
+holding an edited callee's old code is deleted before use, and ``handover-drake compile``
+deletes every cache first.
 """
 
 from __future__ import annotations
@@ -23,8 +28,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from handover_drake.kernel_mode import kernel
 from handover_drake.small_linalg import matmul, matvec, solve, solve_vector
 
 CONST_SIZE = 21
@@ -42,7 +47,7 @@ def pack_constants(box_inertia, box_mass, gravity, K, D, null_space_damping, est
     return const
 
 
-@njit(cache=True)
+@kernel
 def _skew_into(S, row, col, x, y, z):  # pragma: no cover (compiled)
     """Write [(x, y, z)]x into S[row:row+3, col:col+3]."""
     S[row, col + 1], S[row, col + 2] = -z, y
@@ -50,7 +55,7 @@ def _skew_into(S, row, col, x, y, z):  # pragma: no cover (compiled)
     S[row + 2, col], S[row + 2, col + 1] = -y, x
 
 
-@njit(cache=True)
+@kernel
 def projected_id_terms(M, h, J, bias, X_1, X_2, v, box_pose, pose_desired, velocity_desired,
                        acceleration_desired, R_d, G_template, N_template, const):  # pragma: no cover
     """One tick's terms up to eq. (27) (module docstring).
@@ -214,7 +219,7 @@ def projected_id_terms(M, h, J, bias, X_1, X_2, v, box_pose, pose_desired, veloc
     return tau_u, a, B, A, w0
 
 
-@njit(cache=True)
+@kernel
 def torque_and_wrenches(tau_u, a, B, A, w0, xi):  # pragma: no cover (compiled)
     """After eq. (27) gave xi: (tau_u + a + B xi, w0 + A xi), the torque and the contact-frame
     wrenches.  One call instead of four numpy operations a tick."""

@@ -15,7 +15,8 @@ is not a loop's), for which the kernel returns ``NEEDS_REFRESH`` after the push;
 Why compiled: a Drake tick of the estimator is two input reads, one state write and a few dozen
 float operations.  On Python floats those operations cost as much as the reads and the write
 together (the tick was 2.2x a pass-through system); compiled, they cost about as much as the
-call.  ``cache=True`` keeps the machine code next to this file.
+call.  The kernels follow :mod:`handover_drake.kernel_mode`'s pattern (``HANDOVER_DRAKE_KERNELS=reference``
+runs these statements uncompiled): the chi law's caps come in ``params`` with the rest.
 """
 
 from __future__ import annotations
@@ -23,9 +24,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-from handover_drake.criterion.stats import _X_CAP, _Y_CAP, CriterionParameters, RunningWindow
+from handover_drake.criterion.stats import CHI_X_CAP, CHI_Y_CAP, CriterionParameters, RunningWindow
+from handover_drake.kernel_mode import kernel
 
 DONE = 0
 """:func:`estimator_tick` wrote the window and the outputs."""
@@ -41,19 +42,20 @@ _HALF_GAMMA = math.gamma(1.5)
 
 def pack_parameters(p: CriterionParameters, refresh_every: int) -> np.ndarray:
     """The kernel's ``params``: [min_valid, sigma, noise_var, standard_error (0/1), delta, m_d,
-    s_d, d, mode code, window size, refresh_every]."""
+    s_d, d, mode code, window size, refresh_every, the chi law's caps on x and on y = x^2 / 2
+    (:data:`~handover_drake.criterion.stats.CHI_X_CAP`, ``CHI_Y_CAP``)]."""
     if p.mode not in MODE_CODES:
         raise ValueError(f"the compiled tick handles modes {tuple(MODE_CODES)}, not {p.mode!r}")
     return np.array([p.min_valid, p.noise_std, p._noise_var, 1.0 if p.spread == "standard_error" else 0.0,
                      p.contact_distance, p._chi_mean, p._chi_std, p.dimension, MODE_CODES[p.mode],
-                     p.window_size, refresh_every], dtype=float)
+                     p.window_size, refresh_every, CHI_X_CAP, CHI_Y_CAP], dtype=float)
 
 
-@njit(cache=True)
-def _chi_sf(x, d):
+@kernel
+def _chi_sf(x, d, x_cap, y_cap):
     """stats._chi_sf on a float (the same caps, series and order)."""
-    x = min(x if x > 0.0 else 0.0, _X_CAP)
-    y = min(0.5 * x * x, _Y_CAP)
+    x = min(x if x > 0.0 else 0.0, x_cap)
+    y = min(0.5 * x * x, y_cap)
     k, odd = divmod(d, 2)
     series = 0.0
     if odd:
@@ -71,7 +73,7 @@ def _chi_sf(x, d):
     return total + math.exp(-y) * series
 
 
-@njit(cache=True)
+@kernel
 def estimator_tick(system, agent, state, params) -> int:
     """One tick: r = ||system - agent|| (NaN if either holds a NaN), pushed into the window at
     ``state[:HEADER + T_k]``; then the outputs [contact, separation, r, mean, spread] at
@@ -134,8 +136,9 @@ def estimator_tick(system, agent, state, params) -> int:
             separation = 0.5 * math.erfc(-z_separation * _SQRT1_2)
         else:
             d, m_d, s_d = int(params[7]), params[5], params[6]
-            contact = _chi_sf(m_d + s_d * z_contact, d)
-            separation = 1.0 - _chi_sf(m_d + s_d * z_separation, d)
+            x_cap, y_cap = params[11], params[12]
+            contact = _chi_sf(m_d + s_d * z_contact, d, x_cap, y_cap)
+            separation = 1.0 - _chi_sf(m_d + s_d * z_separation, d, x_cap, y_cap)
     state[first] = contact
     state[first + 1] = separation
     state[first + 3] = mean

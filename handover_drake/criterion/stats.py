@@ -207,13 +207,13 @@ def _chi_sf(x, d: int, xp):
       odd d = 2k+1:  Q = erfc(sqrt y) + exp(-y) sum_{j<k} y^(j+1/2) / Gamma(j + 3/2)
     """
     if xp is math:
-        x = min(x if x > 0.0 else 0.0, _X_CAP)
+        x = min(x if x > 0.0 else 0.0, CHI_X_CAP)
         erfc = math.erfc
-        y = min(0.5 * x * x, _Y_CAP)
+        y = min(0.5 * x * x, CHI_Y_CAP)
     else:
-        x = np.minimum(np.maximum(x, 0.0), _X_CAP)
+        x = np.minimum(np.maximum(x, 0.0), CHI_X_CAP)
         erfc = special.erfc
-        y = np.minimum(0.5 * x * x, _Y_CAP)
+        y = np.minimum(0.5 * x * x, CHI_Y_CAP)
     k, odd = divmod(d, 2)
     if odd:
         term = xp.sqrt(y) / _HALF_GAMMA  # y^(1/2) / Gamma(3/2)
@@ -233,11 +233,11 @@ def _chi_sf(x, d: int, xp):
 
 
 _HALF_GAMMA = math.gamma(1.5)
-_Y_CAP = 746.0
+CHI_Y_CAP = 746.0
 """Where y = x^2 / 2 is capped: exp(-746) is 0.0 in double precision, and so is erfc(sqrt 746),
 so the closed form is 0 from there on, and capping keeps its series finite (an infinite x, as
 a zero noise makes of a mean beyond delta, gave 0 * inf = NaN)."""
-_X_CAP = 1e150
+CHI_X_CAP = 1e150
 """x is capped first so that x^2 cannot overflow (any x above sqrt(2 * 746) gives y = the cap)."""
 
 

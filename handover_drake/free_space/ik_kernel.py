@@ -13,6 +13,11 @@ The problem (per tick, at the IK's own state q, v)::
 
 solved by Cholesky on the unconstrained optimum, then by fixing the violated bounds and
 re-solving the free joints until none is violated.
+
+Its kernels follow :mod:`handover_drake.kernel_mode`'s pattern: constants through the arguments,
+no other module's globals, runnable uncompiled (``HANDOVER_DRAKE_KERNELS=reference``); a cache
+holding an edited callee's old code is deleted before use, and ``handover-drake compile``
+deletes every cache first.
 """
 
 from __future__ import annotations
@@ -20,7 +25,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from handover_drake.kernel_mode import kernel
 
 SCALARS = 9
 """Leading scalars of :func:`pack_constants`: kp_rot, kd_rot, kp_pos, kd_pos, k_null, d_null,
@@ -36,7 +42,7 @@ def pack_constants(kp_rot, kd_rot, kp_pos, kd_pos, k_null, d_null, lambda2, a_ma
                            w2, q_posture, q_lo, q_hi, v_max)).astype(float)
 
 
-@njit(cache=True)
+@kernel
 def _solve_spd(H, g):  # pragma: no cover (compiled)
     """H^{-1} g for symmetric positive definite H (Cholesky)."""
     L = np.linalg.cholesky(H)
@@ -56,7 +62,7 @@ def _solve_spd(H, g):  # pragma: no cover (compiled)
     return x
 
 
-@njit(cache=True)
+@kernel
 def _rotation_error(R_d, R):  # pragma: no cover (compiled)
     """Rotation vector of R_d R^T (as ``centralized_ik.rotation_error``)."""
     E = R_d @ R.T
@@ -69,7 +75,7 @@ def _rotation_error(R_d, R):  # pragma: no cover (compiled)
     return k * w0, k * w1, k * w2
 
 
-@njit(cache=True)
+@kernel
 def quaternion_matrix(qw, qx, qy, qz):  # pragma: no cover (compiled)
     """RotationMatrix(Quaternion(q / |q|)).matrix() without the pydrake objects (~20 µs each):
     normalise, then Drake's QuaternionToRotationMatrix formula.  Compiled, and callable from
@@ -88,7 +94,7 @@ def quaternion_matrix(qw, qx, qy, qz):  # pragma: no cover (compiled)
     return R
 
 
-@njit(cache=True)
+@kernel
 def ik_acceleration(J, jdotv, R, p, q, v, p_d, quat_d, V_d, A_d, const):  # pragma: no cover
     """The joint acceleration x of one IK tick at (q, v).
 
@@ -174,7 +180,7 @@ def ik_acceleration(J, jdotv, R, p, q, v, p_d, quat_d, V_d, A_d, const):  # prag
     return x
 
 
-@njit(cache=True)
+@kernel
 def tick_outputs(q, v, a, J, jdotv, p, quat, dt, x_new, eep, eev, eea, eeq):  # pragma: no cover
     """What a tick writes after its acceleration ``a``: the new state x_new = [q+, v+] (semi-
     implicit Euler, v+ = v + dt a, q+ = q + dt v+), and the commanded end-effector state at the

@@ -18,7 +18,11 @@ def load_compiled_kernels() -> float:
     """Load (or compile, if the cache is empty) every kernel a hand-over runs, by running the
     same code paths once (an IK tick, eq. (18), a few contact-controller ticks, a sensor's
     generator, the paddle positions, an estimator tick); once per process.
-    Returns the seconds it took."""
+    Returns the seconds it took (0 with ``HANDOVER_DRAKE_KERNELS=reference``: nothing to load)."""
+    from handover_drake import kernel_mode
+
+    if not kernel_mode.COMPILED:
+        return 0.0
     import numpy as np
 
     from handover_drake.contact.builder import compile_contact_kernels

@@ -28,7 +28,10 @@ accelerations at qdd = 0. A paddle's Jacobian has columns [z_j; z_j x (p - o_j)]
 is [alpha; a_p] of the last body, Drake's ``CalcBiasSpatialAcceleration`` (the classical
 acceleration of the frame's origin, measured and expressed in the world).
 
-Numba caches a kernel by its own file only (see :mod:`handover_drake.small_linalg`).
+Its kernels follow :mod:`handover_drake.kernel_mode`'s pattern: constants through the arguments,
+no other module's globals, runnable uncompiled (``HANDOVER_DRAKE_KERNELS=reference``); a cache
+holding an edited callee's old code is deleted before use, and ``handover-drake compile``
+deletes every cache first.
 """
 
 from __future__ import annotations
@@ -36,8 +39,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from handover_drake.kernel_mode import kernel
 from handover_drake.small_linalg import matvec
 
 __all__ = ["ArmsDynamicsModel", "arms_dynamics_model", "arms_dynamics_model_of", "arms_terms", "joint_impedance_torque",
@@ -201,12 +204,12 @@ def arms_dynamics_model_of(arms) -> np.ndarray:
 # -- compiled ---------------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _cross(a0, a1, a2, b0, b1, b2):  # pragma: no cover (compiled)
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True)
+@kernel
 def _unpack(data):  # pragma: no cover (compiled)
     """The fields of ArmsDynamicsModel, as views of ``ArmsDynamicsModel.packed()``."""
     n = NUM_ARM_JOINTS
@@ -222,7 +225,7 @@ def _unpack(data):  # pragma: no cover (compiled)
             data[start[10]:start[10] + 3])
 
 
-@njit(cache=True)
+@kernel
 def arms_terms(model, q, v, M, h, J, bias, X):  # pragma: no cover (compiled)
     """Fill, for the arms at (q, v) (14 each, [arm 0, arm 1]) and ``model`` =
     ``ArmsDynamicsModel.packed()``:
@@ -356,13 +359,13 @@ def arms_terms(model, q, v, M, h, J, bias, X):  # pragma: no cover (compiled)
         bias[row + 3], bias[row + 4], bias[row + 5] = ao[0] + ad0 + ww0, ao[1] + ad1 + ww1, ao[2] + ad2 + ww2
 
 
-@njit(cache=True)
+@kernel
 def _scratch(n):  # pragma: no cover (compiled)
     """M, h, J, bias, X buffers for :func:`arms_terms` with n joints in all."""
     return np.empty((n, n)), np.empty(n), np.empty((12, n)), np.empty(12), np.empty((2, 3, 4))
 
 
-@njit(cache=True)
+@kernel
 def joint_impedance_torque(model, x, x_d, a_d, kp, kd):  # pragma: no cover (compiled)
     """Eq. (18) for the arms: M(q) (a_d - kd (v - v_d) - kp (q - q_d)) + C(q, v) v - tau_g(q),
     with x = [q; v] and x_d = [q_d; v_d] (28 each), a_d, kp, kd (14). Returns tau (14)."""
@@ -378,7 +381,7 @@ def joint_impedance_torque(model, x, x_d, a_d, kp, kd):  # pragma: no cover (com
     return tau
 
 
-@njit(cache=True)
+@kernel
 def rotation_to_quaternion(R, out):  # pragma: no cover (compiled)
     """The unit quaternion [w, x, y, z] of the rotation matrix R into ``out``, with w >= 0 (the
     canonical sign Drake's ``RotationMatrix.ToQuaternion`` returns). Of the four ways to read it
@@ -399,7 +402,7 @@ def rotation_to_quaternion(R, out):  # pragma: no cover (compiled)
     out[0], out[1], out[2], out[3] = w * scale, x * scale, y * scale, z * scale
 
 
-@njit(cache=True)
+@kernel
 def paddle_kinematics(model, q, v, J, bias, R, p, quat):  # pragma: no cover (compiled)
     """What the IK reads of the paddle frames at (q, v): J (12 x 14) and Jdot v (12) as
     :func:`arms_terms` gives them, and each frame's rotation R (2, 3, 3), position p (2, 3) and
@@ -414,7 +417,7 @@ def paddle_kinematics(model, q, v, J, bias, R, p, quat):  # pragma: no cover (co
         rotation_to_quaternion(R[i], quat[i])
 
 
-@njit(cache=True)
+@kernel
 def paddle_positions(model, q, out):  # pragma: no cover (compiled)
     """The two paddle frames' origins at q, [left (3), right (3)], into ``out`` (6)."""
     n = q.shape[0]

@@ -14,12 +14,16 @@ tests check that against numpy on many (seed, tick) pairs and every draw the sen
 
 Constants and steps from numpy's ``SeedSequence`` (``numpy/random/bit_generator.pyx``, after
 M. E. O'Neill's seed_seq) and PCG64's seeding (``pcg64.h``, ``pcg_setseq_128_srandom_r``).
+
+The hash is a kernel in :mod:`handover_drake.kernel_mode`'s pattern (``HANDOVER_DRAKE_KERNELS=reference``
+runs it uncompiled, on Python ints: the same words).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from handover_drake.kernel_mode import kernel
 
 _POOL_SIZE = 4
 _INIT_A, _MULT_A = 0x43B0D7E5, 0x931E8875
@@ -30,16 +34,19 @@ _MASK128 = (1 << 128) - 1
 _PCG_MULTIPLIER = (2549297995355413924 << 64) + 4865540595714422341
 
 
-@njit(cache=True)
+@kernel
 def seed_sequence_words(entropy, out):  # pragma: no cover (compiled)
     """``SeedSequence(entropy).generate_state(len(out))`` for uint32 words ``entropy`` (at most
     the pool size of four words), into ``out`` (int64 holding uint32 values). Integer arithmetic
     modulo 2^32, carried in int64 and masked after every product."""
+    # Every value read from an array goes through int(): compiled, an int64 whose products wrap
+    # modulo 2^64; uncompiled (the reference mode), a Python int, exact.  Both agree modulo 2^32,
+    # all the masks keep (a numpy int64 scalar would warn of the overflow instead).
     mask = _MASK32
     pool = np.zeros(_POOL_SIZE, dtype=np.int64)
     hash_const = _INIT_A
     for i in range(_POOL_SIZE):
-        value = entropy[i] if i < entropy.shape[0] else 0
+        value = int(entropy[i]) if i < entropy.shape[0] else 0
         value ^= hash_const  # hashmix
         hash_const = (hash_const * _MULT_A) & mask
         value = (value * hash_const) & mask
@@ -48,16 +55,16 @@ def seed_sequence_words(entropy, out):  # pragma: no cover (compiled)
     for i_src in range(_POOL_SIZE):
         for i_dst in range(_POOL_SIZE):
             if i_src != i_dst:
-                value = pool[i_src] ^ hash_const  # hashmix(pool[i_src])
+                value = int(pool[i_src]) ^ hash_const  # hashmix(pool[i_src])
                 hash_const = (hash_const * _MULT_A) & mask
                 value = (value * hash_const) & mask
                 value ^= value >> 16
-                mixed = ((_MIX_MULT_L * pool[i_dst]) - (_MIX_MULT_R * value)) & mask  # mix
+                mixed = ((_MIX_MULT_L * int(pool[i_dst])) - (_MIX_MULT_R * value)) & mask  # mix
                 mixed ^= mixed >> 16
                 pool[i_dst] = mixed
     hash_const = _INIT_B
     for i in range(out.shape[0]):
-        value = pool[i % _POOL_SIZE] ^ hash_const
+        value = int(pool[i % _POOL_SIZE]) ^ hash_const
         hash_const = (hash_const * _MULT_B) & mask
         value = (value * hash_const) & mask
         value ^= value >> 16
