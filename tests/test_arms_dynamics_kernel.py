@@ -196,29 +196,6 @@ def test_rotated_base_moves_every_term():
     assert not np.allclose(Xa[0], Xb[0]) and np.allclose(Xa[1], Xb[1])
 
 
-def test_quaternions_equal_drakes_canonical_ones():
-    """rotation_to_quaternion against RotationMatrix.ToQuaternion (w >= 0) to 1e-15, on random
-    rotations and on the ones that take each branch: near the identity, half turns about each
-    axis (w = 0 and the sign convention), and near-half turns either side of w = 0."""
-    from pydrake.common.eigen_geometry import Quaternion
-    from pydrake.math import RotationMatrix
-
-    from handover_drake.scene.arms_dynamics_kernel import rotation_to_quaternion
-
-    rng = np.random.default_rng(11)
-    quats = [rng.standard_normal(4) for _ in range(2000)]
-    for axis in np.eye(3):
-        for angle in (np.pi, np.pi - 1e-9, np.pi + 1e-9, 1e-9, 2.0):
-            quats.append(np.r_[np.cos(angle / 2), np.sin(angle / 2) * axis])
-    out = np.empty(4)
-    for wxyz in quats:
-        R = RotationMatrix(Quaternion(wxyz / np.linalg.norm(wxyz)))
-        expected = R.ToQuaternion().wxyz()
-        rotation_to_quaternion(np.ascontiguousarray(R.matrix()), out)
-        assert out[0] >= 0.0
-        np.testing.assert_allclose(out, expected, rtol=0, atol=1e-15)
-
-
 def test_paddle_kinematics_match_drakes_frames():
     """The IK's view (R, p, quaternion, J, Jdot v of both paddle frames) against Drake's frame
     queries at random states."""

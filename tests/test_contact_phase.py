@@ -382,15 +382,11 @@ def test_box_slides_when_the_controller_overtrusts_friction():
 
 
 @pytest.mark.parametrize("estimate_external_wrench", [True, False])
-def test_ports_path_and_float_rotations_match_the_terms(estimate_external_wrench):
+def test_ports_path_matches_the_terms(estimate_external_wrench):
     """The ports' path (``evaluate_outputs``, the compiled kernel) gives the terms' tau and planned
-    wrenches (to the warm-started solver's rounding), and so does the tau port; the float orientation error is the
-    rotation vector of R R_d^T (Drake's AngleAxis), for tilted measured and desired poses."""
-    from pydrake.common.eigen_geometry import Quaternion
-    from pydrake.math import RotationMatrix
-
-    from handover_drake.contact import projected_inverse_dynamics_controller as pid
-
+    wrenches (to the warm-started solver's rounding), and so does the tau port, for tilted
+    measured and desired poses.  (The orientation error both take, ``rotations.rotation_error``,
+    is held to Drake's AngleAxis in ``test_rotations``.)"""
     scene_config = _zone_scene_config()
     q_grasp = grasp_configuration(scene_config, 0.0015)
     controller = ProjectedInverseDynamicsController(
@@ -416,10 +412,3 @@ def test_ports_path_and_float_rotations_match_the_terms(estimate_external_wrench
             controller.GetInputPort(port).FixValue(context, value)
         np.testing.assert_allclose(controller.GetOutputPort("tau").Eval(context), tau,
                                    rtol=0, atol=1e-9 * np.abs(tau).max())
-        R = RotationMatrix(Quaternion(measured[:4] / np.linalg.norm(measured[:4])))
-        R_d = RotationMatrix(Quaternion(desired[:4] / np.linalg.norm(desired[:4])))
-        angle_axis = R.multiply(R_d.inverse()).ToAngleAxis()
-        expected = angle_axis.angle() * angle_axis.axis()
-        got = pid._rotation_error_floats(tuple(R.matrix().ravel()), tuple(R_d.matrix().ravel()))
-        np.testing.assert_allclose(got, expected, atol=1e-12)
-        np.testing.assert_allclose(pid._quaternion_to_rotation_floats(*measured[:4]), R.matrix().ravel(), atol=1e-15)

@@ -317,12 +317,9 @@ def noisy_reach():
 def test_compiled_ik_tick_matches_the_numpy_statement(arms):
     """CentralizedIK.solve_compiled (the periodic tick's path, ik_kernel) gives solve's joint
     acceleration to 1e-9 on random states near the joint limits and at speed, so that the
-    acceleration, velocity and position bounds are active on many joints in many of them."""
-    from pydrake.common.eigen_geometry import Quaternion
-    from pydrake.math import RotationMatrix
-
-    from handover_drake.free_space import ik_kernel
-
+    acceleration, velocity and position bounds are active on many joints in many of them.
+    (Both share the quaternion conversions and the orientation error of ``rotations``, held to
+    Drake's in ``test_rotations``.)"""
     plant = arms.plant
     q0 = np.asarray(SceneConfig().left_arm_q0 + SceneConfig().right_arm_q0)
     ik = CentralizedIK(plant, arms.paddle_frames, 0.001, q0, accel_limit=40.0, position_gains=(100.0, 20.0))
@@ -340,10 +337,6 @@ def test_compiled_ik_tick_matches_the_numpy_statement(arms):
         got = ik.solve_compiled(q, v, p_d, quat_d, V_d, A_d)
         np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * max(1.0, np.abs(expected).max()))
         clipped_states += int(np.sum(np.isclose(np.abs(expected), 40.0)) >= 2)
-        # Both paths share the compiled quaternion -> rotation: against Drake's own.
-        q_unit = quat_d[:4] / np.linalg.norm(quat_d[:4])
-        np.testing.assert_allclose(ik_kernel.quaternion_matrix(*quat_d[:4]),
-                                   RotationMatrix(Quaternion(q_unit)).matrix(), rtol=0, atol=1e-14)
     assert clipped_states >= 50, clipped_states
 
 

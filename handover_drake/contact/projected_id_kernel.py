@@ -25,11 +25,10 @@ deletes every cache first.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from handover_drake.kernel_mode import kernel
+from handover_drake.rotations_kernel import quaternion_to_rotation, rotation_error
 from handover_drake.small_linalg import matmul, matvec, solve, solve_vector
 
 CONST_SIZE = 21
@@ -112,14 +111,12 @@ def projected_id_terms(M, h, J, bias, X_1, X_2, v, box_pose, pose_desired, veloc
     minus_Pdot_v = matvec(J_rel_pinv, rel_bias)
 
     # Box task: G, J_o = (G^T)^+ J, Jdot_o v, the box's inertia in world axes.
-    qw, qx, qy, qz = box_pose[0], box_pose[1], box_pose[2], box_pose[3]
     pOx, pOy, pOz = box_pose[4], box_pose[5], box_pose[6]
-    qn = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-    qw, qx, qy, qz = qw / qn, qx / qn, qy / qn, qz / qn
+    R_rows = quaternion_to_rotation(box_pose[:4])
     R = np.empty((3, 3))
-    R[0, 0], R[0, 1], R[0, 2] = 1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)
-    R[1, 0], R[1, 1], R[1, 2] = 2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)
-    R[2, 0], R[2, 1], R[2, 2] = 2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)
+    for i in range(3):
+        for j in range(3):
+            R[i, j] = R_rows[3 * i + j]
     r1x, r1y, r1z = p1x - pOx, p1y - pOy, p1z - pOz
     r2x, r2y, r2z = p2x - pOx, p2y - pOy, p2z - pOz
     G = G_template.copy()
@@ -173,12 +170,7 @@ def projected_id_terms(M, h, J, bias, X_1, X_2, v, box_pose, pose_desired, veloc
     X_J = np.ascontiguousarray(X[:, :6])
     JX = matmul(J_o, X)
     # The box impedance: K e + D (V_o - V_d), e = [rotation vector of R R_d^T; p_O - p_d].
-    E = matmul(R, R_d.T)
-    ex, ey, ez = 0.5 * (E[2, 1] - E[1, 2]), 0.5 * (E[0, 2] - E[2, 0]), 0.5 * (E[1, 0] - E[0, 1])
-    s = math.sqrt(ex * ex + ey * ey + ez * ez)
-    if s > 1e-12:
-        scale = math.atan2(s, 0.5 * (E[0, 0] + E[1, 1] + E[2, 2] - 1.0)) / s
-        ex, ey, ez = ex * scale, ey * scale, ez * scale
+    ex, ey, ez = rotation_error(R_rows, R_d.ravel())
     e = np.array((ex, ey, ez, pOx - pose_desired[4], pOy - pose_desired[5], pOz - pose_desired[6]))
     restoring = K * e + D * (V_o - velocity_desired)
     # Eq. (26) and the null-space damping through Lambda_c, in one solve.

@@ -79,7 +79,6 @@ cost ~33 us hot, the compiled dynamics terms ~3.5; the program ~4 (``bench contr
 
 # No ``from __future__ import annotations``: yaml_load_typed reads the dataclass field types at
 # run time and cannot resolve string annotations.
-import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -94,6 +93,7 @@ from handover_drake.contact.internal_wrench_solver import (
     DedicatedContactSolver,
     MathematicalProgramContactSolver,
 )
+from handover_drake.rotations import quaternion_to_rotation, rotation_error
 from handover_drake.scene.controller_plant import ArmsPlant, make_arms_plant
 from handover_drake.scene.arms_dynamics_kernel import arms_dynamics_model, arms_terms
 from handover_drake.scene.plant import SceneConfig
@@ -203,39 +203,6 @@ class ControllerTerms(NamedTuple):
     """The same in each paddle's contact-frame axes (12): the ``contact_wrenches_planned``."""
     solver_ok: bool
     """False if the program failed and the last good xi was reused."""
-
-
-def _quaternion_to_rotation_floats(qw, qx, qy, qz) -> tuple:
-    """The rotation matrix of a (not necessarily unit) quaternion, row by row as 9 floats."""
-    n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-    w, x, y, z = qw / n, qx / n, qy / n, qz / n
-    return (
-        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-    )
-
-
-def _rotation_error_floats(R, R_d) -> tuple:
-    """Rotation vector (world axes) of R R_d^T, the orientation error of R w.r.t. R_d (both as
-    9 floats, row by row): the vee of its skew part scaled by angle / sin(angle)."""
-    a00, a01, a02, a10, a11, a12, a20, a21, a22 = R
-    b00, b01, b02, b10, b11, b12, b20, b21, b22 = R_d
-    # E = R R_d^T: E_ij = row i of R . row j of R_d; only the trace and skew part are needed.
-    E01 = a00 * b10 + a01 * b11 + a02 * b12
-    E02 = a00 * b20 + a01 * b21 + a02 * b22
-    E10 = a10 * b00 + a11 * b01 + a12 * b02
-    E12 = a10 * b20 + a11 * b21 + a12 * b22
-    E20 = a20 * b00 + a21 * b01 + a22 * b02
-    E21 = a20 * b10 + a21 * b11 + a22 * b12
-    trace = (a00 * b00 + a01 * b01 + a02 * b02) + (a10 * b10 + a11 * b11 + a12 * b12) + (
-        a20 * b20 + a21 * b21 + a22 * b22)
-    vx, vy, vz = 0.5 * (E21 - E12), 0.5 * (E02 - E20), 0.5 * (E10 - E01)
-    s = math.sqrt(vx * vx + vy * vy + vz * vz)
-    if not s > 1e-12:
-        return (vx, vy, vz)
-    scale = math.atan2(s, 0.5 * (trace - 1.0)) / s
-    return (vx * scale, vy * scale, vz * scale)
 
 
 class ProjectedInverseDynamicsController(LeafSystem):
@@ -510,7 +477,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
 
         # --- Box task: G, J_o, Jdot_o v, box model -----------------------------------------------
         qw, qx, qy, qz, pOx, pOy, pOz = box_pose.tolist()
-        R_box = _quaternion_to_rotation_floats(qw, qx, qy, qz)
+        R_box = quaternion_to_rotation((qw, qx, qy, qz))
         r1x, r1y, r1z = p1x - pOx, p1y - pOy, p1z - pOz
         r2x, r2y, r2z = p2x - pOx, p2y - pOy, p2z - pOz
         G = self._G  # grasp.grasp_matrix: only the two [r_i]x blocks change
@@ -568,9 +535,10 @@ class ProjectedInverseDynamicsController(LeafSystem):
 
         pose_d = pose_desired.tolist()
         self._update_desired_rotation(pose_d[:4])
-        # K e + D (V_o - V_d) on floats (one array at the end).
-        e = _rotation_error_floats(R_box, self._R_d) + (
-            pOx - pose_d[4], pOy - pose_d[5], pOz - pose_d[6])
+        # K e + D (V_o - V_d) on floats (one array at the end); e's rotation part is R_box's error
+        # from R_d, the rotation vector of R_box R_d^T (rotation_error's first argument is the left one).
+        ex, ey, ez = rotation_error(R_box, self._R_d)
+        e = (ex, ey, ez, pOx - pose_d[4], pOy - pose_d[5], pOz - pose_d[6])
         restoring = np.array([k * ek + d * (vk - vdk) for k, ek, d, vk, vdk in zip(
             self._K_list, e, self._D_list, V_o_list, velocity_desired.tolist())])
         # Eq. (26) plus the null-space damping, both through Lambda_c, with one solve:
@@ -623,7 +591,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
         """Convert the desired quaternion when it changes (it is piecewise constant: HOLD,
         SETTLE), for both tick paths."""
         if q_d != self._q_d:
-            self._q_d, self._R_d = q_d, _quaternion_to_rotation_floats(*q_d)
+            self._q_d, self._R_d = q_d, quaternion_to_rotation(q_d)
             self._R_d_matrix = np.array(self._R_d).reshape(3, 3)
 
     @staticmethod

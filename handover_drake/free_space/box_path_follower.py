@@ -18,7 +18,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlan
 from pydrake.multibody.tree import RigidBody
 from pydrake.systems.framework import LeafSystem
 
-from handover_drake.free_space.centralized_ik import rotation_error
+from handover_drake.rotations import quaternion_to_rotation, rotation_error
 
 __all__ = ["ScriptedBoxPath", "BoxPathFollower"]
 
@@ -114,7 +114,7 @@ class BoxPathFollower(LeafSystem):
         self._m = inertia.get_mass()
         self._I_B = inertia.CalcRotationalInertia().CopyToFullMatrix3()
         self._g = plant.gravity_field().gravity_vector().copy()
-        self._R_ref = np.asarray(orientation, dtype=float)
+        self._R_ref_rows = tuple(np.asarray(orientation, dtype=float).ravel().tolist())
         self._kp, self._kd = map(float, gains)
         self._kp_r, self._kd_r = map(float, rotation_gains)
         self._state = self.DeclareVectorInputPort("box_state", 13)
@@ -132,14 +132,8 @@ class BoxPathFollower(LeafSystem):
     def _calc(self, context, output):
         x = self._state.Eval(context)
         t = context.get_time()
-        qw, qx, qy, qz = x[0:4] / np.linalg.norm(x[0:4])
-        R = np.array(
-            [
-                [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)],
-                [2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)],
-                [2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)],
-            ]
-        )
+        R_rows = quaternion_to_rotation(x[0:4].tolist())
+        R = np.array(R_rows).reshape(3, 3)
         p, w, v = x[4:7], x[7:10], x[10:13]
         path = self._path
         f = self._m * (
@@ -149,7 +143,7 @@ class BoxPathFollower(LeafSystem):
             - self._g
         )
         I_W = R @ self._I_B @ R.T
-        tau = I_W @ (self._kp_r * rotation_error(self._R_ref, R) - self._kd_r * w)
+        tau = I_W @ (self._kp_r * np.array(rotation_error(self._R_ref_rows, R_rows)) - self._kd_r * w)
         force = ExternallyAppliedSpatialForce()
         force.body_index = self._index
         force.p_BoBq_B = np.zeros(3)

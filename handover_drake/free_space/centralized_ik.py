@@ -11,31 +11,10 @@ from pydrake.systems.framework import LeafSystem
 from scipy.linalg import lapack as _lapack
 
 from handover_drake.free_space import ik_kernel
+from handover_drake.rotations import quaternion_to_rotation, rotation_error
 from handover_drake.scene.arms_dynamics_kernel import arms_dynamics_model, paddle_kinematics
 
-__all__ = ["CentralizedIK", "rotation_error"]
-
-
-def rotation_error(R_desired: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """Rotation vector (axis * angle, world frame) of R_desired @ R.T: the angular displacement
-    that takes R to R_desired; exact for any angle below pi."""
-    return np.array(_rotation_error_floats(R_desired, R))
-
-
-def _rotation_error_floats(R_desired: np.ndarray, R: np.ndarray) -> list:
-    """:func:`rotation_error` as a list of floats (scalar arithmetic after one 3 x 3 product)."""
-    (e00, e01, e02), (e10, e11, e12), (e20, e21, e22) = (R_desired @ R.T).tolist()
-    c = 0.5 * (e00 + e11 + e22 - 1.0)
-    c = min(1.0, max(-1.0, c))
-    angle = math.acos(c)
-    w = (e21 - e12, e02 - e20, e10 - e01)
-    s = math.sin(angle)
-    if s < 1e-9:
-        # Small angle: w = 2 sin(angle) * axis ~ 2 * rotation vector.  (Near pi the axis is
-        # ill-defined; the paddles never need a half turn, so the half-sized vector suffices.)
-        return [0.5 * w[0], 0.5 * w[1], 0.5 * w[2]]
-    k = 0.5 * angle / s
-    return [k * w[0], k * w[1], k * w[2]]
+__all__ = ["CentralizedIK"]
 
 
 class CentralizedIK(LeafSystem):
@@ -289,8 +268,7 @@ class CentralizedIK(LeafSystem):
         kp_rot, kd_rot, kp_pos, kd_pos = self._kp_rot, self._kd_rot, self._kp_pos, self._kd_pos
         for i in range(2):
             r = 6 * i
-            R_d = ik_kernel.quaternion_matrix(*quat_d[4 * i : 4 * i + 4])
-            e = _rotation_error_floats(R_d, self._R[i])
+            e = rotation_error(quaternion_to_rotation(quat_d[4 * i : 4 * i + 4]), self._R[i].ravel().tolist())
             for k in range(3):
                 a_task[r + k] += kd_rot * (V_d[r + k] - V[r + k]) + kp_rot * e[k]
             if kp_pos or kd_pos:

@@ -27,6 +27,7 @@ import math
 import numpy as np
 
 from handover_drake.kernel_mode import kernel
+from handover_drake.rotations_kernel import quaternion_multiply, quaternion_to_rotation, rotation_error
 
 SCALARS = 9
 """Leading scalars of :func:`pack_constants`: kp_rot, kd_rot, kp_pos, kd_pos, k_null, d_null,
@@ -63,38 +64,6 @@ def _solve_spd(H, g):  # pragma: no cover (compiled)
 
 
 @kernel
-def _rotation_error(R_d, R):  # pragma: no cover (compiled)
-    """Rotation vector of R_d R^T (as ``centralized_ik.rotation_error``)."""
-    E = R_d @ R.T
-    c = 0.5 * (E[0, 0] + E[1, 1] + E[2, 2] - 1.0)
-    c = min(1.0, max(-1.0, c))
-    angle = math.acos(c)
-    w0, w1, w2 = E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]
-    s = math.sin(angle)
-    k = 0.5 if s < 1e-9 else 0.5 * angle / s
-    return k * w0, k * w1, k * w2
-
-
-@kernel
-def quaternion_matrix(qw, qx, qy, qz):  # pragma: no cover (compiled)
-    """RotationMatrix(Quaternion(q / |q|)).matrix() without the pydrake objects (~20 µs each):
-    normalise, then Drake's QuaternionToRotationMatrix formula.  Compiled, and callable from
-    Python too (``CentralizedIK.solve`` uses it)."""
-    n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-    w, x, y, z = qw / n, qx / n, qy / n, qz / n
-    two = 2.0 / (w * w + x * x + y * y + z * z)
-    sx, sy, sz = two * x, two * y, two * z
-    swx, swy, swz = sx * w, sy * w, sz * w
-    sxx, sxy, sxz = sx * x, sy * x, sz * x
-    syy, syz, szz = sy * y, sz * y, sz * z
-    R = np.empty((3, 3))
-    R[0, 0], R[0, 1], R[0, 2] = 1.0 - syy - szz, sxy - swz, sxz + swy
-    R[1, 0], R[1, 1], R[1, 2] = sxy + swz, 1.0 - sxx - szz, syz - swx
-    R[2, 0], R[2, 1], R[2, 2] = sxz - swy, syz + swx, 1.0 - sxx - syy
-    return R
-
-
-@kernel
 def ik_acceleration(J, jdotv, R, p, q, v, p_d, quat_d, V_d, A_d, const):  # pragma: no cover
     """The joint acceleration x of one IK tick at (q, v).
 
@@ -119,8 +88,7 @@ def ik_acceleration(J, jdotv, R, p, q, v, p_d, quat_d, V_d, A_d, const):  # prag
     b = A_d.copy()
     for i in range(2):
         r = 6 * i
-        R_d = quaternion_matrix(quat_d[4 * i], quat_d[4 * i + 1], quat_d[4 * i + 2], quat_d[4 * i + 3])
-        e = _rotation_error(R_d, R[i])
+        e = rotation_error(quaternion_to_rotation(quat_d[4 * i:4 * i + 4]), R[i].ravel())
         for k in range(3):
             b[r + k] += kd_rot * (V_d[r + k] - V[r + k]) + kp_rot * e[k]
         if kp_pos != 0.0 or kd_pos != 0.0:
@@ -206,11 +174,6 @@ def tick_outputs(q, v, a, J, jdotv, p, quat, dt, x_new, eep, eev, eea, eeq):  # 
                 eev[3 * arm + k - 3] = V[k]
                 eep[3 * arm + k - 3] = p[arm, k - 3] + dt * V[k]
                 eea[3 * arm + k - 3] = s_a + jdotv[r + k]
-        qw, qx, qy, qz = quat[arm, 0], quat[arm, 1], quat[arm, 2], quat[arm, 3]
-        wx, wy, wz = half_dt * V[0], half_dt * V[1], half_dt * V[2]
-        nw = qw - wx * qx - wy * qy - wz * qz
-        nx = qx + wx * qw + wy * qz - wz * qy
-        ny = qy - wx * qz + wy * qw + wz * qx
-        nz = qz + wx * qy - wy * qx + wz * qw
+        nw, nx, ny, nz = quaternion_multiply((1.0, half_dt * V[0], half_dt * V[1], half_dt * V[2]), quat[arm])
         norm = math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
         eeq[4 * arm], eeq[4 * arm + 1], eeq[4 * arm + 2], eeq[4 * arm + 3] = nw / norm, nx / norm, ny / norm, nz / norm

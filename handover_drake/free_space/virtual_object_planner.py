@@ -1,7 +1,7 @@
 """VirtualObjectPlanner: the virtual-object motion generator of the paper's Appendix A, eqs. (14)-(16).
 
-Pure-numpy pieces (the alpha-beta-gamma filter, the coordination parameter, quaternion helpers)
-sit next to the LeafSystem so they can be tested and reused without a Diagram.
+Pure-numpy pieces (the alpha-beta-gamma filter, the coordination parameter) sit next to the
+LeafSystem so they can be tested and reused without a Diagram.
 """
 
 # No ``from __future__ import annotations``: PlannerParameters is a dataclass that
@@ -22,6 +22,13 @@ from handover_drake.free_space.normal_approach import (
     dodge_offset,
     keep_out_offset,
 )
+from handover_drake.rotations import (
+    quaternion_conjugate,
+    quaternion_multiply,
+    quaternion_to_rotation,
+    quaternion_to_rotation_vector,
+    rotation_vector_to_quaternion,
+)
 
 __all__ = [
     "AlphaBetaGammaFilter",
@@ -29,107 +36,7 @@ __all__ = [
     "PlannerParameters",
     "NormalApproachParameters",
     "VirtualObjectPlanner",
-    "quat_multiply",
-    "quat_to_matrix",
 ]
-
-
-# ---------------------------------------------------------------------------------------------
-# Quaternions (w, x, y, z), unit, Hamilton convention (the same as Drake's Quaternion).
-
-
-def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product a * b."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ]
-    )
-
-
-def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix of the unit quaternion q (w, x, y, z)."""
-    w, x, y, z = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def _cross(a, b) -> np.ndarray:
-    """3-D cross product (np.cross costs ~10 µs a call; this ~1 µs)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
-def _quat_conj(q):
-    return np.array([q[0], -q[1], -q[2], -q[3]])
-
-
-def _quat_log(q) -> np.ndarray:
-    """Rotation vector (axis * angle, angle in [0, pi]) of the unit quaternion q."""
-    if q[0] < 0.0:
-        q = -q
-    s = math.sqrt(q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    if s < 1e-12:
-        return 2.0 * np.asarray(q[1:4], dtype=float)
-    return (2.0 * math.atan2(s, q[0]) / s) * np.asarray(q[1:4], dtype=float)
-
-
-def _quat_exp(phi) -> np.ndarray:
-    """Unit quaternion of the rotation vector phi."""
-    angle = math.sqrt(phi @ phi)
-    if angle < 1e-12:
-        return np.array([1.0, 0.5 * phi[0], 0.5 * phi[1], 0.5 * phi[2]])
-    s = math.sin(0.5 * angle) / angle
-    return np.array([math.cos(0.5 * angle), s * phi[0], s * phi[1], s * phi[2]])
-
-
-# The same operations on tuples of floats, for the planner tick (numpy on 3- and 4-vectors costs
-# ~1 µs a call, far more than the arithmetic).
-
-
-def _fqmul(a, b):
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    )
-
-
-def _fmatrix(q):
-    w, x, y, z = q
-    return (
-        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
-        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
-        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
-    )
-
-
-def _fquat_log(q):
-    if q[0] < 0.0:
-        q = (-q[0], -q[1], -q[2], -q[3])
-    s = math.sqrt(q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    k = 2.0 if s < 1e-12 else 2.0 * math.atan2(s, q[0]) / s
-    return (k * q[1], k * q[2], k * q[3])
-
-
-def _fquat_exp(phi):
-    angle = math.sqrt(phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2])
-    if angle < 1e-12:
-        return (1.0, 0.5 * phi[0], 0.5 * phi[1], 0.5 * phi[2])
-    s = math.sin(0.5 * angle) / angle
-    return (math.cos(0.5 * angle), s * phi[0], s * phi[1], s * phi[2])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -394,7 +301,7 @@ class VirtualObjectPlanner(LeafSystem):
         # The same as float tuples for the tick.
         self._x_i_f = tuple(self._x_i.tolist())
         self._q_i_f = tuple(self._q_i.tolist())
-        self._q_i_conj_f = (self._q_i_f[0], -self._q_i_f[1], -self._q_i_f[2], -self._q_i_f[3])
+        self._q_i_conj_f = quaternion_conjugate(self._q_i_f)
         self._grasps_f = [
             (tuple(p_bg.tolist()), tuple(z_bg.tolist()), tuple(q_bg.tolist()))
             for p_bg, z_bg, q_bg in zip(self._p_bg, self._z_bg, self._q_bg)
@@ -432,7 +339,7 @@ class VirtualObjectPlanner(LeafSystem):
         self._out_p = self.DeclareDiscreteState(6)
         # Before the first tick: the paddle orientations of the virtual box at R_I.
         self._out_q = self.DeclareDiscreteState(
-            np.concatenate([quat_multiply(self._q_i, q_bg) for q_bg in self._q_bg])
+            np.concatenate([quaternion_multiply(self._q_i, q_bg) for q_bg in self._q_bg])
         )
         self._out_v = self.DeclareDiscreteState(12)
         self._out_a = self.DeclareDiscreteState(12)
@@ -553,7 +460,7 @@ class VirtualObjectPlanner(LeafSystem):
     def _grasp_kinematics_floats(self, q_v, w_v, alpha_v, offsets):
         """:meth:`_grasp_kinematics` on tuples of floats (written out: this runs 4 x a tick);
         ``offsets``: per grasp point (c, c_dot, c_ddot), its offset out along the face normal."""
-        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = _fmatrix(q_v)
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = quaternion_to_rotation(q_v)
         wx, wy, wz = w_v
         ax, ay, az = alpha_v
         out = []
@@ -569,7 +476,7 @@ class VirtualObjectPlanner(LeafSystem):
                 (az * rx - ax * rz) + (wz * ux - wx * uz) + 2.0 * (wz * dx - wx * dz) - c_ddot * ny,
                 (ax * ry - ay * rx) + (wx * uy - wy * ux) + 2.0 * (wx * dy - wy * dx) - c_ddot * nz,
             )
-            out.append(((rx, ry, rz), v_rel, a_rel, _fqmul(q_v, q_bg)))
+            out.append(((rx, ry, rz), v_rel, a_rel, quaternion_multiply(q_v, q_bg)))
         return out
 
     def _initialize_outputs(self, context, discrete_state):
@@ -587,8 +494,8 @@ class VirtualObjectPlanner(LeafSystem):
         s = state.tolist()
         before = [(s[2], s[3]), (s[4], s[5])]
         x_i = self._x_i_f
-        R_e = _fmatrix(q_e)
-        rotate = lambda R, b: tuple(R[r][0] * b[0] + R[r][1] * b[1] + R[r][2] * b[2] for r in range(3))  # noqa: E731
+        R_e = quaternion_to_rotation(q_e)  # row by row
+        rotate = lambda R, b: tuple(R[3 * r] * b[0] + R[3 * r + 1] * b[1] + R[3 * r + 2] * b[2] for r in range(3))  # noqa: E731
         errors = []
         for i, ((p_bg, z_bg, _), (x_bg, y_bg)) in enumerate(zip(self._grasps_f, self._xy_bg_f)):
             r_e, n_e = rotate(R_e, p_bg), rotate(R_e, z_bg)
@@ -625,11 +532,11 @@ class VirtualObjectPlanner(LeafSystem):
         state = discrete_state.get_mutable_value(self._keep_out_idx)
         f = state.tolist()
         closing = discrete_state.get_value(self._approach_idx)[0] == CLOSE
-        R = _fmatrix(q_e)
-        to_box = lambda w: tuple(R[0][r] * w[0] + R[1][r] * w[1] + R[2][r] * w[2] for r in range(3))  # noqa: E731
+        R = quaternion_to_rotation(q_e)  # row by row
+        to_box = lambda w: tuple(R[r] * w[0] + R[3 + r] * w[1] + R[6 + r] * w[2] for r in range(3))  # noqa: E731
         # A fast box: both paddles clear its path sideways (the box's axes: the columns of R).
         fast = dodge is not None and v_e[0] * v_e[0] + v_e[1] * v_e[1] + v_e[2] * v_e[2] > dodge * dodge
-        axes = [(R[0][c], R[1][c], R[2][c]) for c in range(3)] if fast else None
+        axes = [(R[c], R[3 + c], R[6 + c]) for c in range(3)] if fast else None
         out = []
         for i in range(2):
             desired = (0.0, 0.0, 0.0)
@@ -644,7 +551,7 @@ class VirtualObjectPlanner(LeafSystem):
                     paddle = to_box([ee_p[3 * i + j] - self._x_i_f[j] - x_box[j] for j in range(3)])
                     target = to_box([x_v[j] + r[j] - x_box[j] for j in range(3)])
                     shift_box = keep_out_offset(paddle, target, self._keep_out_half)
-                    desired = tuple(R[j][0] * shift_box[0] + R[j][1] * shift_box[1] + R[j][2] * shift_box[2] for j in range(3))
+                    desired = tuple(R[3 * j] * shift_box[0] + R[3 * j + 1] * shift_box[1] + R[3 * j + 2] * shift_box[2] for j in range(3))
             pos, rate = f[3 * i : 3 * i + 3], f[6 + 3 * i : 9 + 3 * i]
             acc = [kk * (desired[j] - pos[j]) - k2 * rate[j] for j in range(3)]
             rate1 = [rate[j] + h * acc[j] for j in range(3)]
@@ -704,10 +611,10 @@ class VirtualObjectPlanner(LeafSystem):
         else:  # no measurement yet: wait at the intercept point
             gamma, gd, gdd = 0.0, 0.0, 0.0
         # Orientation: geodesic blend from the intercept orientation towards the measured one.
-        phi = _fquat_log(_fqmul(q_e, self._q_i_conj_f))
+        phi = quaternion_to_rotation_vector(quaternion_multiply(q_e, self._q_i_conj_f))
 
         def orientation(g, g_dot, g_ddot):
-            q = _fqmul(_fquat_exp((g * phi[0], g * phi[1], g * phi[2])), self._q_i_f)
+            q = quaternion_multiply(rotation_vector_to_quaternion((g * phi[0], g * phi[1], g * phi[2])), self._q_i_f)
             return q, tuple(g_dot * c for c in phi), tuple(g_ddot * c for c in phi)
 
         vo_now = vo.tolist()

@@ -5,7 +5,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from handover_drake.handover.human_carrier import minimum_jerk
-from handover_drake.free_space.virtual_object_planner import quat_to_matrix
+from handover_drake.rotations import rotation_matrix
 
 _TARGETS = (("grasp_position_desired", 6), ("grasp_orientation_desired", 8),
             ("grasp_velocity_desired", 12), ("grasp_acceleration_desired", 12))
@@ -102,7 +102,7 @@ class GraspReleasePlanner(LeafSystem):
         else:
             quats = self._in["grasp_orientation_desired"].Eval(context)
         # Paddle z points into the box: back off along -z.
-        away = np.concatenate([-quat_to_matrix(quats[4 * i : 4 * i + 4])[:, 2] for i in range(2)])
+        away = np.concatenate([-rotation_matrix(quats[4 * i : 4 * i + 4])[:, 2] for i in range(2)])
         return np.concatenate([[1.0, t], start, start + self._opening * away, quats])
 
     def _update(self, context, discrete_state):

@@ -7,6 +7,12 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from handover_drake.handover.human_carrier import minimum_jerk
+from handover_drake.rotations import (
+    quaternion_conjugate,
+    quaternion_multiply,
+    quaternion_to_rotation_vector,
+    rotation_vector_to_quaternion,
+)
 
 
 class Phase(IntEnum):
@@ -214,28 +220,9 @@ def _slerp(q0, q1, s):
 def _slerp_floats(q0, q1, s):
     """:func:`_slerp` on lists of floats (returns two lists)."""
     n0 = math.sqrt(sum(c * c for c in q0))
-    n1 = math.sqrt(sum(c * c for c in q1))
-    aw, ax, ay, az = (c / n0 for c in q0)
-    bw, bx, by, bz = (c / n1 for c in q1)
-    if aw * bw + ax * bx + ay * by + az * bz < 0:
-        bw, bx, by, bz = -bw, -bx, -by, -bz
-    # Relative rotation in world axes: q1 = dq * q0, dq = q1 * conj(q0).
-    dw = bw * aw + bx * ax + by * ay + bz * az
-    dx = -bw * ax + bx * aw - by * az + bz * ay
-    dy = -bw * ay + bx * az + by * aw - bz * ax
-    dz = -bw * az - bx * ay + by * ax + bz * aw
-    sin_half = math.sqrt(dx * dx + dy * dy + dz * dz)
-    angle = 2.0 * math.atan2(sin_half, dw)
-    if angle > 1e-12:
-        ux, uy, uz = dx / sin_half, dy / sin_half, dz / sin_half
-    else:
-        ux = uy = uz = 0.0
-    cw, sw = math.cos(s * angle / 2), math.sin(s * angle / 2)
-    cx, cy, cz = sw * ux, sw * uy, sw * uz
-    q = [
-        cw * aw - cx * ax - cy * ay - cz * az,
-        cw * ax + cx * aw + cy * az - cz * ay,
-        cw * ay - cx * az + cy * aw + cz * ax,
-        cw * az + cx * ay - cy * ax + cz * aw,
-    ]
-    return q, [ux * angle, uy * angle, uz * angle]
+    a = [c / n0 for c in q0]
+    # The relative rotation in world axes, q1 = dq q0, as a rotation vector of angle <= pi (q1's
+    # sign does not matter: the log picks the shorter way); then a fraction s of it from q0.
+    axis_angle = quaternion_to_rotation_vector(quaternion_multiply(q1, quaternion_conjugate(a)))
+    q = quaternion_multiply(rotation_vector_to_quaternion([s * c for c in axis_angle]), a)
+    return list(q), list(axis_angle)

@@ -8,6 +8,8 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
+from handover_drake.rotations import quaternion_to_rotation_vector
+
 
 def advance_release_timers(timers, t: float, in_contact, release_delay: float) -> None:
     """One tick of the hand-over protocol's clock, in place.
@@ -196,20 +198,11 @@ class HumanCarrier(LeafSystem):
         k, d, m = self._k, self._d, self._mass
         gravity = (0.0, 0.0, self._g)
         force = [k * (p_d[i] - x[4 + i]) + d * (v_d[i] - x[10 + i]) + m * (a_d[i] + gravity[i]) for i in range(3)]
-        # Keep the box upright: torque along the rotation vector back to the identity (the
-        # rotation vector, angle in [0, pi], from the normalised quaternion as Eigen's AngleAxis
-        # computes it).
-        qw, qx, qy, qz = x[:4]
-        n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-        qw, qx, qy, qz = qw / n, qx / n, qy / n, qz / n
-        sin_half = math.sqrt(qx * qx + qy * qy + qz * qz)
-        if sin_half > 0.0:
-            angle = 2.0 * math.atan2(sin_half, abs(qw))
-            scale = angle / (sin_half if qw >= 0.0 else -sin_half)
-        else:
-            scale = 0.0
+        # Keep the box upright: torque along the rotation vector back to the identity (angle in
+        # [0, pi], as Eigen's AngleAxis of the quaternion).
+        tilt = quaternion_to_rotation_vector(x[:4])
         kr, dr = self._kr, self._dr
-        torque = [-kr * (scale * q) - dr * x[7 + i] for i, q in enumerate((qx, qy, qz))]
+        torque = [-kr * tilt[i] - dr * x[7 + i] for i in range(3)]
         return [grip * c for c in torque + force]
 
     def _hand_wrench(self, context):

@@ -41,10 +41,11 @@ from typing import NamedTuple
 import numpy as np
 
 from handover_drake.kernel_mode import kernel
+from handover_drake.rotations_kernel import rotation_to_quaternion
 from handover_drake.small_linalg import matvec
 
 __all__ = ["ArmsDynamicsModel", "arms_dynamics_model", "arms_dynamics_model_of", "arms_terms", "joint_impedance_torque",
-           "paddle_kinematics", "paddle_positions", "rotation_to_quaternion", "NUM_ARM_JOINTS"]
+           "paddle_kinematics", "paddle_positions", "NUM_ARM_JOINTS"]
 
 NUM_ARM_JOINTS = 7
 """Revolute joints per arm."""
@@ -382,27 +383,6 @@ def joint_impedance_torque(model, x, x_d, a_d, kp, kd):  # pragma: no cover (com
 
 
 @kernel
-def rotation_to_quaternion(R, out):  # pragma: no cover (compiled)
-    """The unit quaternion [w, x, y, z] of the rotation matrix R into ``out``, with w >= 0 (the
-    canonical sign Drake's ``RotationMatrix.ToQuaternion`` returns). Of the four ways to read it
-    off R, the one whose component is largest (the trace's, or a diagonal entry's), so that no
-    component is recovered from a small difference."""
-    trace = R[0, 0] + R[1, 1] + R[2, 2]
-    if trace >= R[0, 0] and trace >= R[1, 1] and trace >= R[2, 2]:
-        w, x, y, z = 1.0 + trace, R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]
-    elif R[0, 0] >= R[1, 1] and R[0, 0] >= R[2, 2]:
-        w, x, y, z = R[2, 1] - R[1, 2], 1.0 - (trace - 2.0 * R[0, 0]), R[0, 1] + R[1, 0], R[0, 2] + R[2, 0]
-    elif R[1, 1] >= R[2, 2]:
-        w, x, y, z = R[0, 2] - R[2, 0], R[0, 1] + R[1, 0], 1.0 - (trace - 2.0 * R[1, 1]), R[1, 2] + R[2, 1]
-    else:
-        w, x, y, z = R[1, 0] - R[0, 1], R[0, 2] + R[2, 0], R[1, 2] + R[2, 1], 1.0 - (trace - 2.0 * R[2, 2])
-    scale = 1.0 / np.sqrt(x * x + y * y + z * z + w * w)
-    if w < 0.0:
-        scale = -scale
-    out[0], out[1], out[2], out[3] = w * scale, x * scale, y * scale, z * scale
-
-
-@kernel
 def paddle_kinematics(model, q, v, J, bias, R, p, quat):  # pragma: no cover (compiled)
     """What the IK reads of the paddle frames at (q, v): J (12 x 14) and Jdot v (12) as
     :func:`arms_terms` gives them, and each frame's rotation R (2, 3, 3), position p (2, 3) and
@@ -414,7 +394,7 @@ def paddle_kinematics(model, q, v, J, bias, R, p, quat):  # pragma: no cover (co
             p[i, r] = X[i, r, 3]
             for c in range(3):
                 R[i, r, c] = X[i, r, c]
-        rotation_to_quaternion(R[i], quat[i])
+        quat[i, 0], quat[i, 1], quat[i, 2], quat[i, 3] = rotation_to_quaternion(R[i].ravel())
 
 
 @kernel

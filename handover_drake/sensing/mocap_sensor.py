@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 
+from handover_drake.rotations import quaternion_multiply, quaternion_to_rotation, rotation_vector_to_quaternion
 from handover_drake.sensing.seeded import SeededSystem
 
 
@@ -163,7 +164,7 @@ class MocapSensor(SeededSystem):
         n = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3])
         q_true = (x[0] / n, x[1] / n, x[2] / n, x[3] / n)
         p_WB = x[4:7]
-        R_true = _rotation_floats(q_true)
+        R_true = quaternion_to_rotation(x[:4])  # it normalises as q_true is: one division, not two
         t = context.get_time()
         # The burst chain steps every sample (also inside forced windows), so its bursts do not
         # depend on the other dropout models.
@@ -185,14 +186,9 @@ class MocapSensor(SeededSystem):
             direction = rng.standard_normal(3)
             errors[rng.integers(2)] += self._outlier_magnitude * direction / np.linalg.norm(direction)
         e = errors.tolist()
-        dw, dx, dy, dz = _small_rotation_floats((self._rotation_noise * rng.standard_normal(3)).tolist())
-        qw, qx, qy, qz = q_true
-        # q_meas = dq * q_true (Hamilton product)
+        dq = rotation_vector_to_quaternion((self._rotation_noise * rng.standard_normal(3)).tolist())
         pose[:] = (
-            dw * qw - dx * qx - dy * qy - dz * qz,
-            dw * qx + dx * qw + dy * qz - dz * qy,
-            dw * qy - dx * qz + dy * qw + dz * qx,
-            dw * qz + dx * qy - dy * qx + dz * qw,
+            *quaternion_multiply(dq, q_true),  # q_meas = dq q_true: the noise rotates in world axes
             p_WB[0] + (e[0][0] + e[1][0]) / 2,
             p_WB[1] + (e[0][1] + e[1][1]) / 2,
             p_WB[2] + (e[0][2] + e[1][2]) / 2,
@@ -202,28 +198,8 @@ class MocapSensor(SeededSystem):
         valid[0] = 1.0
 
 
-def _rotation_floats(q) -> tuple:
-    """The rotation matrix of a unit quaternion (w, x, y, z), row by row as 9 floats."""
-    w, x, y, z = q
-    return (
-        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-    )
-
-
 def _transform(R, p, v) -> list:
     """p + R v on floats (R row by row)."""
     return [p[0] + R[0] * v[0] + R[1] * v[1] + R[2] * v[2],
             p[1] + R[3] * v[0] + R[4] * v[1] + R[5] * v[2],
             p[2] + R[6] * v[0] + R[7] * v[1] + R[8] * v[2]]
-
-
-def _small_rotation_floats(rotation_vector) -> tuple:
-    """The unit quaternion (w, x, y, z) of axis * angle."""
-    rx, ry, rz = rotation_vector
-    angle = math.sqrt(rx * rx + ry * ry + rz * rz)
-    if angle < 1e-12:
-        return 1.0, 0.0, 0.0, 0.0
-    s = math.sin(angle / 2) / angle
-    return math.cos(angle / 2), rx * s, ry * s, rz * s
