@@ -17,7 +17,8 @@ LeafSystems (one module per system), its pure helpers and the builder of its bra
 - :mod:`handover_drake.cli` -- the ``handover-drake`` command line.
 
 Shared helpers sit at the top: ``slots`` (swapping a component by name), ``scenario_file`` (YAML
-loading), ``paths`` and ``progress``.
+loading), ``paths``, ``progress``, ``rotations`` (the one copy of each rotation conversion) and
+``kernel_mode`` (the compiled kernels, or their plain statements).
 """
 
 __version__ = "0.1.0"

@@ -61,6 +61,10 @@ MODE = mode_from_environment()
 """This process's kernel mode (one of :data:`MODES`)."""
 COMPILED = MODE == "compiled"
 
+KERNELS: list = []
+"""Every kernel's plain function, in either mode, in the order they were made (the tests read
+them to check the pattern)."""
+
 _sources: dict = {}
 """id(compiled kernel) -> (the kernel, the source files its machine code is built from)."""
 
@@ -70,6 +74,7 @@ def kernel(f=None, **options):
     and ``options``, or ``f`` itself in the reference mode (module docstring)."""
     if f is None:
         return lambda g: kernel(g, **options)
+    KERNELS.append(f)
     if not COMPILED:
         return f
     import numba  # only here: the reference mode runs without Numba

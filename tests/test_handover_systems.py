@@ -323,19 +323,26 @@ print(json.dumps({"status": status, "prepared": prepared, "after": after,
 def test_compile_command_prepares_exactly_the_kernels_a_hand_over_runs():
     """``handover-drake compile`` runs each compiled kernel through its system, so a hand-over
     run afterwards (free space, the first contact and the hold) needs no new specialization:
-    no compile mid-run.  In a fresh interpreter: in this one, earlier tests have already used
-    the kernels."""
+    no compile mid-run; and it deletes every cache first, stale or not.  In a fresh interpreter:
+    in this one, earlier tests have already used the kernels."""
     import json
     import os
     import subprocess
     import sys
 
+    from handover_drake import kernel_mode
+
+    # A cache file no kernel would check (no such kernel): the command deletes every cache first.
+    stale = kernel_mode.PACKAGE / "__pycache__" / "rotations.no_such_kernel-1.py311.nbi"
+    stale.parent.mkdir(exist_ok=True)
+    stale.write_bytes(b"")
     env = dict(os.environ, DRAKE_ALLOW_NETWORK="none")
     run = subprocess.run([sys.executable, "-c", _COMPILE_THEN_RUN], capture_output=True, text=True, env=env,
                          timeout=600)
     assert run.returncode == 0, run.stderr
     lines = run.stdout.strip().splitlines()
     assert "controller kernels ready" in lines[0]
+    assert not stale.exists()
     report = json.loads(lines[-1])
     assert report["status"] == 0
     assert all(report["prepared"])
