@@ -47,7 +47,7 @@ from handover_drake.criterion.mode_switch import ModeSwitch
 from handover_drake.free_space.builder import add_free_space_branch
 from handover_drake.handover.grasp_release_planner import GraspReleasePlanner
 from handover_drake.handover.handover_supervisor import HandoverSupervisor
-from handover_drake.handover.human_carrier import HumanCarrier, start_position
+from handover_drake.handover.human_carrier import HumanCarrier, recorded_path, start_position
 from handover_drake.handover.meshcat_view import MeshcatPause, add_meshcat_view
 from handover_drake.handover.metrics import handover_metrics
 from handover_drake.handover.scenario import CarrierConfig, HandoverScenario, TaskConfig
@@ -173,7 +173,9 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     load_compiled_kernels()  # now, not at the first IK and contact ticks (handover_drake.handover.kernels)
     # The default Context is the run s.seed: the plant's default box pose is that run's start
     # (HandoverDiagram.set_seed moves it for another seed).
-    start = start_position(s.carrier, s.seed)
+    # A recorded giver's path (None without one) is read once, here, for the start and the person.
+    path = recorded_path(s.carrier, s.scene.handover_zone_centre)
+    start = start_position(s.carrier, s.seed, path)
     scene_config = dataclasses.replace(s.scene, box_pose=PoseConfig(xyz=[float(v) for v in start], rpy=[0.0, 0.0, 0.0]))
 
     builder = DiagramBuilder()
@@ -198,7 +200,7 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     mode = selector.GetOutputPort("mode")
     # The person and the supervisor watch the mode (and the supervisor the held pose) at the
     # motion capture's rate, at which both change.
-    carrier = add_carrier(builder, scene, s.carrier, s.seed, box_state, mode, replace, period=period)
+    carrier = add_carrier(builder, scene, s.carrier, s.seed, box_state, mode, replace, period=period, path=path)
     supervisor = add_supervisor(builder, s.task, mode, carrier.GetOutputPort("released"),
                                 held_pose.GetOutputPort("held"), replace, period=period)
 
@@ -287,16 +289,24 @@ def add_contact_monitor(builder, scene, mode, period: float) -> PaddleContactMon
     return monitor
 
 
-def add_carrier(builder, scene, c: CarrierConfig, seed: int, box_state, mode, replace=None, *, period: float):
+def add_carrier(builder, scene, c: CarrierConfig, seed: int, box_state, mode, replace=None, *, period: float,
+                path=None):
     """Add the ``carrier`` slot: the person's hand (a :class:`HumanCarrier` unless replaced),
     pushing the box through the plant's applied forces.  ``seed`` is its default run (it draws
     the start offset); ``box_state`` (13) and ``mode`` (1) are the output ports it reads;
     ``period`` is how often the person looks at the mode (the hand's force itself is computed at
-    every step)."""
+    every step).  With ``c.path.file`` set the person replays that recorded path, ending at the
+    scene's hand-over zone centre: ``path`` if the caller has built it already
+    (:func:`~handover_drake.handover.human_carrier.recorded_path`), else built here."""
     plant = scene.plant
     box_body = plant.GetBodyByName("box", scene.box)
-    carrier = pick("carrier", replace, lambda: HumanCarrier(
-        c, box_body.index(), box_body.default_mass(), scene.handover_zone_centre, update_period=period, seed=seed))
+
+    def make():
+        recorded = path if path is not None else recorded_path(c, scene.handover_zone_centre)
+        return HumanCarrier(c, box_body.index(), box_body.default_mass(), scene.handover_zone_centre,
+                            update_period=period, seed=seed, recorded_path=recorded)
+
+    carrier = pick("carrier", replace, make)
     builder.AddNamedSystem("carrier", carrier)
     require_ports("carrier", carrier, inputs={"box_state": 13, "mode": 1}, outputs={"released": 1})
     forces = ports(carrier, "output").get("spatial_forces")

@@ -15,13 +15,19 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 from handover_drake import scenario_file as sf
+from handover_drake.handover.recorded_path import RecordedPathConfig
 
 __all__ = ["CarrierConfig", "TaskConfig"]
 
 
 @dataclass
 class CarrierConfig:
-    """The person (see :class:`~handover_drake.handover.human_carrier.HumanCarrier`)."""
+    """The person (see :class:`~handover_drake.handover.human_carrier.HumanCarrier`).
+
+    With ``path.file`` set the hand replays that recorded giver's path
+    (:class:`~handover_drake.handover.recorded_path.RecordedPath`) instead of the minimum-jerk
+    approach: ``start_position``, ``start_jitter`` and ``approach_duration`` are then unused.
+    """
 
     start_position: list[float] = field(default_factory=lambda: [1.1, 0.05, 0.35])
     """Where the person picks the box up (box centre, world) [m]."""
@@ -49,6 +55,11 @@ class CarrierConfig:
     """Push start after the release has finished [s]."""
     push_duration: float = 0.3
     """[s]."""
+    path: RecordedPathConfig = field(default_factory=RecordedPathConfig)
+    """A recorded giver's hand path to follow from ``start_time`` (``file``: a CSV; a relative name
+    is looked up beside the scenario file, then in the packaged ``diagrams/`` folder, e.g.
+    ``givers/kth_baton.csv``); ``file: ""`` (the default): no recorded path, the minimum-jerk
+    approach."""
 
     LIMITS: ClassVar[dict] = {
         "start_position": sf.vector(3), "start_jitter": sf.at_least(0), "start_time": sf.at_least(0),
@@ -60,8 +71,17 @@ class CarrierConfig:
     """What each field accepts (checked by :meth:`validate`)."""
 
     def validate(self, path: str = "carrier") -> None:
-        """Raise :class:`~handover_drake.errors.InputError` at the first bad field, named by ``path``."""
+        """Raise :class:`~handover_drake.errors.InputError` at the first bad field, named by ``path``
+        (``carrier.path.time_scale must be > 0, got 0.0``); the recorded path's fields only when
+        its ``file`` is set."""
         sf.check_limits(self, self.LIMITS, prefix=f"{path}.")
+        if self.has_recorded_path():
+            self.path.validate(f"{path}.path.")
+
+    def has_recorded_path(self) -> bool:
+        """Whether the person follows a recorded path: ``path.file`` is anything but ``""`` (a blank
+        or non-string name is then rejected by :meth:`validate`)."""
+        return self.path.file != ""
 
 
 @dataclass

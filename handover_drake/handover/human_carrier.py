@@ -8,6 +8,7 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import BasicVector, LeafSystem, NumericParameterIndex
 
+from handover_drake.handover.recorded_path import RecordedPath
 from handover_drake.rotations import quaternion_to_rotation_vector
 
 
@@ -44,10 +45,32 @@ def minimum_jerk(s: float) -> tuple[float, float, float]:
     )
 
 
-def start_position(config, seed: int) -> np.ndarray:
-    """Where the person of ``config`` (a CarrierConfig) picks the box up in the run ``seed``:
-    ``start_position`` plus a uniform offset in +-``start_jitter`` per axis, drawn from
-    ``default_rng(seed)`` (what ``--seed`` has always meant)."""
+def recorded_path(config, handover_position, base_dir=None):
+    """The :class:`~handover_drake.handover.recorded_path.RecordedPath` the person of ``config``
+    (a CarrierConfig) follows, ending at ``handover_position`` (with ``align: auto``), or None
+    without one (``config.path.file`` empty).  A relative file name is looked up in ``base_dir``,
+    the working directory, then the packaged ``diagrams/`` folder
+    (:func:`~handover_drake.handover.recorded_path.resolve_path_file`); a bad file is a one-line
+    :class:`~handover_drake.errors.InputError` naming ``carrier.path.file`` or the file."""
+    if not config.has_recorded_path():
+        return None
+    return RecordedPath.from_config(config.path, handover_position, base_dir=base_dir)
+
+
+def start_position(config, seed: int, path=None) -> np.ndarray:
+    """Where the person of ``config`` (a CarrierConfig) picks the box up in the run ``seed``.
+
+    Without a recorded path: ``start_position`` plus a uniform offset in +-``start_jitter`` per
+    axis, drawn from ``default_rng(seed)`` (what ``--seed`` has always meant).  With one
+    (``config.path.file`` set): the first sample of ``path``, the RecordedPath built from it
+    (:func:`recorded_path`), the same for every seed (no jitter: the recording says where the
+    hand starts).  ``path`` is required then, since placing the path needs the hand-over position.
+    """
+    if config.has_recorded_path():
+        if path is None:
+            raise ValueError("start_position: the carrier follows a recorded path (carrier.path.file is set); "
+                             "pass the RecordedPath built from it (recorded_path(config, handover_position))")
+        return np.array(path.start_position, dtype=float)
     offset = np.random.default_rng(int(seed)).uniform(-1, 1, 3) * config.start_jitter
     return np.asarray(config.start_position, dtype=float) + offset
 
@@ -62,6 +85,15 @@ class HumanCarrier(LeafSystem):
     person holds the box.  The force is an impedance (``stiffness``, critically damped with the
     box mass) on that path plus the box weight and the path's feed-forward acceleration; a
     rotational impedance keeps the box upright.
+
+    With a ``recorded_path`` (a :class:`~handover_drake.handover.recorded_path.RecordedPath`,
+    built from the config's ``path`` by :func:`recorded_path`), the hand replays it instead of
+    the minimum-jerk approach: from ``start_time`` the target is ``recorded_path.at(t -
+    start_time)`` (position, and velocity and acceleration as feed-forward), before it the
+    path's first sample, after its end its last sample, held until the person lets go.  The
+    start position is the path's first sample for every seed (no start jitter:
+    ``start_position``, ``start_jitter`` and ``approach_duration`` of the config are unused);
+    the sway is added on top as configured (``sway_amplitude: 0`` replays the path as recorded).
 
     The person lets go only after the robots' ``mode`` has been 1 (contact) without a break for
     ``release_delay`` seconds; the whole force then ramps linearly to zero over
@@ -80,8 +112,11 @@ class HumanCarrier(LeafSystem):
         config: the person (:class:`~handover_drake.handover.scenario.CarrierConfig`, checked
             by its ``validate()``).
         box_body_index, box_mass: the box's body in the plant and its mass [kg].
-        handover_position: where the hand brings the box (box centre, world) [m].
+        handover_position: where the hand brings the box (box centre, world) [m]; unused with a
+            ``recorded_path``, which is placed when it is built.
         gravity: [m/s^2]; update_period: how often the person looks at the mode [s].
+        recorded_path: the hand's path when ``config.path.file`` is set (required then, and
+            only then): the system reads no file itself.
 
     Input ports:
         ``box_state`` (13): [qw qx qy qz x y z, w (3), v (3)] of the box.
@@ -94,9 +129,13 @@ class HumanCarrier(LeafSystem):
     """
 
     def __init__(self, config, box_body_index, box_mass: float, handover_position, *,
-                 gravity: float = 9.81, update_period: float = 1e-3, seed: int = 0):
+                 gravity: float = 9.81, update_period: float = 1e-3, seed: int = 0, recorded_path=None):
         super().__init__()
         config.validate()
+        if config.has_recorded_path() != (recorded_path is not None):
+            raise ValueError("HumanCarrier: give recorded_path exactly when config.path.file is set "
+                             f"(carrier.path.file = {config.path.file!r}, recorded_path = {recorded_path!r})")
+        self._recorded = recorded_path
         if not box_mass > 0:
             raise ValueError(f"HumanCarrier: box_mass must be > 0, got {box_mass!r}")
         if not update_period > 0:
@@ -170,7 +209,7 @@ class HumanCarrier(LeafSystem):
         seed = self.get_seed(context)
         ends = self._paths.get(seed)
         if ends is None:
-            start = start_position(self._config, seed)
+            start = start_position(self._config, seed, self._recorded)
             ends = self._paths[seed] = (start.tolist(), (self._p1 - start).tolist())
         return ends
 
@@ -181,19 +220,25 @@ class HumanCarrier(LeafSystem):
     def _hand_path_floats(self, context, t: float):
         """:meth:`hand_path` as three lists of floats (the same operations, element by element;
         numpy on 3-vectors costs more than the arithmetic)."""
-        p0_list, delta_list = self._path_ends(context)
-        s, ds, dds = minimum_jerk((t - self._t0) / self._T)
-        T = self._T
-        v_scale, a_scale = ds / T, dds / T**2
+        if self._recorded is not None:
+            p_path, v_path, a_path = (c.tolist() for c in self._recorded.at(t - self._t0))
+        else:
+            p0_list, delta_list = self._path_ends(context)
+            s, ds, dds = minimum_jerk((t - self._t0) / self._T)
+            T = self._T
+            v_scale, a_scale = ds / T, dds / T**2
+            p_path = [p0 + s * d for p0, d in zip(p0_list, delta_list)]
+            v_path = [v_scale * d for d in delta_list]
+            a_path = [a_scale * d for d in delta_list]
         w, sway = self._omega, self._sway
         sin_1, sin_2 = math.sin(w * t), math.sin(0.7 * w * t)
         cos_1, cos_2 = math.cos(w * t), math.cos(0.7 * w * t)
         sway_p = (sway * 0.0, sway * sin_1, sway * (0.5 * sin_2))
         sway_v = ((sway * w) * 0.0, (sway * w) * cos_1, (sway * w) * (0.35 * cos_2))
         sway_a = ((-sway * w * w) * 0.0, (-sway * w * w) * sin_1, (-sway * w * w) * (0.245 * sin_2))
-        p = [p0 + s * d + e for p0, d, e in zip(p0_list, delta_list, sway_p)]
-        v = [v_scale * d + e for d, e in zip(delta_list, sway_v)]
-        a = [a_scale * d + e for d, e in zip(delta_list, sway_a)]
+        p = [c + e for c, e in zip(p_path, sway_p)]
+        v = [c + e for c, e in zip(v_path, sway_v)]
+        a = [c + e for c, e in zip(a_path, sway_a)]
         return p, v, a
 
     def grip_scale(self, context) -> float:

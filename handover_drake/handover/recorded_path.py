@@ -37,8 +37,8 @@ Errors about the input are one-line :class:`~handover_drake.errors.InputError` m
 the file or the field.
 """
 
-from __future__ import annotations
-
+# No ``from __future__ import annotations``: RecordedPathConfig is read by yaml_load_typed
+# (as ``carrier.path``), which needs its field types as types, not strings.
 import bisect
 import csv
 import dataclasses

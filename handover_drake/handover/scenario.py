@@ -7,15 +7,19 @@ file (``mocap.rate must be > 0, got 0.0``), against the entry's ``LIMITS``;
 :meth:`HandoverScenario.validate` calls every entry's.
 """
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import ClassVar
 
 from handover_drake.contact.config import ContactControllerConfig
 from handover_drake.criterion import config as sc
+from handover_drake.errors import InputError
 from handover_drake.free_space.config import FreeSpaceConfig
 from handover_drake.free_space.normal_approach import NormalApproachParameters
 from handover_drake.handover.config import CarrierConfig, TaskConfig
+from handover_drake.handover.recorded_path import resolve_path_file
 from handover_drake.paths import DIAGRAMS_DIR
 from handover_drake import scenario_file as sf
 from handover_drake.scenario_file import load_scenario
@@ -107,5 +111,19 @@ def field_limits(scenario: "HandoverScenario") -> dict:
 
 
 def load_handover(path=DEFAULT_SCENARIO) -> HandoverScenario:
-    """Read a :class:`HandoverScenario` from a YAML file."""
-    return load_scenario(HandoverScenario, path)
+    """Read a :class:`HandoverScenario` from a YAML file.
+
+    A recorded giver's file (``carrier.path.file``) given by a relative name is resolved here,
+    against the scenario file's folder first, then the working directory and the packaged
+    ``diagrams/`` folder (:func:`~handover_drake.handover.recorded_path.resolve_path_file`), and
+    stored as the path found; a name found nowhere is a one-line InputError naming the file.
+    """
+    scenario = load_scenario(HandoverScenario, path)
+    carrier = scenario.carrier
+    if carrier.has_recorded_path():
+        try:
+            found = resolve_path_file(carrier.path.file, base_dir=Path(path).parent, prefix="carrier.path.")
+        except InputError as error:
+            raise InputError(f"{path}: {error}") from None
+        carrier.path = dataclasses.replace(carrier.path, file=str(found.resolve()))
+    return scenario

@@ -31,7 +31,7 @@ from handover_drake.hardware.scope_receiver import ScopeReceiver
 from handover_drake.hardware.status_faults import StatusFaults
 from handover_drake.handover.builder import add_carrier, add_contact_monitor
 from handover_drake.handover.scenario import HandoverScenario
-from handover_drake.handover.human_carrier import start_position
+from handover_drake.handover.human_carrier import recorded_path, start_position
 from handover_drake.scene.controller_plant import make_arms_plant
 from handover_drake.scene.paddle_positions import PaddlePositions
 from handover_drake.scene.plant import PoseConfig, arm_actuation_matrix, arm_state_selector, build_scene
@@ -62,7 +62,8 @@ def build_station(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig | N
     s = scenario
     left_suffix, right_suffix = config.suffixes()
     # The same seeded start as the in-process hand-over (handover.builder.build_handover).
-    start = start_position(s.carrier, s.seed)
+    path = recorded_path(s.carrier, s.scene.handover_zone_centre)  # None without a recorded giver
+    start = start_position(s.carrier, s.seed, path)
     scene_config = dataclasses.replace(s.scene, box_pose=PoseConfig(xyz=[float(v) for v in start], rpy=[0.0, 0.0, 0.0]))
     builder = DiagramBuilder()
     if add_lcm_interface:
@@ -131,7 +132,7 @@ def build_station(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig | N
     mode = builder.AddNamedSystem("mode_receiver", ScopeReceiver(1))
     builder.Connect(mode_subscriber.get_output_port(), mode.get_input_port())
     carrier = add_carrier(builder, scene, s.carrier, s.seed, box_state, mode.get_output_port(),
-                          period=1.0 / s.mocap.rate)  # as in the in-process hand-over
+                          period=1.0 / s.mocap.rate, path=path)  # as in the in-process hand-over
     monitor = add_contact_monitor(builder, scene, mode.get_output_port(), 1.0 / s.mocap.rate)
     builder.ExportOutput(box_state, "box_state")
     builder.ExportOutput(paddles.GetOutputPort("paddle_positions"), "paddle_positions")
