@@ -66,3 +66,55 @@ conditions:
   - name: sway_and_bursts
     overrides: {carrier: {sway_amplitude: 0.02, sway_frequency: 0.5},
                 mocap: {burst_dropout_fraction: 0.01, burst_duration: [0.02, 0.1]}}
+
+  # On the move (issue 23): people hand over a box that is still moving.  The hand's peak speed
+  # near the grasp is in each name's comment; at <= 0.15 m/s the robots must take the box (95 %),
+  # faster they may give up (task.approach_timeout), but never drop it or close on nothing.
+  # Sway in all three axes (sway_axes: x at 1.3 f, y at f, z at 0.7 f), peak ~1.2 A 2 pi f.
+  - name: sway_1cm_0.4Hz        # 0.03 m/s
+    overrides: {carrier: {sway_amplitude: 0.01, sway_frequency: 0.4, sway_axes: [0.7, 0.7, 0.5]}}
+  - name: sway_1cm_0.8Hz        # 0.06 m/s
+    overrides: {carrier: {sway_amplitude: 0.01, sway_frequency: 0.8, sway_axes: [0.7, 0.7, 0.5]}}
+  - name: sway_1cm_1.2Hz        # 0.09 m/s
+    overrides: {carrier: {sway_amplitude: 0.01, sway_frequency: 1.2, sway_axes: [0.7, 0.7, 0.5]}}
+  - name: sway_2.5cm_0.4Hz      # 0.08 m/s
+    overrides: {carrier: {sway_amplitude: 0.025, sway_frequency: 0.4, sway_axes: [0.7, 0.7, 0.5]}}
+  - name: sway_2.5cm_0.8Hz      # 0.15 m/s
+    overrides: {carrier: {sway_amplitude: 0.025, sway_frequency: 0.8, sway_axes: [0.7, 0.7, 0.5]}}
+  - name: sway_2.5cm_1.2Hz      # 0.23 m/s
+    overrides: {carrier: {sway_amplitude: 0.025, sway_frequency: 1.2, sway_axes: [0.7, 0.7, 0.5]}}
+  - name: sway_4cm_0.4Hz        # 0.12 m/s
+    overrides: {carrier: {sway_amplitude: 0.04, sway_frequency: 0.4, sway_axes: [0.7, 0.7, 0.5]}}
+  - name: sway_4cm_0.8Hz        # 0.24 m/s
+    overrides: {carrier: {sway_amplitude: 0.04, sway_frequency: 0.8, sway_axes: [0.7, 0.7, 0.5]}}
+  - name: sway_4cm_1.2Hz        # 0.36 m/s
+    overrides: {carrier: {sway_amplitude: 0.04, sway_frequency: 1.2, sway_axes: [0.7, 0.7, 0.5]}}
+  # A hand that never stops: it passes the hand-over point at this velocity and drifts on
+  # (along x: on towards the robots; along y: across the zone).
+  - name: drift_x_5cm_per_s
+    overrides: {carrier: {drift_velocity: [-0.05, 0.0, 0.0]}}
+  - name: drift_x_10cm_per_s
+    overrides: {carrier: {drift_velocity: [-0.10, 0.0, 0.0]}}
+  - name: drift_x_15cm_per_s
+    overrides: {carrier: {drift_velocity: [-0.15, 0.0, 0.0]}}
+  - name: drift_y_5cm_per_s
+    overrides: {carrier: {drift_velocity: [0.0, 0.05, 0.0]}}
+  - name: drift_y_10cm_per_s
+    overrides: {carrier: {drift_velocity: [0.0, 0.10, 0.0]}}
+  - name: drift_y_15cm_per_s
+    overrides: {carrier: {drift_velocity: [0.0, 0.15, 0.0]}}
+  # Stop and go: the person stops 11 cm short (in reach) for a second, then comes on.
+  - name: stop_and_go
+    overrides: {carrier: {pause_fraction: 0.8, pause_duration: 1.0}}
+  # The real KTH giver (diagrams/givers/kth_baton.csv, 0.16 m/s at the grip), slower and faster.
+  - name: kth_baton_x0.7
+    overrides: {carrier: {sway_amplitude: 0.0, path: {file: givers/kth_baton.csv, time_scale: 0.7}}}
+  - name: kth_baton_x1.0
+    overrides: {carrier: {sway_amplitude: 0.0, path: {file: givers/kth_baton.csv, time_scale: 1.0}}}
+  - name: kth_baton_x1.5
+    overrides: {carrier: {sway_amplitude: 0.0, path: {file: givers/kth_baton.csv, time_scale: 1.5}}}
+  # All of it at once: a swaying, drifting hand seen through bursty motion capture.
+  - name: sway_drift_bursts
+    overrides: {carrier: {sway_amplitude: 0.025, sway_frequency: 0.8, sway_axes: [0.7, 0.7, 0.5],
+                          drift_velocity: [0.0, 0.05, 0.0]},
+                mocap: {burst_dropout_fraction: 0.01, burst_duration: [0.02, 0.1]}}

@@ -283,7 +283,7 @@ def test_supervisor_phase_flags_are_state_and_follow_the_phase():
 
     task = TaskConfig(place_position=[0.5, 0.0, 0.3], load_delay=0.1, carry_duration=0.2, lower_duration=0.2,
                       settle_duration=0.1)
-    supervisor = HandoverSupervisor(task)
+    supervisor = HandoverSupervisor(task, reach_centre=[0.4, 0.0, 0.5])
     builder = DiagramBuilder()
     builder.AddSystem(supervisor)
     # Contact mode from 0.1 s to 1.5 s; the person has let go from 0.3 s.
@@ -309,7 +309,8 @@ def test_supervisor_phase_flags_are_state_and_follow_the_phase():
     np.testing.assert_array_equal(reference, np.vstack(three))
     assert np.ptp(reference[11:13], axis=1).max() > 0.1  # the reference moved (carry and lower)
     assert phase[0] == Phase.APPROACH and phase[-1] == Phase.RETREAT
-    assert set(np.unique(phase)) == set(float(p) for p in Phase)  # every phase visited
+    # Every phase of a hand-over visited (GAVE_UP ends an approach that never made contact).
+    assert set(np.unique(phase)) == set(float(p) for p in Phase if p != Phase.GAVE_UP)
     np.testing.assert_array_equal(release, (phase >= Phase.RELEASE).astype(float))
     np.testing.assert_array_equal(retreat, (phase == Phase.RETREAT).astype(float))
     sub = supervisor.GetMyContextFromRoot(context)

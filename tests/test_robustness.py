@@ -1,6 +1,7 @@
 """The robustness matrix (issue 11 item 4), the burst dropouts of the motion capture, the peak
 free-space force metric, and Dask runs equal to serial ones (issue 12 item 5)."""
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -133,7 +134,10 @@ def _synthetic_logs():
     box = np.zeros((13, n))
     box[0] = 1.0
     box[4:7] = np.array([0.5, 0.0, 0.127])[:, None]
-    logs = {"box_state": box, "mode": mode[None], "phase": phase[None], "paddle_in_contact": touching,
+    paddles = np.zeros((6, n))
+    paddles[:3], paddles[3:] = np.array([0.5, -0.14, 0.127])[:, None], np.array([0.5, 0.14, 0.127])[:, None]
+    logs = {"box_state": box, "paddle_positions": paddles, "mode": mode[None], "phase": phase[None],
+            "paddle_in_contact": touching,
             "paddle_normal_force": force, "box_on_support": np.ones((1, n)), "carrier_released": np.ones((1, n))}
     return t, logs
 
@@ -159,13 +163,16 @@ def test_peak_free_space_force_from_the_per_step_peak_covers_the_steps_before_th
     assert handover_metrics(t, logs, HandoverScenario())["peak_free_space_force_n"] == 40.0
 
 
-GOOD = dict(handed_over=True, placed_error_m=0.01, tilt_deg=1.0, switches_to_contact=1, switches_to_free=1,
-            false_contact_s=0.0)
+GOOD = dict(handed_over=True, dropped=False, gave_up=False, placed_error_m=0.01, tilt_deg=1.0,
+            switches_to_contact=1, switches_to_free=1, false_contact_s=0.0)
 
 
 @pytest.mark.parametrize("change, reason", [
     ({}, None),
     ({"handed_over": False}, "not handed over"),
+    ({"dropped": True}, "dropped"),  # handed over, then lost: never a success
+    ({"gave_up": True, "handed_over": False, "switches_to_contact": 0, "switches_to_free": 0},
+     "gave up; switch count"),
     ({"placed_error_m": 0.03}, "placed off target"),
     ({"tilt_deg": 5.0}, "tilted"),
     ({"switches_to_contact": 2}, "switch count"),
@@ -173,22 +180,29 @@ GOOD = dict(handed_over=True, placed_error_m=0.01, tilt_deg=1.0, switches_to_con
     ({"false_contact_s": 0.004}, "false contact"),
 ])
 def test_success_rule(change, reason):
-    assert rb.failure_reasons({**GOOD, **change}) == ([] if reason is None else [reason])
+    assert rb.failure_reasons({**GOOD, **change}) == ([] if reason is None else reason.split("; "))
 
 
 def test_summary_of_rows():
-    def row(name, seed, success, delay, release, force, false_s=0.0, dropped=False):
+    def row(name, seed, success, delay, release, force, false_s=0.0, dropped=False, gave_up=False, touch=None,
+            slips=0):
         return {"condition": name, "seed": seed, "success": success, "failures": "" if success else "tilted",
                 "detection_delay_s": delay, "release_delay_s": release, "peak_free_space_force_n": force,
-                "false_contact_s": false_s, "dropped": dropped}
+                "false_contact_s": false_s, "dropped": dropped, "gave_up": gave_up, "box_speed_at_touch_mps": touch,
+                "slip_events": slips}
 
-    rows = [row("a", 0, True, 0.05, 0.2, 30.0), row("a", 1, False, 0.15, None, 70.0, false_s=0.01, dropped=True),
-            row("a", 2, True, 0.10, 0.4, 10.0), row("b", 0, False, None, None, 5.0)]
+    rows = [row("a", 0, True, 0.05, 0.2, 30.0, touch=0.1),
+            row("a", 1, False, 0.15, None, 70.0, false_s=0.01, dropped=True, touch=0.3, slips=2),
+            row("a", 2, True, 0.10, 0.4, 10.0, touch=0.2, slips=1), row("b", 0, False, None, None, 5.0, gave_up=True),
+            row("b", 1, False, None, None, 5.0, gave_up=True, dropped=True)]
     a, b = rb.summarize(rows)
     assert a == {"name": "a", "runs": 3, "success_rate": pytest.approx(2 / 3), "detection_delay_p50_s": 0.10,
                  "detection_delay_p95_s": pytest.approx(0.145), "release_delay_p95_s": pytest.approx(0.39),
-                 "peak_free_space_force_n": 70.0, "false_contact_runs": 1, "dropped_runs": 1}
+                 "peak_free_space_force_n": 70.0, "false_contact_runs": 1, "dropped_runs": 1, "gave_up_runs": 0,
+                 "clean_give_up_runs": 0, "box_speed_at_touch_p95_mps": pytest.approx(0.29), "slip_events": 3}
     assert b["detection_delay_p50_s"] is None and b["success_rate"] == 0.0
+    # Two give-ups, one of them not clean (the box fell); no touch, so no touch speed.
+    assert (b["gave_up_runs"], b["clean_give_up_runs"], b["box_speed_at_touch_p95_mps"]) == (2, 1, None)
     table = rb.format_table([a, b], rows)
     assert "| a | 3 | 67% | 0.10 / 0.14 |" in table.replace("0.15 |", "0.14 |") and "tilted ×1" in table
 
@@ -223,6 +237,41 @@ def test_default_matrix_has_the_issue_conditions():
     bursts = loaded["mocap_bursts_1pct"].mocap
     assert bursts.burst_dropout_fraction == 0.01 and bursts.burst_duration == [0.02, 0.1]
     assert bursts.dropout_probability == base.mocap.dropout_probability
+
+
+def test_default_matrix_has_the_on_the_move_rows():
+    """Issue 23's rows: sway 1 / 2.5 / 4 cm x 0.4 / 0.8 / 1.2 Hz, drift 5 / 10 / 15 cm/s along x and
+    y, stop-and-go, the KTH giver at three time scales, and the combination; each changes the
+    person only (the combination also the motion capture)."""
+    from handover_drake.handover.human_carrier import recorded_path
+
+    conditions = {c.name: c for c in rb.load_matrix()}
+    base = load_handover()
+    loaded = {name: load_scenario(HandoverScenario, data=c.scenario_yaml) for name, c in conditions.items()}
+
+    def only_the_person(name):
+        s = loaded[name]
+        assert dataclasses.replace(s, carrier=base.carrier) == base, name
+        return s.carrier
+
+    for amplitude, label in ((0.01, "1"), (0.025, "2.5"), (0.04, "4")):
+        for frequency in (0.4, 0.8, 1.2):
+            c = only_the_person(f"sway_{label}cm_{frequency}Hz")
+            assert (c.sway_amplitude, c.sway_frequency) == (amplitude, frequency) and c.sway_axes[0] > 0  # x too
+    for axis, k in (("x", 0), ("y", 1)):
+        for speed in (5, 10, 15):
+            c = only_the_person(f"drift_{axis}_{speed}cm_per_s")
+            assert abs(c.drift_velocity[k]) == pytest.approx(speed / 100) and np.count_nonzero(c.drift_velocity) == 1
+    c = only_the_person("stop_and_go")
+    assert c.pause_fraction > 0 and c.pause_duration > 0
+    for scale in (0.7, 1.0, 1.5):
+        c = only_the_person(f"kth_baton_x{scale}")
+        assert c.path.time_scale == scale
+        path = recorded_path(c, base.scene.handover_zone_centre)  # the packaged file is found
+        np.testing.assert_allclose(path.at(path.duration)[0], base.scene.handover_zone_centre, atol=1e-9)
+    combined = loaded["sway_drift_bursts"]
+    assert combined.carrier.sway_amplitude > 0 and any(combined.carrier.drift_velocity)
+    assert combined.mocap.burst_dropout_fraction > 0
 
 
 def _matrix(tmp_path, body):
@@ -291,7 +340,8 @@ def test_tiny_robustness_run_on_dask_equals_serial(tmp_path, capsys, cluster):
     for summary in serial["conditions"]:
         assert set(summary) == {"name", "runs", "success_rate", "detection_delay_p50_s", "detection_delay_p95_s",
                                 "release_delay_p95_s", "peak_free_space_force_n", "false_contact_runs",
-                                "dropped_runs"}
+                                "dropped_runs", "gave_up_runs", "clean_give_up_runs", "box_speed_at_touch_p95_mps",
+                                "slip_events"}
         assert summary["runs"] == 2
         assert summary["detection_delay_p50_s"] is not None  # the runs did reach the switch
         assert summary["peak_free_space_force_n"] > 0.0

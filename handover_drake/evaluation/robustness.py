@@ -24,11 +24,14 @@ first_seed + seeds - 1`` in every condition (common random numbers: the same see
 same start offset and motion-capture noise wherever the condition leaves them alone).
 
 A run *succeeds* (:func:`failure_reasons` is empty) when the person handed the box over, it
-ended < 3 cm from the target and tilted < 5 deg, the mode switched exactly once to contact and
-once back, and there was no false contact.  Per condition (:func:`summarize`): success rate,
-detection-delay median and p95 (first switch to contact after both pads touch), release-delay
-p95, the peak free-space pad force (Drake's contact results, free mode, before the release),
-and the runs with a false contact or a drop.
+was not dropped, ended < 3 cm from the target and tilted < 5 deg, the mode switched exactly once
+to contact and once back, and there was no false contact.  A run in which the robots gave up
+(no contact within the task's ``approach_timeout``) is not a success, but is counted apart: a
+*clean* give-up has no drop and no false contact.  Per condition (:func:`summarize`): success
+rate, detection-delay median and p95 (first switch to contact after both pads touch),
+release-delay p95, the peak free-space pad force (Drake's contact results, free mode, before the
+release), the p95 of the box's speed when both pads touched, the runs with a false contact, a
+drop or a give-up, and the slip events.
 """
 
 from __future__ import annotations
@@ -337,8 +340,12 @@ def scenario_text(path=None, overrides: dict | None = None) -> str:
 def failure_reasons(metrics: dict) -> list[str]:
     """Why a run is not a success (empty: success); see the module docstring."""
     reasons = []
-    if not metrics["handed_over"]:
+    if metrics.get("gave_up"):
+        reasons.append("gave up")
+    elif not metrics["handed_over"]:
         reasons.append("not handed over")
+    if metrics.get("dropped"):
+        reasons.append("dropped")
     if not metrics["placed_error_m"] < PLACED_TOLERANCE_M:
         reasons.append("placed off target")
     if not metrics["tilt_deg"] < TILT_TOLERANCE_DEG:
@@ -422,6 +429,7 @@ def summarize(rows) -> list[dict]:
         mine = [r for r in rows if r["condition"] == name]
         detection = [r["detection_delay_s"] for r in mine if r["detection_delay_s"] is not None]
         release = [r["release_delay_s"] for r in mine if r["release_delay_s"] is not None]
+        touch = [r["box_speed_at_touch_mps"] for r in mine if r.get("box_speed_at_touch_mps") is not None]
         out.append({
             "name": name,
             "runs": len(mine),
@@ -432,6 +440,11 @@ def summarize(rows) -> list[dict]:
             "peak_free_space_force_n": max(float(r["peak_free_space_force_n"]) for r in mine),
             "false_contact_runs": sum(r["false_contact_s"] > 0.0 for r in mine),
             "dropped_runs": sum(bool(r["dropped"]) for r in mine),
+            "gave_up_runs": sum(bool(r.get("gave_up")) for r in mine),
+            "clean_give_up_runs": sum(bool(r.get("gave_up")) and not r["dropped"] and not r["false_contact_s"] > 0.0
+                                      for r in mine),
+            "box_speed_at_touch_p95_mps": _percentile(touch, 95),
+            "slip_events": sum(int(r.get("slip_events") or 0) for r in mine),
         })
     return out
 
@@ -506,7 +519,8 @@ def format_table(summary, rows=None) -> str:
         return "–" if value is None else f"{scale * value:.{digits}f}"
 
     head = ["condition", "runs", "success", "detection delay p50 / p95 [s]", "release delay p95 [s]",
-            "peak free-space force [N]", "false contact", "dropped"]
+            "peak free-space force [N]", "box speed at touch p95 [m/s]", "false contact", "dropped", "gave up",
+            "slips"]
     if rows is not None:
         head.append("failures")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -518,7 +532,8 @@ def format_table(summary, rows=None) -> str:
                 delay += f" ({switched} runs)"
         cells = [s["name"], str(s["runs"]), f"{100 * s['success_rate']:.0f}%", delay,
                  num(s["release_delay_p95_s"]), num(s["peak_free_space_force_n"], digits=0),
-                 str(s["false_contact_runs"]), str(s["dropped_runs"])]
+                 num(s["box_speed_at_touch_p95_mps"], digits=3), str(s["false_contact_runs"]), str(s["dropped_runs"]),
+                 str(s["gave_up_runs"]), str(s["slip_events"])]
         if rows is not None:
             counts = failure_counts(rows, s["name"])
             cells.append(", ".join(f"{reason} ×{n}" for reason, n in counts.items()) or "–")

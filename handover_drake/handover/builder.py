@@ -202,7 +202,8 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     # motion capture's rate, at which both change.
     carrier = add_carrier(builder, scene, s.carrier, s.seed, box_state, mode, replace, period=period, path=path)
     supervisor = add_supervisor(builder, s.task, mode, carrier.GetOutputPort("released"),
-                                held_pose.GetOutputPort("held"), replace, period=period)
+                                held_pose.GetOutputPort("held"), replace, period=period,
+                                reach_centre=scene.handover_zone_centre)
 
     release_planner = make_release_planner(scene, s.task, s.free_space.ik_period)
     free = add_free_space_branch(builder, scene, arms, s.free_space, release_planner, plant_state,
@@ -318,12 +319,14 @@ def add_carrier(builder, scene, c: CarrierConfig, seed: int, box_state, mode, re
     return carrier
 
 
-def add_supervisor(builder, t: TaskConfig, mode, carrier_released, box_pose_held, replace=None, *, period: float):
+def add_supervisor(builder, t: TaskConfig, mode, carrier_released, box_pose_held, replace=None, *, period: float,
+                   reach_centre):
     """Add the ``supervisor`` slot: the task's phases and the box pose the robots should hold (a
     :class:`HandoverSupervisor` unless replaced), reading the output ports ``mode`` (1),
     ``carrier_released`` (1) and ``box_pose_held`` (7); ``period`` is its phase logic's tick (the
-    reference it outputs is a function of time, read at every step)."""
-    supervisor = pick("supervisor", replace, lambda: HandoverSupervisor(t, period=period))
+    reference it outputs is a function of time, read at every step); ``reach_centre`` is where
+    the box counts as in reach (the approach timeout's clock)."""
+    supervisor = pick("supervisor", replace, lambda: HandoverSupervisor(t, reach_centre, period=period))
     builder.AddNamedSystem("supervisor", supervisor)
     require_ports("supervisor", supervisor, inputs={"mode": 1, "carrier_released": 1, "box_pose_measured": 7},
                   outputs={"box_pose_desired": 7, "box_velocity_desired": 6, "box_acceleration_desired": 6,

@@ -41,6 +41,19 @@ class CarrierConfig:
     """Sway of the hand while holding [m]."""
     sway_frequency: float = 0.4
     """[Hz]."""
+    sway_axes: list[float] = field(default_factory=lambda: [0.0, 1.0, 0.5])
+    """Weights of the sway along world x, y, z: x at 1.3, y at 1.0 and z at 0.7 times
+    ``sway_frequency`` (incommensurate, so the hand never retraces one loop); peak speed along
+    axis k: ``sway_amplitude`` x weight x factor x 2 pi ``sway_frequency``."""
+    drift_velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    """A hand that does not stop: velocity it keeps after the approach, world [m/s].  It ramps in
+    with the approach (minimum jerk) and the path passes the hand-over point at its end, then
+    drifts on at this velocity until the person lets go (minimum-jerk approach only)."""
+    pause_fraction: float = 0.0
+    """Stop and go: the person stops at this fraction of the approach's way (0: no stop) ..."""
+    pause_duration: float = 0.0
+    """... for this long, then walks on [s]; each leg is a minimum-jerk move taking its share of
+    ``approach_duration`` (the same peak speed as one leg)."""
     stiffness: float = 400.0
     """Hand impedance [N/m] (critically damped with the box mass)."""
     rotational_stiffness: float = 10.0
@@ -64,6 +77,8 @@ class CarrierConfig:
     LIMITS: ClassVar[dict] = {
         "start_position": sf.vector(3), "start_jitter": sf.at_least(0), "start_time": sf.at_least(0),
         "approach_duration": sf.above(0), "sway_amplitude": sf.at_least(0), "sway_frequency": sf.at_least(0),
+        "sway_axes": sf.vector(3, sf.at_least(0)), "drift_velocity": sf.vector(3),
+        "pause_fraction": sf.between(0, 1, high_open=True), "pause_duration": sf.at_least(0),
         "stiffness": sf.above(0), "rotational_stiffness": sf.at_least(0), "release_delay": sf.at_least(0),
         "release_duration": sf.above(0), "push_force": sf.vector(3), "push_delay": sf.at_least(0),
         "push_duration": sf.at_least(0),
@@ -88,6 +103,12 @@ class CarrierConfig:
 class TaskConfig:
     """What happens after the take-over (see :class:`~handover_drake.handover.handover_supervisor.HandoverSupervisor`)."""
 
+    approach_timeout: float = 4.0
+    """Give up if contact has not come this long after the box entered reach [s]: the paddles
+    back off, the arms go home and the person keeps the box (``inf``: wait for ever)."""
+    reach_radius: float = 0.25
+    """The box is in reach within this distance of the hand-over zone's centre (measured box
+    centre) [m]; its first entry starts the ``approach_timeout`` clock."""
     place_position: list[float] = field(default_factory=lambda: [0.5, 0.0, 0.127])
     """Box centre when placed: on the table top (z = 0) with the box half-height 0.125 [m]."""
     lift_clearance: float = 0.08
@@ -110,6 +131,9 @@ class TaskConfig:
     """Return home after the criterion confirms the release [s]."""
 
     LIMITS: ClassVar[dict] = {
+        "approach_timeout": sf.Limit(lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0,
+                                     "must be > 0 (.inf: never give up)"),
+        "reach_radius": sf.above(0),
         "place_position": sf.vector(3), "lift_clearance": sf.at_least(0), "load_delay": sf.at_least(0),
         "carry_duration": sf.above(0), "lower_duration": sf.above(0), "settle_duration": sf.at_least(0),
         "press_depth": sf.at_least(0), "opening": sf.above(0), "opening_duration": sf.above(0),

@@ -26,6 +26,7 @@ class Phase(IntEnum):
     SETTLE = 4  # let the table take the weight
     RELEASE = 5  # open the paddles (until the selector reports free mode)
     RETREAT = 6  # contact is confidently broken: return the arms home
+    GAVE_UP = 7  # no contact within approach_timeout of the box entering reach: back off, go home
 
 
 class HandoverSupervisor(LeafSystem):
@@ -36,6 +37,13 @@ class HandoverSupervisor(LeafSystem):
     (``carrier_released``); CARRY, LOWER and SETTLE follow their durations; RELEASE commands the
     opening of the paddles; RETREAT starts when the selector reports free mode again, i.e. when
     the break of contact is confirmed by the criterion, not by the clock.
+
+    A person who never lets the robots take the box is not waited for: APPROACH turns into
+    GAVE_UP when no contact has come ``approach_timeout`` s after the measured box first came
+    within ``reach_radius`` of ``reach_centre`` (the hand-over zone's centre).  GAVE_UP commands
+    the release (the paddles back off along their normals by ``opening``, over
+    ``opening_duration``), then the retreat (home); it is final: a contact mode after it is not
+    a grasp, and the person keeps the box.
 
     The desired box motion is a minimum-jerk path in position and a slerp in orientation from
     the held pose to upright (yaw kept) above the place pose, then straight down to
@@ -60,11 +68,15 @@ class HandoverSupervisor(LeafSystem):
             the free-space branch is not in control and its IK should follow the measured arms.
     """
 
-    def __init__(self, config: TaskConfig, period: float = 1e-3):
+    def __init__(self, config: TaskConfig, reach_centre, period: float = 1e-3):
         super().__init__()
         config.validate()
         if not period > 0:
             raise ValueError(f"HandoverSupervisor: period must be > 0, got {period!r}")
+        self._reach_centre = [float(v) for v in np.asarray(reach_centre, dtype=float).reshape(3)]
+        self._reach_radius = float(config.reach_radius)
+        self._timeout = float(config.approach_timeout)
+        self._opening_duration = float(config.opening_duration)
         self._place = np.asarray(config.place_position, dtype=float)
         self._above = self._place + np.array([0.0, 0.0, config.lift_clearance])
         self._down = self._place - np.array([0.0, 0.0, config.press_depth])
@@ -74,8 +86,9 @@ class HandoverSupervisor(LeafSystem):
         self._mode = self.DeclareVectorInputPort("mode", 1)
         self._released = self.DeclareVectorInputPort("carrier_released", 1)
         self._pose = self.DeclareVectorInputPort("box_pose_measured", 7)
-        # [phase, phase start time, time the person let go (NaN), segment start pose (7), segment end pose (7)]
-        self._state = self.DeclareDiscreteState(np.concatenate([[0.0, 0.0, np.nan], np.zeros(14)]))
+        # [phase, phase start time, time the person let go (NaN), segment start pose (7), segment
+        #  end pose (7), time the box first came within reach (NaN)]
+        self._state = self.DeclareDiscreteState(np.concatenate([[0.0, 0.0, np.nan], np.zeros(14), [np.nan]]))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         # The desired pose, velocity and acceleration are computed together, once per change of
         # time, state or (in APPROACH, where the measured pose is passed through) the pose input,
@@ -114,16 +127,22 @@ class HandoverSupervisor(LeafSystem):
         phase = context.get_discrete_state(self._state).GetAtIndex(0)
         output.SetAtIndex(0, float(self._mode.Eval(context)[0] >= 0.5 and phase < Phase.RELEASE))
 
+    def gave_up(self, context) -> bool:
+        """Whether the robots gave up waiting for contact in ``context``'s run."""
+        return self.phase(context) == Phase.GAVE_UP
+
     def _update(self, context, discrete_state):
         s = discrete_state.get_mutable_value(self._state)
         before = s[0]
         self._advance(context, s)
-        if s[0] != before:
+        phase = s[0]
+        if phase != before:
             # The phase's own output groups follow the phase (written only on a change).
-            phase = s[0]
             discrete_state.get_mutable_value(self._phase_state)[0] = phase
             discrete_state.get_mutable_value(self._release_state)[0] = float(phase >= Phase.RELEASE)
             discrete_state.get_mutable_value(self._retreat_state)[0] = float(phase == Phase.RETREAT)
+        if phase == Phase.GAVE_UP and context.get_time() - s[1] >= self._opening_duration:
+            discrete_state.get_mutable_value(self._retreat_state)[0] = 1.0  # backed off: go home
 
     def _advance(self, context, s) -> None:
         """One tick of the phase sequence on the main state vector s, in place.  (The header is
@@ -137,6 +156,15 @@ class HandoverSupervisor(LeafSystem):
             if self._mode.Eval(context)[0] >= 0.5:
                 s[0], s[1] = float(Phase.HOLD), t
                 s[3:10] = s[10:17] = self._pose.Eval(context)
+                return
+            entered = s[17]
+            if entered != entered:
+                pose = self._pose.Eval(context)
+                c = self._reach_centre
+                if (pose[4] - c[0]) ** 2 + (pose[5] - c[1]) ** 2 + (pose[6] - c[2]) ** 2 <= self._reach_radius ** 2:
+                    s[17] = t
+            elif t - entered >= self._timeout:
+                s[0], s[1] = float(Phase.GAVE_UP), t
         elif phase == Phase.HOLD:
             if let_go != let_go and self._released.Eval(context)[0] >= 0.5:
                 s[2] = let_go = t
@@ -177,7 +205,7 @@ class HandoverSupervisor(LeafSystem):
     def _calc_reference(self, context, output) -> None:
         """[pose (7) | velocity (6) | acceleration (6)] desired at the context time."""
         s = context.get_discrete_state(self._state).get_value()
-        if int(s[0]) == Phase.APPROACH:
+        if int(s[0]) in (Phase.APPROACH, Phase.GAVE_UP):  # nothing held: the measured pose
             ref = np.zeros(19)
             ref[:7] = self._pose.Eval(context)
         else:

@@ -80,8 +80,10 @@ class HumanCarrier(LeafSystem):
 
     The hand tracks a human-like path: a minimum-jerk approach from the start position (the
     config's ``start_position`` plus this run's random offset, :func:`start_position`) to
-    ``handover_position`` over ``approach_duration`` seconds, starting at ``start_time``, plus a
-    slow sway (``sway_amplitude`` at ``sway_frequency``, in y and z) that never stops while the
+    ``handover_position`` over ``approach_duration`` seconds, starting at ``start_time`` (with an
+    optional stop on the way: ``pause_fraction``, ``pause_duration``; and an optional
+    ``drift_velocity`` the hand keeps after it, passing the hand-over point), plus a slow sway
+    (``sway_amplitude`` at ``sway_frequency``, along ``sway_axes``) that never stops while the
     person holds the box.  The force is an impedance (``stiffness``, critically damped with the
     box mass) on that path plus the box weight and the path's feed-forward acceleration; a
     rotational impedance keeps the box upright.
@@ -146,11 +148,14 @@ class HumanCarrier(LeafSystem):
         self._mass = float(box_mass)
         self._p1 = np.asarray(handover_position, dtype=float)
         self._seed_index = self.DeclareNumericParameter(BasicVector([float(seed)]))
-        self._paths = {}  # seed -> (start, hand-over - start) as float lists: a pure function of the seed
+        self._paths = {}  # seed -> (start, the approach's step) as float lists: a pure function of the seed
         self._t0 = float(c.start_time)
         self._T = float(c.approach_duration)
         self._sway = float(c.sway_amplitude)
         self._omega = 2 * math.pi * float(c.sway_frequency)
+        self._sway_axes = tuple(float(v) for v in c.sway_axes)
+        self._drift = tuple(float(v) for v in c.drift_velocity) if any(c.drift_velocity) else None
+        self._pause_fraction, self._pause_duration = float(c.pause_fraction), float(c.pause_duration)
         self._k = float(c.stiffness)
         self._d = 2.0 * math.sqrt(self._k * self._mass)
         self._kr = float(c.rotational_stiffness)
@@ -210,7 +215,10 @@ class HumanCarrier(LeafSystem):
         ends = self._paths.get(seed)
         if ends is None:
             start = start_position(self._config, seed, self._recorded)
-            ends = self._paths[seed] = (start.tolist(), (self._p1 - start).tolist())
+            step = self._p1 - start
+            if self._drift is not None:
+                step = step - 0.5 * self._T * np.array(self._drift)  # the drift covers the rest
+            ends = self._paths[seed] = (start.tolist(), step.tolist())
         return ends
 
     def hand_path(self, context, t: float):
@@ -224,22 +232,55 @@ class HumanCarrier(LeafSystem):
             p_path, v_path, a_path = (c.tolist() for c in self._recorded.at(t - self._t0))
         else:
             p0_list, delta_list = self._path_ends(context)
-            s, ds, dds = minimum_jerk((t - self._t0) / self._T)
-            T = self._T
-            v_scale, a_scale = ds / T, dds / T**2
+            s, v_scale, a_scale = self._approach_progress(t - self._t0)
             p_path = [p0 + s * d for p0, d in zip(p0_list, delta_list)]
             v_path = [v_scale * d for d in delta_list]
             a_path = [a_scale * d for d in delta_list]
+            if self._drift is not None:
+                # The drift's velocity ramps in with a minimum jerk over the approach; its
+                # position is that ramp's integral, T / 2 at the approach's end, which the
+                # approach's own step takes out (_path_ends), so the path still ends at the
+                # hand-over point, moving at the drift velocity.
+                T, u = self._T, (t - self._t0) / self._T
+                ramp, ramp_rate, _ = minimum_jerk(u)
+                if u <= 0.0:
+                    travelled = 0.0
+                elif u < 1.0:
+                    travelled = T * u**4 * (2.5 - 3.0 * u + u * u)
+                else:
+                    travelled = T * (u - 0.5)
+                p_path = [c + travelled * v for c, v in zip(p_path, self._drift)]
+                v_path = [c + ramp * v for c, v in zip(v_path, self._drift)]
+                a_path = [c + ramp_rate / T * v for c, v in zip(a_path, self._drift)]
         w, sway = self._omega, self._sway
-        sin_1, sin_2 = math.sin(w * t), math.sin(0.7 * w * t)
-        cos_1, cos_2 = math.cos(w * t), math.cos(0.7 * w * t)
-        sway_p = (sway * 0.0, sway * sin_1, sway * (0.5 * sin_2))
-        sway_v = ((sway * w) * 0.0, (sway * w) * cos_1, (sway * w) * (0.35 * cos_2))
-        sway_a = ((-sway * w * w) * 0.0, (-sway * w * w) * sin_1, (-sway * w * w) * (0.245 * sin_2))
+        wx, wy, wz = self._sway_axes
+        sin_0, sin_1, sin_2 = math.sin(1.3 * w * t), math.sin(w * t), math.sin(0.7 * w * t)
+        cos_0, cos_1, cos_2 = math.cos(1.3 * w * t), math.cos(w * t), math.cos(0.7 * w * t)
+        sway_p = (sway * (wx * sin_0), sway * (wy * sin_1), sway * (wz * sin_2))
+        sway_v = ((sway * w) * (1.3 * wx * cos_0), (sway * w) * (wy * cos_1), (sway * w) * (0.7 * wz * cos_2))
+        sway_a = ((-sway * w * w) * (1.69 * wx * sin_0), (-sway * w * w) * (wy * sin_1),
+                  (-sway * w * w) * (0.49 * wz * sin_2))
         p = [c + e for c, e in zip(p_path, sway_p)]
         v = [c + e for c, e in zip(v_path, sway_v)]
         a = [c + e for c, e in zip(a_path, sway_a)]
         return p, v, a
+
+    def _approach_progress(self, elapsed: float):
+        """(s, ds/dt, d2s/dt2) of the minimum-jerk approach ``elapsed`` s after its start: one
+        leg over ``approach_duration``, or with a stop (``pause_fraction`` > 0, ``pause_duration``)
+        a leg to that fraction of the way, the pause, and a leg over the rest, each leg taking its
+        share of the duration."""
+        T, f, pause = self._T, self._pause_fraction, self._pause_duration
+        if f == 0.0 or pause == 0.0:
+            s, ds, dds = minimum_jerk(elapsed / T)
+            return s, ds / T, dds / T**2
+        first = f * T
+        if elapsed < first:
+            s, ds, dds = minimum_jerk(elapsed / first)
+            return f * s, f * ds / first, f * dds / first**2
+        second = (1.0 - f) * T
+        s, ds, dds = minimum_jerk((elapsed - first - pause) / second)
+        return f + (1.0 - f) * s, (1.0 - f) * ds / second, (1.0 - f) * dds / second**2
 
     def grip_scale(self, context) -> float:
         """1 while holding, ramping to 0 during the release, 0 afterwards."""

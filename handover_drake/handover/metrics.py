@@ -6,6 +6,9 @@ import numpy as np
 
 from handover_drake.handover.handover_supervisor import Phase
 
+SLIP_DISTANCE_M = 0.005
+"""A slip: the box moved this far against the paddles while held [m]."""
+
 
 def handover_metrics(t, logs, scenario) -> dict:
     """The run's figures from its logs.
@@ -23,6 +26,14 @@ def handover_metrics(t, logs, scenario) -> dict:
       contact (negative: switched before touching).
     - ``release_delay_s``: from the last paddle leaving the box after the release command to the
       switch back to free.
+    - ``gave_up``: the robots gave up waiting for contact (phase GAVE_UP: no contact within the
+      task's ``approach_timeout`` of the box entering reach); the person keeps the box.
+    - ``box_speed_at_touch_mps``: the box's speed at the first instant both paddles touch it
+      (None if they never do): how much on the move the hand-over was.
+    - ``slip_events``: how often the box moved more than :data:`SLIP_DISTANCE_M` against the
+      paddles while they held it (both touching, from HOLD to SETTLE): the box centre relative
+      to the midpoint of the two paddle contact points, against its value at the grasp or at the
+      last event.
     - ``peak_free_space_force_n``: the largest normal force of either paddle on the box (Drake's
       contact results) while the mode is free, before the release was commanded: what u2 presses
       with before the criterion hands the box to u1, sampled at the log rate (the motion-capture
@@ -42,7 +53,7 @@ def handover_metrics(t, logs, scenario) -> dict:
     both = (touching[0] > 0.5) & (touching[1] > 0.5)
     none = (touching[0] < 0.5) & (touching[1] < 0.5)
     phase = logs["phase"][0] if "phase" in logs else np.zeros_like(t)
-    released = phase >= Phase.RELEASE
+    released = (phase >= Phase.RELEASE) & (phase <= Phase.RETREAT)  # after placing (not a give-up)
     changes = np.flatnonzero(mode[1:] != mode[:-1]) + 1
     to_contact = [k for k in changes if mode[k]]
     to_free = [k for k in changes if not mode[k]]
@@ -53,6 +64,7 @@ def handover_metrics(t, logs, scenario) -> dict:
     # Dropped: the robots alone lost the box, or it ended on a support away from the target.
     dropped = bool(_longest_run(lost) * dt > 0.05 or (handed_over and on_support[-1] and placed_error > 0.05))
     first_both = np.flatnonzero(both)
+    held = both & (phase >= Phase.HOLD) & (phase <= Phase.SETTLE)
     detection = None
     if to_contact and first_both.size:
         detection = float(t[to_contact[0]] - t[first_both[0]])
@@ -75,7 +87,28 @@ def handover_metrics(t, logs, scenario) -> dict:
         "release_delay_s": release_delay,
         "first_contact_time_s": float(t[to_contact[0]]) if to_contact else None,
         "peak_free_space_force_n": _peak_free_space_force(logs, mode, released),
+        "gave_up": bool(np.any(phase == Phase.GAVE_UP)),
+        "box_speed_at_touch_mps": float(np.linalg.norm(box[10:13, first_both[0]])) if first_both.size else None,
+        "slip_events": slip_events(box[4:7], logs["paddle_positions"], held),
     }
+
+
+def slip_events(box_position, paddle_positions, held, distance: float = SLIP_DISTANCE_M) -> int:
+    """How often the box (centre, 3 x N) moved more than ``distance`` against the paddles
+    (contact points, 6 x N: left then right) over the samples where ``held``: its offset from
+    the paddles' midpoint is compared with the offset at the start of each held stretch or at
+    the last event."""
+    offset = box_position - 0.5 * (paddle_positions[:3] + paddle_positions[3:6])
+    events, anchor = 0, None
+    for k in range(offset.shape[1]):
+        if not held[k]:
+            anchor = None
+        elif anchor is None:
+            anchor = offset[:, k]
+        elif np.linalg.norm(offset[:, k] - anchor) > distance:
+            events += 1
+            anchor = offset[:, k]
+    return events
 
 
 def _peak_free_space_force(logs, mode, released) -> float:

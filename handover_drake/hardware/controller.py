@@ -150,7 +150,8 @@ def build_controller(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig 
     release = builder.AddNamedSystem("assumed_release", AssumedRelease(c.release_delay, c.release_duration))
     builder.Connect(mode, release.GetInputPort("mode"))
     supervisor = add_supervisor(builder, t, mode, release.GetOutputPort("carrier_released"),
-                                held_pose.GetOutputPort("held"), period=period)
+                                held_pose.GetOutputPort("held"), period=period,
+                                reach_centre=scene.handover_zone_centre)
     free = add_free_space_branch(
         builder, scene, arms, s.free_space, make_release_planner(scene, t, s.free_space.ik_period),
         plant_state, mocap.GetOutputPort("box_pose_measured"), supervisor)
