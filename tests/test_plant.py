@@ -15,14 +15,13 @@ import pytest
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.multibody.inverse_kinematics import InverseKinematics
-from pydrake.solvers import Solve
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain
 
+from handover_drake.contact.grasp_ik import grasp_configuration
 from handover_drake.scene import iiwa_facts
 from handover_drake.cli import show_scene
 from handover_drake.scene.controller_plant import make_arms_plant
@@ -442,10 +441,8 @@ def test_both_paddles_reach_the_box_in_the_handover_zone():
     # Acceptance: paddle on the grasp point within 0.1 mm, normals within 1 mrad.  IK is asked
     # for half of that so solver feasibility tolerances cannot decide the test.
     position_tol, angle_tol = 1e-4, 1e-3
-    q_sol = _solve_grasp_ik(scene, plant_context, position_tol / 2, angle_tol / 2)
+    q_sol = _grasp_positions(config, scene, plant_context, position_tol / 2, angle_tol / 2)
     iq = arm_position_indices(plant, scene.arm_instances)
-    q_start = plant.GetPositions(plant_context)
-    box_q = np.setdiff1d(np.arange(plant.num_positions()), iq)
     pairs = [
         (scene.left_paddle_contact, scene.grasp_left),
         (scene.right_paddle_contact, scene.grasp_right),
@@ -455,7 +452,6 @@ def test_both_paddles_reach_the_box_in_the_handover_zone():
     plant.SetPositions(plant_context, q_sol)
     lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
     assert np.all(q_sol[iq] >= lower[iq]) and np.all(q_sol[iq] <= upper[iq])
-    np.testing.assert_allclose(q_sol[box_q], q_start[box_q], atol=1e-12)
     for paddle, grasp in pairs:
         X_GP = plant.CalcRelativeTransform(plant_context, grasp, paddle)
         assert np.abs(X_GP.translation()).max() <= position_tol
@@ -471,26 +467,13 @@ def test_both_paddles_reach_the_box_in_the_handover_zone():
         assert abs(distances[tuple(sorted((arm, "box")))]) <= 2 * position_tol
 
 
-def _solve_grasp_ik(scene, plant_context, position_tol, angle_tol):
-    """IK: both paddle contact frames on their grasp frames, box fixed, closest to q0."""
-    plant = scene.plant
-    ik = InverseKinematics(plant, plant_context, with_joint_limits=True)
-    q = ik.q()
-    for paddle, grasp in [
-        (scene.left_paddle_contact, scene.grasp_left),
-        (scene.right_paddle_contact, scene.grasp_right),
-    ]:
-        ik.AddPositionConstraint(paddle, [0, 0, 0], grasp, [-position_tol] * 3, [position_tol] * 3)
-        ik.AddAngleBetweenVectorsConstraint(grasp, [0, 0, 1], paddle, [0, 0, 1], 0.0, angle_tol)
-    iq = arm_position_indices(plant, scene.arm_instances)
-    q_start = plant.GetPositions(plant_context)
-    box_q = np.setdiff1d(np.arange(plant.num_positions()), iq)
-    prog = ik.get_mutable_prog()
-    prog.AddBoundingBoxConstraint(q_start[box_q], q_start[box_q], q[box_q])
-    prog.AddQuadraticErrorCost(np.eye(len(iq)), scene.q0, q[iq])
-    result = Solve(prog, q_start)
-    assert result.is_success(), result.get_solution_result()
-    return result.GetSolution(q)
+def _grasp_positions(config, scene, plant_context, position_tol, angle_tol):
+    """The plant's positions with the arms at the grasp IK's solution (``grasp_configuration``:
+    both paddle contact frames on their grasp frames, closest to q0) and the box where it is."""
+    q = scene.plant.GetPositions(plant_context)
+    q[arm_position_indices(scene.plant, scene.arm_instances)] = grasp_configuration(
+        config, 0.0, tolerance=position_tol, angle_tolerance=angle_tol)
+    return q
 
 
 def _box_height_under_squeeze(squeeze: float, duration: float) -> np.ndarray:
@@ -500,7 +483,7 @@ def _box_height_under_squeeze(squeeze: float, duration: float) -> np.ndarray:
     config.box_pose = PoseConfig(xyz=list(config.handover_zone_centre))
     diagram, scene = make_scene_diagram(config)
     plant_context = scene.plant.GetMyContextFromRoot(diagram.CreateDefaultContext())
-    q_touch = _solve_grasp_ik(scene, plant_context, 1e-6, 1e-5)
+    q_touch = _grasp_positions(config, scene, plant_context, 1e-6, 1e-5)
 
     builder = DiagramBuilder()
     scene = build_scene(builder, config)

@@ -14,8 +14,9 @@ def register(subparsers):
         help="hand-over robustness matrix: success rate, delays and free-space forces per condition",
         description="Run every condition of a robustness matrix (overrides of the default hand-over scenario) "
         "for N seeds in parallel; write a CSV (one row per run) and a figure (success rate and detection-delay "
-        "spread per condition) and print a markdown table. A run succeeds when the box is handed over, placed "
-        "< 3 cm from the target, tilted < 5 deg, the mode switches once each way and there is no false contact.",
+        "spread per condition) and print a markdown table. A run succeeds when the box is handed over and not "
+        "dropped, placed < 3 cm from the target, tilted < 5 deg, the mode switches once each way and there is no "
+        "false contact; runs where the robots gave up (task.approach_timeout) are counted apart.",
     )
     parser.add_argument("matrix", nargs="?", default=str(rb.DEFAULT_MATRIX), metavar="FILE",
                         help="robustness matrix YAML (default: %(default)s)")

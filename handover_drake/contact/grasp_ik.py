@@ -19,10 +19,14 @@ def grasp_configuration(
     scene_config: SceneConfig | None = None,
     penetration: float = 0.0,
     tolerance: float = 1e-6,
+    angle_tolerance: float | None = None,
 ) -> np.ndarray:
     """Arm joint angles (14, left then right) with both paddle contact frames on the grasp
     frames of the box at ``scene_config.box_pose`` (z axes aligned), each moved ``penetration``
-    [m] along its z axis into the box; closest to the scene's q0, within joint limits."""
+    [m] along its z axis into the box; closest to the scene's q0, within joint limits.
+    ``tolerance``: each position coordinate's [m]; ``angle_tolerance``: between the z axes [rad]
+    (None: 10 x ``tolerance``)."""
+    angle_tolerance = 10 * tolerance if angle_tolerance is None else angle_tolerance
     diagram, scene = make_scene_diagram(scene_config)
     plant = scene.plant
     plant_context = plant.GetMyContextFromRoot(diagram.CreateDefaultContext())
@@ -37,7 +41,7 @@ def grasp_configuration(
             paddle, [0, 0, 0], grasp_frame, target - tolerance, target + tolerance
         )
         ik.AddAngleBetweenVectorsConstraint(
-            grasp_frame, [0, 0, 1], paddle, [0, 0, 1], 0.0, 10 * tolerance
+            grasp_frame, [0, 0, 1], paddle, [0, 0, 1], 0.0, angle_tolerance
         )
     iq = arm_position_indices(plant, scene.arm_instances)
     q_start = plant.GetPositions(plant_context)
