@@ -171,8 +171,10 @@ GOOD = dict(handed_over=True, dropped=False, gave_up=False, placed_error_m=0.01,
     ({}, None),
     ({"handed_over": False}, "not handed over"),
     ({"dropped": True}, "dropped"),  # handed over, then lost: never a success
-    ({"gave_up": True, "handed_over": False, "switches_to_contact": 0, "switches_to_free": 0},
-     "gave up; switch count"),
+    ({"gave_up": True, "handed_over": False, "placed_error_m": 0.3, "switches_to_contact": 0, "switches_to_free": 0},
+     "gave up"),  # the person keeps the box: placing and switching do not apply ...
+    ({"gave_up": True, "handed_over": False, "placed_error_m": 0.3, "false_contact_s": 0.01},
+     "gave up; false contact"),  # ... safety does
     ({"placed_error_m": 0.03}, "placed off target"),
     ({"tilt_deg": 5.0}, "tilted"),
     ({"switches_to_contact": 2}, "switch count"),

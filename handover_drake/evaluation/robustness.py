@@ -341,8 +341,11 @@ def failure_reasons(metrics: dict) -> list[str]:
     """Why a run is not a success (empty: success); see the module docstring."""
     reasons = []
     if metrics.get("gave_up"):
+        # The box stayed with the person: placing and switching do not apply; safety does.
         reasons.append("gave up")
-    elif not metrics["handed_over"]:
+        reasons += ["dropped"] * bool(metrics.get("dropped")) + ["false contact"] * (metrics["false_contact_s"] > 0.0)
+        return reasons
+    if not metrics["handed_over"]:
         reasons.append("not handed over")
     if metrics.get("dropped"):
         reasons.append("dropped")
