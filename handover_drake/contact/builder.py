@@ -47,7 +47,8 @@ def make_contact_branch(
     Input ports: ``plant_state`` (the full scene plant's state), ``box_pose_measured`` (7),
     ``box_pose_desired`` (7), ``box_velocity_desired`` (6), ``box_acceleration_desired`` (6)
     (the last two may stay unconnected: zero), ``active`` (1, optional: the mode; while it is 0
-    the controller's solver memory is left as it is).  Output ports: ``tau`` (14, left joints 1..7 then
+    the controller's solver memory is left as it is), ``impedance_scale`` (6, optional: ones;
+    factors on the box impedance, see the controller).  Output ports: ``tau`` (14, left joints 1..7 then
     right 1..7: the arms-plant order; map to the plant's actuation with
     ``arm_actuation_matrix``), ``contact_wrenches_planned`` (12), ``solver_ok`` (1).
     The controller system inside is named ``projected_inverse_dynamics``.
@@ -64,7 +65,7 @@ def make_contact_branch(
     builder.Connect(select.get_output_port(), controller.GetInputPort("arm_state"))
     builder.ExportInput(select.get_input_port(), "plant_state")
     for name in ("box_pose_measured", "box_pose_desired", "box_velocity_desired",
-                 "box_acceleration_desired", "active"):
+                 "box_acceleration_desired", "active", "impedance_scale"):
         builder.ExportInput(controller.GetInputPort(name), name)
     for name in ("tau", "contact_wrenches_planned", "solver_ok"):
         builder.ExportOutput(controller.GetOutputPort(name), name)
@@ -104,4 +105,8 @@ def add_contact_branch(builder, scene: Scene, arms: ArmsPlant, config: ContactCo
     else:
         for name in names:
             builder.Connect(supervisor.GetOutputPort(name), contact.GetInputPort(name))
+    scale = ports(supervisor, "output").get("impedance_scale")
+    if scale is not None and "impedance_scale" in ports(contact, "input"):
+        # The compliant hold: the supervisor softens u1's box impedance while the person holds.
+        builder.Connect(scale, contact.GetInputPort("impedance_scale"))
     return contact

@@ -152,6 +152,11 @@ class ProjectedInverseDynamicsController(LeafSystem):
         ``box_velocity_desired`` (6): commanded box spatial velocity ``[omega; v]`` (world, at the
             box centre).  Optional: unconnected means zero.
         ``box_acceleration_desired`` (6): commanded ``[alpha; a]``.  Optional: unconnected = 0.
+        ``impedance_scale`` (6): factors in [0, 1] on the box impedance's K and D per component
+            ``[rotation x y z; translation x y z]`` (world axes).  Optional: unconnected = ones.
+            The task supervisor lowers them while the person still holds the box (a compliant
+            hold: the arms neither fight the person's hand nor read its pull as a push to
+            squeeze against); the box's weight and the internal wrench are unaffected.
     Output ports:
         ``tau`` (14): arm joint torques, left joints 1..7 then right 1..7.
         ``contact_wrenches_planned`` (12): the predicted wrench of each paddle on the box,
@@ -203,6 +208,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
         self._velocity_desired = self.DeclareVectorInputPort("box_velocity_desired", 6)
         self._acceleration_desired = self.DeclareVectorInputPort("box_acceleration_desired", 6)
         self._active = self.DeclareVectorInputPort("active", 1)
+        self._impedance_scale = self.DeclareVectorInputPort("impedance_scale", 6)
 
         # Gains and box model as arrays, once.
         c = config
@@ -341,6 +347,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
             self._pose_desired.Eval(context),
             self._optional(self._velocity_desired, context),
             self._optional(self._acceleration_desired, context),
+            self._impedance_scale.Eval(context) if self._impedance_scale.HasValue(context) else None,
         )
         values = self._values
         values[:14] = tau
@@ -349,12 +356,13 @@ class ProjectedInverseDynamicsController(LeafSystem):
         values[27:] = self._program_solver.memory()
         abstract_value.get_mutable_value().SetFromVector(values)
 
-    def evaluate_outputs(self, x, box_pose, pose_desired, velocity_desired, acceleration_desired):
+    def evaluate_outputs(self, x, box_pose, pose_desired, velocity_desired, acceleration_desired,
+                         impedance_scale=None):
         """What the output ports need from one tick, ``(tau, wrenches_contact, solver_ok)``: the
         same tick as :meth:`evaluate`, with the dynamics terms from the compiled
         :func:`~handover_drake.scene.arms_dynamics_kernel.arms_terms` and the algebra in the
         compiled :func:`~handover_drake.contact.projected_id_kernel.projected_id_terms` (the tests
-        hold the two to 1e-9)."""
+        hold the two to 1e-9).  ``impedance_scale`` (6, or None: ones) as the input port."""
         # The arms' dynamics terms from one compiled call, not ten Drake calls (equal to Drake's
         # to rounding: arms_dynamics_kernel and its tests).
         M, h, J, bias, X = self._M, self._h, self._J, self._bias, self._X
@@ -363,17 +371,17 @@ class ProjectedInverseDynamicsController(LeafSystem):
         tau_u, a, B, A, w0 = projected_id_kernel.projected_id_terms(
             M, h, J, bias, X[0], X[1],
             x[NUM_JOINTS:], box_pose, pose_desired, velocity_desired, acceleration_desired,
-            self._R_d_matrix, self._G, self._N, self._kernel_constants)
+            self._R_d_matrix, self._G, self._N, self._constants(impedance_scale))
         ok = self._solve_contact_program(a, B, A, w0)
         # a + B xi is already in range(I - P) (see evaluate).
         tau, wrenches = projected_id_kernel.torque_and_wrenches(tau_u, a, B, A, w0, self._program_solver.xi)
         return tau, wrenches, ok
 
-    def evaluate(self, x, box_pose, pose_desired, velocity_desired, acceleration_desired):
+    def evaluate(self, x, box_pose, pose_desired, velocity_desired, acceleration_desired, impedance_scale=None):
         """One controller tick outside a Context, the readable statement of the controller.
-        Arguments as the input ports; returns :class:`ControllerTerms` with tau and the
-        intermediate terms.  The output ports run the same tick through
-        :meth:`evaluate_outputs` (compiled algebra, the outputs only)."""
+        Arguments as the input ports (``impedance_scale`` None: ones); returns
+        :class:`ControllerTerms` with tau and the intermediate terms.  The output ports run the
+        same tick through :meth:`evaluate_outputs` (compiled algebra, the outputs only)."""
         # Kept close to the compiled kernel's order of operations (so the tests can hold the two
         # to 1e-9): the small blocks are filled in preallocated templates, 3-vector algebra is
         # done on Python floats, the small solves go straight to LAPACK (grasp.solve /
@@ -491,8 +499,13 @@ class ProjectedInverseDynamicsController(LeafSystem):
         # from R_d, the rotation vector of R_box R_d^T (rotation_error's first argument is the left one).
         ex, ey, ez = rotation_error(R_box, self._R_d)
         e = (ex, ey, ez, pOx - pose_d[4], pOy - pose_d[5], pOz - pose_d[6])
+        K_list, D_list = self._K_list, self._D_list
+        if impedance_scale is not None:
+            scale = self._checked_scale(impedance_scale).tolist()
+            K_list = [k * f for k, f in zip(K_list, scale)]
+            D_list = [d * f for d, f in zip(D_list, scale)]
         restoring = np.array([k * ek + d * (vk - vdk) for k, ek, d, vk, vdk in zip(
-            self._K_list, e, self._D_list, V_o_list, velocity_desired.tolist())])
+            K_list, e, D_list, V_o_list, velocity_desired.tolist())])
         # Eq. (26) plus the null-space damping, both through Lambda_c, with one solve:
         # F + F_null = Lambda_c (J_o X_6 - Jdot_o v + A_d - J_o X_7) - restoring
         # (h_c = Lambda_c (J_o X_6 - Jdot_o v), F_null = -Lambda_c J_o X_7, N^T as before).
@@ -545,6 +558,28 @@ class ProjectedInverseDynamicsController(LeafSystem):
         if q_d != self._q_d:
             self._q_d, self._R_d = q_d, quaternion_to_rotation(q_d)
             self._R_d_matrix = np.array(self._R_d).reshape(3, 3)
+
+    # Where K (6) and D (6) sit in projected_id_kernel.pack_constants' array: after the box
+    # inertia (3), its mass (1) and gravity (3).
+    _K_SLICE, _D_SLICE = slice(7, 13), slice(13, 19)
+
+    def _constants(self, impedance_scale) -> np.ndarray:
+        """The kernel's constants, with K and D scaled by ``impedance_scale`` (None: as built)."""
+        if impedance_scale is None:
+            return self._kernel_constants
+        scale = self._checked_scale(impedance_scale)
+        const = self._kernel_constants.copy()
+        const[self._K_SLICE] *= scale
+        const[self._D_SLICE] *= scale
+        return const
+
+    @staticmethod
+    def _checked_scale(impedance_scale) -> np.ndarray:
+        scale = np.asarray(impedance_scale, dtype=float)
+        if scale.shape != (6,) or not np.all((scale >= 0.0) & (scale <= 1.0)):
+            raise ValueError(f"ProjectedInverseDynamicsController: impedance_scale must be 6 factors in [0, 1], "
+                             f"got {impedance_scale!r}")
+        return scale
 
     @staticmethod
     def _optional(port, context) -> np.ndarray:

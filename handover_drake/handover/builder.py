@@ -45,11 +45,13 @@ from handover_drake.criterion.builder import add_criterion
 from handover_drake.criterion.contact_probability_estimator import ContactProbabilityEstimator
 from handover_drake.criterion.mode_switch import ModeSwitch
 from handover_drake.free_space.builder import add_free_space_branch
+from handover_drake.handover.grasp_monitor import GraspMonitor
 from handover_drake.handover.grasp_release_planner import GraspReleasePlanner
 from handover_drake.handover.handover_supervisor import HandoverSupervisor
 from handover_drake.handover.human_carrier import HumanCarrier, recorded_path, start_position
 from handover_drake.handover.meshcat_view import MeshcatPause, add_meshcat_view
 from handover_drake.handover.metrics import handover_metrics
+from handover_drake.handover.config import HoldConfig
 from handover_drake.handover.scenario import CarrierConfig, HandoverScenario, TaskConfig
 from handover_drake.progress import Progress
 from handover_drake.scene.controller_plant import make_arms_plant
@@ -202,7 +204,10 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     # motion capture's rate, at which both change.
     carrier = add_carrier(builder, scene, s.carrier, s.seed, box_state, mode, replace, period=period, path=path)
     supervisor = add_supervisor(builder, s.task, mode, carrier.GetOutputPort("released"),
-                                held_pose.GetOutputPort("held"), replace, period=period)
+                                held_pose.GetOutputPort("held"), replace, period=period, hold=s.hold)
+    grasp_monitor = add_grasp_monitor(builder, scene, s.hold, supervisor, held_pose.GetOutputPort("held"),
+                                      paddle_positions, ports(estimator, "output").get("distance_mean"), mode,
+                                      period=period)
 
     release_planner = make_release_planner(scene, s.task, s.free_space.ik_period)
     free = add_free_space_branch(builder, scene, arms, s.free_space, release_planner, plant_state,
@@ -219,7 +224,7 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     systems = {"paddles": paddles, "mocap": mocap, "estimator": estimator, "selector": selector,
                "carrier": carrier, "supervisor": supervisor, "free_space": free, "contact": contact,
                "switch": switch, "release_switch": release_switch, "monitor": monitor,
-               "box_pose_held": held_pose}
+               "box_pose_held": held_pose, "grasp_monitor": grasp_monitor}
     # The monitor's three ground-truth signals from its one summary port, split in C++.
     summary = builder.AddNamedSystem("contact_summary_split", Demultiplexer([2, 2, 1]))
     builder.Connect(monitor.GetOutputPort("contact_summary"), summary.get_input_port())
@@ -234,6 +239,9 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
         "paddle_normal_force_peak": monitor.GetOutputPort("paddle_normal_force_peak"),
         "box_on_support": summary.get_output_port(2),
         "carrier_released": carrier.GetOutputPort("released"),
+        "grasp_slip": grasp_monitor.GetOutputPort("slip"),
+        "grasp_stable": grasp_monitor.GetOutputPort("grasp_stable"),
+        "grasp_measures": grasp_monitor.GetOutputPort("grasp_measures"),
     }
     logged = ("contact_probability", "separation_probability", "distance_measured", "distance_mean")
     names = ContactProbabilityEstimator.OUTPUTS  # an "estimate" port stacks these, in this order
@@ -318,12 +326,14 @@ def add_carrier(builder, scene, c: CarrierConfig, seed: int, box_state, mode, re
     return carrier
 
 
-def add_supervisor(builder, t: TaskConfig, mode, carrier_released, box_pose_held, replace=None, *, period: float):
+def add_supervisor(builder, t: TaskConfig, mode, carrier_released, box_pose_held, replace=None, *, period: float,
+                   hold: Optional[HoldConfig] = None):
     """Add the ``supervisor`` slot: the task's phases and the box pose the robots should hold (a
     :class:`HandoverSupervisor` unless replaced), reading the output ports ``mode`` (1),
     ``carrier_released`` (1) and ``box_pose_held`` (7); ``period`` is its phase logic's tick (the
-    reference it outputs is a function of time, read at every step)."""
-    supervisor = pick("supervisor", replace, lambda: HandoverSupervisor(t, period=period))
+    reference it outputs is a function of time, read at every step); ``hold`` its HOLD phase's
+    compliance (default ``HoldConfig()``)."""
+    supervisor = pick("supervisor", replace, lambda: HandoverSupervisor(t, period=period, hold=hold))
     builder.AddNamedSystem("supervisor", supervisor)
     require_ports("supervisor", supervisor, inputs={"mode": 1, "carrier_released": 1, "box_pose_measured": 7},
                   outputs={"box_pose_desired": 7, "box_velocity_desired": 6, "box_acceleration_desired": 6,
@@ -332,6 +342,28 @@ def add_supervisor(builder, t: TaskConfig, mode, carrier_released, box_pose_held
     builder.Connect(carrier_released, supervisor.GetInputPort("carrier_released"))
     builder.Connect(box_pose_held, supervisor.GetInputPort("box_pose_measured"))
     return supervisor
+
+
+def add_grasp_monitor(builder, scene, hold: HoldConfig, supervisor, box_pose_held, paddle_positions,
+                      distance_mean, mode, *, period: float) -> GraspMonitor:
+    """Add the :class:`GraspMonitor` (``hold.monitor``) on the measured box pose, the paddle
+    points and the estimator's ``distance_mean`` (None: not checked), ticking at ``period`` (the
+    motion capture's), the box's grasp faces from the scene; its ``grasp_stable`` gates the
+    supervisor's carry where the supervisor has that input."""
+    plant = scene.plant
+    context = plant.CreateDefaultContext()
+    faces = [frame.CalcPoseInBodyFrame(context) for frame in (scene.grasp_left, scene.grasp_right)]
+    centres = [X.translation() for X in faces]
+    normals = [-X.rotation().matrix()[:, 2] for X in faces]  # the grasp frames' z points into the box
+    monitor = builder.AddNamedSystem("grasp_monitor", GraspMonitor(hold.monitor, centres, normals, period))
+    builder.Connect(box_pose_held, monitor.GetInputPort("box_pose_measured"))
+    builder.Connect(paddle_positions, monitor.GetInputPort("paddle_positions"))
+    if distance_mean is not None:
+        builder.Connect(distance_mean, monitor.GetInputPort("distance_mean"))
+    builder.Connect(mode, monitor.GetInputPort("mode"))
+    if "grasp_stable" in ports(supervisor, "input"):
+        builder.Connect(monitor.GetOutputPort("grasp_stable"), supervisor.GetInputPort("grasp_stable"))
+    return monitor
 
 
 def make_release_planner(scene, t: TaskConfig, ik_period: float) -> GraspReleasePlanner:

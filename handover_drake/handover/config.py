@@ -17,7 +17,7 @@ from typing import ClassVar
 from handover_drake import scenario_file as sf
 from handover_drake.handover.recorded_path import RecordedPathConfig
 
-__all__ = ["CarrierConfig", "TaskConfig"]
+__all__ = ["CarrierConfig", "TaskConfig", "GraspMonitorConfig", "HoldConfig"]
 
 
 @dataclass
@@ -121,3 +121,71 @@ class TaskConfig:
         """Raise :class:`~handover_drake.errors.InputError` at the first bad field, named by
         ``path``: ``task.carry_duration must be > 0, got 0.0``."""
         sf.check_limits(self, self.LIMITS, prefix=f"{path}.")
+
+
+@dataclass
+class GraspMonitorConfig:
+    """How :class:`~handover_drake.handover.grasp_monitor.GraspMonitor` judges the grasp from
+    positions only (the motion-capture box pose, the paddle points from the arms' joint angles,
+    the estimator's window-mean distance)."""
+
+    filter_time: float = 0.05
+    """Time constant of the low-pass on the measured paddle offsets and distance [s] (the box
+    pose's 1.4 mm noise is ~0.3 mm after it)."""
+    max_lateral_offset: float = 0.03
+    """Largest distance of a paddle point from its face centre along the face [m] (the pads'
+    support is +-0.065 m: beyond 3 cm a paddle holds on its edge spheres)."""
+    max_gap: float = 0.006
+    """Largest distance of a paddle point outside its face [m]: more means the paddle has tilted
+    onto its edge spheres (the drop of issue 23 showed 12 mm while still pushing 24 N)."""
+    max_slip: float = 0.005
+    """Largest drift of a paddle point along its face since contact mode began [m]."""
+    max_distance_creep: float = 0.002
+    """Largest rise of the estimator's window-mean distance since contact mode began [m]: the
+    selector's separation rule fires at delta, ~3 mm above the grasp's own distance."""
+    stable_time: float = 0.1
+    """The checks must pass this long without a break for the grasp to be stable [s]."""
+
+    LIMITS: ClassVar[dict] = {
+        "filter_time": sf.above(0), "max_lateral_offset": sf.above(0), "max_gap": sf.above(0),
+        "max_slip": sf.above(0), "max_distance_creep": sf.above(0), "stable_time": sf.at_least(0),
+    }
+    """What each field accepts (checked by :meth:`validate`)."""
+
+    def validate(self, path: str = "hold.monitor") -> None:
+        """Raise :class:`~handover_drake.errors.InputError` at the first bad field, named by ``path``."""
+        sf.check_limits(self, self.LIMITS, prefix=f"{path}.")
+
+
+@dataclass
+class HoldConfig:
+    """The HOLD phase (the scenario's ``hold:`` entry): a compliant hold while the person still
+    holds, and the grasp check before the carry (see
+    :class:`~handover_drake.handover.handover_supervisor.HandoverSupervisor`)."""
+
+    translational_compliance: list[float] = field(default_factory=lambda: [0.1, 0.1, 0.1])
+    """Fraction of u1's box stiffness and damping kept along world x, y, z while the person
+    still holds the box (1: stiff at the pose where contact was detected, as before).  A stiff
+    hold fights the person's hand: a 3 cm sway along the grasp axis then has to be resisted by
+    unequal pad forces, the paddles tilt onto their edge spheres and the box is squeezed out."""
+    rotational_compliance: list[float] = field(default_factory=lambda: [1.0, 1.0, 1.0])
+    """The same for the orientation (world axes); the hand's own rotational impedance is weak, so
+    the arms keep holding the box's orientation."""
+    monitor: GraspMonitorConfig = field(default_factory=GraspMonitorConfig)
+    """The grasp check that gates the carry."""
+
+    LIMITS: ClassVar[dict] = {
+        "translational_compliance": sf.vector(3, sf.between(0.0, 1.0)),
+        "rotational_compliance": sf.vector(3, sf.between(0.0, 1.0)),
+    }
+    """What each field accepts (checked by :meth:`validate`)."""
+
+    def validate(self, path: str = "hold") -> None:
+        """Raise :class:`~handover_drake.errors.InputError` at the first bad field, named by
+        ``path`` (``hold.translational_compliance ...``), then the monitor's."""
+        sf.check_limits(self, self.LIMITS, prefix=f"{path}.")
+        self.monitor.validate(f"{path}.monitor")
+
+    def impedance_scale(self) -> list[float]:
+        """u1's ``impedance_scale`` during the compliant hold: [rotation x y z, translation x y z]."""
+        return [float(v) for v in self.rotational_compliance] + [float(v) for v in self.translational_compliance]

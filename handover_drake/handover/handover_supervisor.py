@@ -7,7 +7,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from handover_drake.handover.human_carrier import minimum_jerk
-from handover_drake.handover.config import TaskConfig
+from handover_drake.handover.config import HoldConfig, TaskConfig
 from handover_drake.rotations import (
     quaternion_conjugate,
     quaternion_multiply,
@@ -20,7 +20,7 @@ class Phase(IntEnum):
     """Task phases, in order; the ``phase`` output carries the value."""
 
     APPROACH = 0  # free mode: the arms reach for the moving box
-    HOLD = 1  # contact mode, the person still holds: keep the box where contact was detected
+    HOLD = 1  # contact mode, the person still holds: a compliant hold, then hold still until the carry
     CARRY = 2  # the person has let go: carry the box above the place pose
     LOWER = 3  # put it down
     SETTLE = 4  # let the table take the weight
@@ -33,7 +33,9 @@ class HandoverSupervisor(LeafSystem):
 
     It never decides contact: it reads the selector's ``mode``.  APPROACH turns into HOLD when
     the mode becomes 1; CARRY starts ``load_delay`` s after the person has let go
-    (``carrier_released``); CARRY, LOWER and SETTLE follow their durations; RELEASE commands the
+    (``carrier_released``), and not before the grasp is stable (``grasp_stable``, from the
+    :class:`~handover_drake.handover.grasp_monitor.GraspMonitor`: a slipping or off-centre
+    grasp is held longer, never carried); CARRY, LOWER and SETTLE follow their durations; RELEASE commands the
     opening of the paddles; RETREAT starts when the selector reports free mode again, i.e. when
     the break of contact is confirmed by the criterion, not by the clock.
 
@@ -43,10 +45,19 @@ class HandoverSupervisor(LeafSystem):
     The place pose, the delay and the durations are the task's
     :class:`~handover_drake.handover.config.TaskConfig`; ``period`` is the phase logic's tick [s].
 
+    HOLD while the person still holds is a compliant hold (``hold``,
+    :class:`~handover_drake.handover.config.HoldConfig`): ``impedance_scale`` lowers u1's box
+    stiffness and damping, so the arms carry the box's weight and squeeze it but follow the
+    person's hand instead of fighting it (a stiff hold at the pose of detection must resist a
+    sway along the grasp axis with unequal pad forces, which tilts the paddles onto their edges
+    until the box is squeezed out, issue 23).  When the person has let go the reference is
+    re-anchored where the box is (measured) and the hold is stiff again.
+
     Input ports:
         ``mode`` (1): the selector's mode.
         ``carrier_released`` (1): 1 once the person has let go.
         ``box_pose_measured`` (7): [qw qx qy qz x y z], finite (hold the last valid sample).
+        ``grasp_stable`` (1): 1 when the grasp may be carried.  Optional: unconnected = 1.
     Output ports:
         ``box_pose_desired`` (7): [qw qx qy qz x y z].
         ``box_velocity_desired`` (6): [omega; v] in world.
@@ -56,13 +67,20 @@ class HandoverSupervisor(LeafSystem):
         ``release_command`` (1): 1 from RELEASE on.
         ``retreat_command`` (1): 1 in RETREAT.
         ``phase`` (1): the :class:`Phase`.
+        ``impedance_scale`` (6): factors on u1's box K and D, [rotation; translation] (world
+            axes): the hold's compliance in HOLD until the person has let go, else ones.
         ``free_space_idle`` (1): 1 while u1 holds the box (contact mode before the release), when
             the free-space branch is not in control and its IK should follow the measured arms.
     """
 
-    def __init__(self, config: TaskConfig, period: float = 1e-3):
+    def __init__(self, config: TaskConfig, period: float = 1e-3, hold: HoldConfig | None = None):
         super().__init__()
         config.validate()
+        hold = hold if hold is not None else HoldConfig()
+        hold.validate()
+        self._compliant, self._stiff = np.array(hold.impedance_scale()), np.ones(6)
+        # Re-anchor the orientation at the let-go only if it was compliant too (else it was held).
+        self._reanchor_rotation = bool(np.any(self._compliant[:3] < 1.0))
         if not period > 0:
             raise ValueError(f"HandoverSupervisor: period must be > 0, got {period!r}")
         self._place = np.asarray(config.place_position, dtype=float)
@@ -74,6 +92,7 @@ class HandoverSupervisor(LeafSystem):
         self._mode = self.DeclareVectorInputPort("mode", 1)
         self._released = self.DeclareVectorInputPort("carrier_released", 1)
         self._pose = self.DeclareVectorInputPort("box_pose_measured", 7)
+        self._stable = self.DeclareVectorInputPort("grasp_stable", 1)
         # [phase, phase start time, time the person let go (NaN), segment start pose (7), segment end pose (7)]
         self._state = self.DeclareDiscreteState(np.concatenate([[0.0, 0.0, np.nan], np.zeros(14)]))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
@@ -96,6 +115,9 @@ class HandoverSupervisor(LeafSystem):
         self._phase_state = self.DeclareDiscreteState(np.zeros(1))
         self._release_state = self.DeclareDiscreteState(np.zeros(1))
         self._retreat_state = self.DeclareDiscreteState(np.zeros(1))
+        # Its own group too, written only when it changes (u1 reads it at every plant step).
+        self._scale_state = self.DeclareDiscreteState(np.ones(6))
+        self.DeclareStateOutputPort("impedance_scale", self._scale_state)
         self.DeclareStateOutputPort("release_command", self._release_state)
         self.DeclareStateOutputPort("retreat_command", self._retreat_state)
         self.DeclareStateOutputPort("phase", self._phase_state)
@@ -118,6 +140,11 @@ class HandoverSupervisor(LeafSystem):
         s = discrete_state.get_mutable_value(self._state)
         before = s[0]
         self._advance(context, s)
+        compliant = s[0] == Phase.HOLD and s[2] != s[2]  # HOLD, the person has not let go
+        wanted = self._compliant if compliant else self._stiff
+        scale = discrete_state.get_mutable_value(self._scale_state)
+        if not np.array_equal(scale, wanted):
+            scale[:] = wanted
         if s[0] != before:
             # The phase's own output groups follow the phase (written only on a change).
             phase = s[0]
@@ -140,7 +167,13 @@ class HandoverSupervisor(LeafSystem):
         elif phase == Phase.HOLD:
             if let_go != let_go and self._released.Eval(context)[0] >= 0.5:
                 s[2] = let_go = t
-            if let_go == let_go and t - let_go >= self._load_delay:
+                # The hold turns stiff here: hold the box where it is now, not where the
+                # compliant hold let the person take it.
+                pose = self._pose.Eval(context)
+                first = 3 if self._reanchor_rotation else 7
+                s[first:10] = s[first + 7:17] = pose[first - 3:]
+            if (let_go == let_go and t - let_go >= self._load_delay
+                    and (not self._stable.HasValue(context) or self._stable.Eval(context)[0] >= 0.5)):
                 s[0], s[1] = float(Phase.CARRY), t
                 s[10:17] = np.concatenate([_upright(s[3:7]), self._above])
         elif phase in self._durations:

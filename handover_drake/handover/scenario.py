@@ -18,7 +18,7 @@ from handover_drake.criterion import config as sc
 from handover_drake.errors import InputError
 from handover_drake.free_space.config import FreeSpaceConfig
 from handover_drake.free_space.normal_approach import NormalApproachParameters
-from handover_drake.handover.config import CarrierConfig, TaskConfig
+from handover_drake.handover.config import CarrierConfig, HoldConfig, TaskConfig
 from handover_drake.handover.recorded_path import resolve_path_file
 from handover_drake.paths import DIAGRAMS_DIR
 from handover_drake import scenario_file as sf
@@ -80,6 +80,8 @@ class HandoverScenario:
     """u1: projected inverse dynamics gains and friction model."""
     task: TaskConfig = field(default_factory=TaskConfig)
     """Carry, place and release."""
+    hold: HoldConfig = field(default_factory=HoldConfig)
+    """The HOLD phase: the compliant hold while the person holds, the grasp check before the carry."""
 
     LIMITS: ClassVar[dict] = {"duration": sf.above(0), "seed": sf.integer_at_least(0)}
     """What the scenario's own fields accept; each entry checks its own (see :meth:`validate`)."""
@@ -93,7 +95,7 @@ class HandoverScenario:
             getattr(self, name).validate(name)
 
 
-ENTRIES = ("scene", "mocap", "carrier", "estimator", "selector", "free_space", "contact", "task")
+ENTRIES = ("scene", "mocap", "carrier", "estimator", "selector", "free_space", "contact", "task", "hold")
 """The scenario's entries, each a config with its own ``validate(path)``, in the order checked."""
 
 
