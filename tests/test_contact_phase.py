@@ -188,7 +188,7 @@ def test_contact_branch_ports():
     inputs = [branch.get_input_port(i).get_name() for i in range(branch.num_input_ports())]
     outputs = [branch.get_output_port(i).get_name() for i in range(branch.num_output_ports())]
     assert inputs == ["plant_state", "box_pose_measured", "box_pose_desired",
-                      "box_velocity_desired", "box_acceleration_desired", "active"]
+                      "box_velocity_desired", "box_acceleration_desired", "active", "impedance_scale"]
     assert outputs == ["tau", "contact_wrenches_planned", "solver_ok"]
     assert branch.GetOutputPort("tau").size() == 14
     context = branch.CreateDefaultContext()

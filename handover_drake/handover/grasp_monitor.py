@@ -69,7 +69,7 @@ class GraspMonitor(LeafSystem):
         self._distance = self.DeclareVectorInputPort("distance_mean", 1)
         self._mode = self.DeclareVectorInputPort("mode", 1)
         initial = np.zeros(_SIZE)
-        initial[_R:_R0] = np.nan  # the filter starts at the first sample
+        initial[_R:_R0] = initial[_D] = np.nan  # the filters start at their first sample
         initial[_FAIL] = 0.0
         self._state = self.DeclareDiscreteState(initial)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
