@@ -84,7 +84,8 @@ class HandoverDiagram:
     diagram: object
     scene: object
     systems: dict
-    """Systems by slot name, plus "switch", "release_switch", "monitor", "paddles", "box_pose_held"."""
+    """Systems by slot name, plus "switch", "release_switch", "monitor", "paddles", "box_pose_held",
+    "grasp_monitor"."""
     loggers: dict
     """VectorLogSinks by signal name."""
     visualizer: Optional[MeshcatVisualizer]
