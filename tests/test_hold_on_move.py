@@ -185,6 +185,39 @@ def test_supervisor_does_not_carry_an_unstable_grasp():
     assert t[np.flatnonzero(phase >= Phase.CARRY)[0]] == pytest.approx(0.4, abs=2.5 / RATE)
 
 
+def test_impedance_scale_softens_only_the_box_impedance():
+    """u1's ``impedance_scale``: a 2 cm error along y is resisted with the scaled stiffness (the
+    predicted box wrench, weight included, follows), the compiled path agrees with the readable
+    one, ones change nothing, and a factor outside [0, 1] is refused."""
+    from handover_drake.contact.config import ContactControllerConfig
+    from handover_drake.contact.grasp_ik import grasp_configuration
+    from handover_drake.contact.min_jerk_pose_trajectory import pose_to_vector
+    from handover_drake.contact.projected_inverse_dynamics_controller import ProjectedInverseDynamicsController
+    from handover_drake.scene.plant import PoseConfig, SceneConfig
+
+    scene_config = SceneConfig()
+    scene_config.box_pose = PoseConfig(xyz=list(scene_config.handover_zone_centre))
+    controller = ProjectedInverseDynamicsController(ContactControllerConfig(), scene_config)
+    x = np.concatenate((grasp_configuration(scene_config, 0.0015), np.zeros(14)))
+    box = pose_to_vector(scene_config.box_pose.to_rigid_transform())
+    desired = box.copy()
+    desired[5] -= 0.02
+    zeros = np.zeros(6)
+    scale = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
+    stiff = controller.evaluate(x, box, desired, zeros, zeros)
+    soft = controller.evaluate(x, box, desired, zeros, zeros, scale)
+    weight = -9.81 * controller.config.box_mass
+    assert stiff.F_box[4] == pytest.approx(-800.0 * 0.02, rel=1e-6)
+    assert soft.F_box[4] == pytest.approx(-0.1 * 800.0 * 0.02, rel=1e-6)
+    assert soft.F_box[5] == pytest.approx(stiff.F_box[5]) == pytest.approx(-weight, rel=1e-6)
+    tau, wrenches, _ = controller.evaluate_outputs(x, box, desired, zeros, zeros, scale)
+    np.testing.assert_allclose(tau, soft.tau, rtol=0, atol=1e-9 * np.abs(soft.tau).max())
+    np.testing.assert_allclose(controller.evaluate(x, box, desired, zeros, zeros, np.ones(6)).tau, stiff.tau,
+                               rtol=0, atol=1e-12 * np.abs(stiff.tau).max())
+    with pytest.raises(ValueError, match="impedance_scale"):
+        controller.evaluate_outputs(x, box, desired, zeros, zeros, np.array([1.0, 1.0, 1.0, 0.1, -0.1, 0.1]))
+
+
 # ---------------------------------------------------------------------------------------------
 # The hand-over with a swaying person (one built diagram, two seeds).
 
