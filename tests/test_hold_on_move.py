@@ -123,12 +123,15 @@ def test_monitor_and_hold_configs_reject_bad_values():
         GraspMonitor(GraspMonitorConfig(), [[0, 0, 0]], NORMALS, 1 / RATE)
 
 
+RAMP = 0.05
+
+
 def _run_supervisor(stable_from: float, end: float = 1.2):
     """A supervisor fed a moving measured pose, contact mode from 0.1 s, the person let go at
     0.3 s, and grasp_stable 1 from ``stable_from``; returns (t, phase, scale, reference)."""
     task = TaskConfig(place_position=[0.5, 0.0, 0.3], load_delay=0.1, carry_duration=0.2, lower_duration=0.2,
                       settle_duration=0.1)
-    hold = HoldConfig(translational_compliance=[0.2, 0.1, 0.3])
+    hold = HoldConfig(translational_compliance=[0.2, 0.1, 0.3], compliance_ramp=RAMP)
     supervisor = HandoverSupervisor(task, period=1.0 / RATE, hold=hold)
     builder = DiagramBuilder()
     builder.AddSystem(supervisor)
@@ -159,15 +162,20 @@ def _run_supervisor(stable_from: float, end: float = 1.2):
 
 def test_supervisor_holds_compliantly_then_stiffly_where_the_box_is():
     """HOLD is compliant (the configured factors, rotation kept stiff) until the person has let go,
-    stiff afterwards and in every other phase; at the let-go the reference jumps to the measured
-    position, 4 cm from where contact was detected."""
+    ramped in from the switch and out from the let-go, stiff in every other phase; at the let-go
+    the reference jumps to the measured position, 4 cm from where contact was detected."""
     t, phase, scale, reference = _run_supervisor(stable_from=0.0)
     hold = phase == Phase.HOLD
-    compliant = hold & (t > 0.1 + 2 / RATE) & (t < 0.3 - 2 / RATE)
-    assert compliant.sum() > 40
+    compliant = hold & (t > 0.1 + RAMP + 2 / RATE) & (t < 0.3 - 2 / RATE)
+    assert compliant.sum() > 30
     expected = np.array([1.0, 1.0, 1.0, 0.2, 0.1, 0.3])
     np.testing.assert_array_equal(scale[:, compliant], np.tile(expected[:, None], (1, compliant.sum())))
-    assert np.all(scale[:, ~hold] == 1.0) and np.all(scale[:, hold & (t > 0.3 + 2 / RATE)] == 1.0)
+    assert np.all(scale[:, ~hold] == 1.0) and np.all(scale[:, hold & (t > 0.3 + RAMP + 2 / RATE)] == 1.0)
+    np.testing.assert_array_equal(scale[:3], 1.0)
+    ramp_in = hold & (t < 0.1 + RAMP)
+    assert np.all(np.diff(scale[4, ramp_in]) <= 0) and 0.1 < scale[4, ramp_in].min() < 1.0  # gradually softer
+    ramp_out = hold & (t > 0.3) & (t < 0.3 + RAMP + 2 / RATE)
+    assert np.all(np.diff(scale[4, ramp_out]) >= 0) and 0.1 < np.median(scale[4, ramp_out]) < 1.0
     # Before the let-go the reference is the pose of detection; from it, the measured pose.
     assert reference[5, compliant].max() < BOX[5] + 0.002
     after = hold & (t > 0.3 + 2 / RATE)

@@ -171,12 +171,17 @@ class HoldConfig:
     rotational_compliance: list[float] = field(default_factory=lambda: [1.0, 1.0, 1.0])
     """The same for the orientation (world axes); the hand's own rotational impedance is weak, so
     the arms keep holding the box's orientation."""
+    compliance_ramp: float = 0.2
+    """The factors go from 1 to the compliance linearly over this time after the switch to
+    contact, and back to 1 over this time after the person has let go [s] (a step of the
+    damping while the box still moves bumps the planned squeeze: 31 to 49 N at the let-go)."""
     monitor: GraspMonitorConfig = field(default_factory=GraspMonitorConfig)
     """The grasp check that gates the carry."""
 
     LIMITS: ClassVar[dict] = {
         "translational_compliance": sf.vector(3, sf.between(0.0, 1.0)),
         "rotational_compliance": sf.vector(3, sf.between(0.0, 1.0)),
+        "compliance_ramp": sf.at_least(0),
     }
     """What each field accepts (checked by :meth:`validate`)."""
 

@@ -47,11 +47,12 @@ class HandoverSupervisor(LeafSystem):
 
     HOLD while the person still holds is a compliant hold (``hold``,
     :class:`~handover_drake.handover.config.HoldConfig`): ``impedance_scale`` lowers u1's box
-    stiffness and damping, so the arms carry the box's weight and squeeze it but follow the
+    stiffness and damping (ramped over ``compliance_ramp`` s from the switch, and back to stiff
+    from the let-go), so the arms carry the box's weight and squeeze it but follow the
     person's hand instead of fighting it (a stiff hold at the pose of detection must resist a
     sway along the grasp axis with unequal pad forces, which tilts the paddles onto their edges
     until the box is squeezed out, issue 23).  When the person has let go the reference is
-    re-anchored where the box is (measured) and the hold is stiff again.
+    re-anchored where the box is (measured) and the hold turns stiff again.
 
     Input ports:
         ``mode`` (1): the selector's mode.
@@ -79,6 +80,7 @@ class HandoverSupervisor(LeafSystem):
         hold = hold if hold is not None else HoldConfig()
         hold.validate()
         self._compliant, self._stiff = np.array(hold.impedance_scale()), np.ones(6)
+        self._ramp = float(hold.compliance_ramp)
         # Re-anchor the orientation at the let-go only if it was compliant too (else it was held).
         self._reanchor_rotation = bool(np.any(self._compliant[:3] < 1.0))
         if not period > 0:
@@ -140,8 +142,17 @@ class HandoverSupervisor(LeafSystem):
         s = discrete_state.get_mutable_value(self._state)
         before = s[0]
         self._advance(context, s)
-        compliant = s[0] == Phase.HOLD and s[2] != s[2]  # HOLD, the person has not let go
-        wanted = self._compliant if compliant else self._stiff
+        wanted = self._stiff
+        if s[0] == Phase.HOLD:
+            # Compliant while the person holds, ramping in from the switch and back out from the
+            # let-go (a step of the damping with the box still moving bumps the squeeze).
+            t, ramp = context.get_time(), self._ramp
+            if s[2] != s[2]:
+                softened = 1.0 if ramp <= 0 else min(1.0, (t - s[1]) / ramp)
+            else:
+                softened = 0.0 if ramp <= 0 else max(0.0, 1.0 - (t - s[2]) / ramp)
+            if softened > 0.0:
+                wanted = self._compliant if softened >= 1.0 else 1.0 + softened * (self._compliant - 1.0)
         scale = discrete_state.get_mutable_value(self._scale_state)
         if not np.array_equal(scale, wanted):
             scale[:] = wanted
@@ -167,8 +178,8 @@ class HandoverSupervisor(LeafSystem):
         elif phase == Phase.HOLD:
             if let_go != let_go and self._released.Eval(context)[0] >= 0.5:
                 s[2] = let_go = t
-                # The hold turns stiff here: hold the box where it is now, not where the
-                # compliant hold let the person take it.
+                # The hold turns stiff from here: hold the box where it is now, not where
+                # the compliant hold let the person take it.
                 pose = self._pose.Eval(context)
                 first = 3 if self._reanchor_rotation else 7
                 s[first:10] = s[first + 7:17] = pose[first - 3:]
