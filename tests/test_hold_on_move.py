@@ -266,7 +266,8 @@ def test_a_swaying_person_is_not_fought(sway_runs, seed):
     r = sway_runs[seed]
     phase, force = r.logs["phase"][0], r.logs["paddle_normal_force"]
     hold = (phase == Phase.HOLD) & (r.logs["mode"][0] == 1.0)
-    settled = hold & (r.t > r.t[np.flatnonzero(hold)[0]] + 0.1)  # after the squeeze's onset
+    # After the squeeze's onset and the compliance's ramp-in (0.2 s), while the person sways.
+    settled = hold & (r.t > r.t[np.flatnonzero(hold)[0]] + 0.3)
     assert np.abs(force[0, settled] - force[1, settled]).max() < 10.0
     assert not np.any(r.logs["grasp_slip"][0, settled] > 0.5)
     first_carry = np.flatnonzero(phase == Phase.CARRY)[0]
