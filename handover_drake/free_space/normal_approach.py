@@ -48,7 +48,8 @@ from dataclasses import dataclass, field
 from handover_drake import scenario_file as sf
 from handover_drake.errors import InputError
 
-__all__ = ["NormalApproachParameters", "NormalApproach", "PREGRASP", "CLOSE", "face_errors", "keep_out_offset"]
+__all__ = ["NormalApproachParameters", "NormalApproach", "PREGRASP", "CLOSE", "face_errors", "keep_out_offset",
+           "smooth_relative_velocity"]
 
 PREGRASP = 0.0
 """Phase: hover at the pre-grasp offset (also the phase after a back-off)."""
@@ -128,6 +129,13 @@ class NormalApproachParameters:
     waiting paddle (a walk from behind an arm) otherwise runs into its plate."""
     dodge_horizon: float = 0.4
     """How far ahead along its velocity the box's path counts for the dodge [s]."""
+    relative_speed_time: float = 0.0
+    """Time constant of the low-pass filter on each paddle's velocity relative to the box that
+    the gate and the back-off judge [s]; 0: unfiltered.  The relative velocity is the commanded
+    paddle's minus the box estimate's, whose noise (a few cm/s at a filter bandwidth that
+    follows a swaying hand) is not relative motion: averaged over about the dwell it is the
+    drift of the paddle against the box, which is what the gate is about
+    (:func:`smooth_relative_velocity`)."""
 
     LIMITS: ClassVar[dict] = {
         "pregrasp_standoff": sf.at_least(0.05),
@@ -136,6 +144,7 @@ class NormalApproachParameters:
             "closing_gain", "touch_zone", "touch_speed", "tracking_gain", "retreat_speed", "acceleration_limit",
             "smoothing_gain", "clearance", "clearance_normal", "clearance_gain", "dodge_speed", "dodge_horizon")},
         "clearance_lookahead": sf.at_least(0), "align_dwell": sf.at_least(0),
+        "relative_speed_time": sf.between(0, 1),
         "box_half_size": sf.vector(3, sf.above(0)),
     }
     """What each field accepts (checked by :meth:`validate`, with the relations between them)."""
@@ -173,6 +182,20 @@ def face_errors(p, v, face, normal_in, axis_x, axis_y, v_box):
     wn = w[0] * normal_in[0] + w[1] * normal_in[1] + w[2] * normal_in[2]
     speed2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
     return gap, lx, ly, math.sqrt(speed2), math.sqrt(max(0.0, speed2 - wn * wn))
+
+
+def smooth_relative_velocity(w_filtered, w, h: float, time_constant: float):
+    """One tick of the first-order low-pass on a relative velocity (3-sequences, world).
+
+    ``w_filtered``: the filter's value after the last tick (None: none yet, start at ``w``);
+    ``w``: this tick's paddle-minus-box velocity; ``h``: the tick [s]; ``time_constant`` [s]
+    (0: no filtering).  Exact discretization of w_f' = (w - w_f) / time_constant for ``w``
+    held over the tick, so it is stable at any tick.  Returns the new value (a list of 3).
+    """
+    if w_filtered is None or time_constant <= 0.0:
+        return [float(c) for c in w]
+    k = 1.0 - math.exp(-h / time_constant)
+    return [w_filtered[j] + k * (w[j] - w_filtered[j]) for j in range(3)]
 
 
 def keep_out_offset(paddle, target, half_size):

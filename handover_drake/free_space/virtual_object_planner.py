@@ -20,6 +20,7 @@ from handover_drake.free_space.normal_approach import (
     NormalApproachParameters,
     face_errors,
     dodge_offset,
+    smooth_relative_velocity,
     keep_out_offset,
 )
 from handover_drake.rotations import (
@@ -353,6 +354,9 @@ class VirtualObjectPlanner(LeafSystem):
         self._approach_idx = self.DeclareDiscreteState(np.zeros(NormalApproach.STATE_SIZE))
         # Keep-out shifts of the two targets and their rates (world): [s_L, s_R, sdot_L, sdot_R].
         self._keep_out_idx = self.DeclareDiscreteState(np.zeros(12))
+        # The gate's low-passed paddle-minus-box velocities (world), left then right, and a flag
+        # (0: none yet, the next tick starts the filter at its input).
+        self._relative_idx = self.DeclareDiscreteState(np.zeros(7))
         self._approach_out = self.DeclareDiscreteState(np.concatenate([[-1.0], np.zeros(11)]))
         self.DeclareStateOutputPort("grasp_position_desired", self._out_p)
         self.DeclareStateOutputPort("grasp_orientation_desired", self._out_q)
@@ -502,14 +506,26 @@ class VirtualObjectPlanner(LeafSystem):
         R_e = quaternion_to_rotation(q_e)  # row by row
         rotate = lambda R, b: tuple(R[3 * r] * b[0] + R[3 * r + 1] * b[1] + R[3 * r + 2] * b[2] for r in range(3))  # noqa: E731
         errors = []
+        relative = discrete_state.get_mutable_value(self._relative_idx)
+        w_f = relative.tolist()
         for i, ((p_bg, z_bg, _), (x_bg, y_bg)) in enumerate(zip(self._grasps_f, self._xy_bg_f)):
             r_e, n_e = rotate(R_e, p_bg), rotate(R_e, z_bg)
             face = tuple(x_i[k] + x_e[k] + r_e[k] for k in range(3))
-            err = face_errors(ee_p[3 * i : 3 * i + 3], ee_v[3 * i : 3 * i + 3], face, n_e,
+            # The gate judges the paddle's velocity relative to the box low-passed (the box
+            # estimate's noise is not relative motion): paddle velocity = box + filtered relative.
+            w = [ee_v[3 * i + k] - v_e[k] for k in range(3)]
+            if seen:
+                w_f[3 * i : 3 * i + 3] = smooth_relative_velocity(
+                    w_f[3 * i : 3 * i + 3] if w_f[6] else None, w, self._h, p.relative_speed_time)
+            v_paddle = [v_e[k] + w_f[3 * i + k] for k in range(3)]
+            err = face_errors(ee_p[3 * i : 3 * i + 3], v_paddle, face, n_e,
                               rotate(R_e, x_bg), rotate(R_e, y_bg), v_e)
             if not seen:  # no box yet: nothing to align with, nothing to clear
                 err = (math.inf, math.inf, math.inf, math.inf, math.inf)
             errors.append(err)
+        if seen:
+            w_f[6] = 1.0
+        relative[:] = w_f
         orientation_error = (1.0 - gamma) * math.sqrt(phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2])
         accelerations = approach.step(s, context.get_time(), self._h, errors, orientation_error, gamma,
                                       p.pregrasp_standoff + opening * (1.0 - gamma), -opening * gamma_dot)
@@ -602,6 +618,7 @@ class VirtualObjectPlanner(LeafSystem):
                 discrete_state.get_mutable_value(self._approach_idx)[:] = self._approach.initial_state(
                     closed + float(vo_meta[1]))
                 discrete_state.get_mutable_value(self._keep_out_idx)[:] = 0.0
+                discrete_state.get_mutable_value(self._relative_idx)[:] = 0.0
             vo_meta[0] = 1.0
         opening = float(vo_meta[1])
         ee_p, ee_v, ee_a = ee_p_arr.tolist(), ee_v_arr.tolist(), self._ee_a.Eval(context).tolist()
