@@ -63,7 +63,10 @@ class FreeSpaceConfig:
     filter_bandwidth: float = 8.0
     """Bandwidth of the planner's alpha-beta-gamma filter on the measured box position [rad/s]:
     a triple error pole at exp(-bandwidth * measurement_period).  Lower rejects more noise,
-    higher lags less (its steady-state lag is zero for constant accelerations anyway)."""
+    higher lags less (its steady-state lag is zero for constant accelerations anyway).  Its
+    velocity and acceleration estimates lag a motion near the bandwidth by tens of degrees: at 8
+    a hand swaying at 0.9 Hz was met by a virtual object overshooting the sway twice over, so the
+    hand-over scenarios run it at 25 (docs/design.md, 'Grasp on the move')."""
     object_gain: float = 8.0
     """g of the virtual object: A1 = -g^2 I, A2 = -2 g I (eq. 14) [1/s]."""
     end_effector_gain: float = 10.0

@@ -17,7 +17,9 @@ two-state machine instead, shared by the pair:
   otherwise sweep into a paddle waiting at the virtual face, or meet it with a paddle's edge.
 - ``CLOSE``: entered when both paddles have been aligned for ``align_dwell`` seconds: lateral
   offset from the face centre <= ``lateral_tolerance``, normal gap <= ``pregrasp_standoff +
-  gap_tolerance``, speed relative to the box <= ``speed_tolerance``, the virtual box's
+  gap_tolerance``, speed relative to the box <= ``speed_tolerance`` (the relative velocity
+  low-passed over ``relative_speed_time``, so a paddle that moves with a moving box is aligned
+  while the box estimate's noise is not taken for relative motion), the virtual box's
   orientation within ``orientation_tolerance`` of the measured one, and gamma >=
   ``coordination_threshold``.  Both offsets then go to the planner's ``standoff`` (the final
   depth, negative = inside the face): at most at ``closing_speed``, slowing down smoothly

@@ -278,7 +278,8 @@ class VirtualObjectPlanner(LeafSystem):
         ``approach_state`` (12): [phase (0 pre-grasp, 1 closing; -1 without ``approach``),
             c_L, c_R (offsets along the normals, positive outside) [m], their rates [m/s],
             normal gap L, R, lateral offset L, R of the commanded paddle points from the
-            measured faces [m], relative speed L, R [m/s], orientation error [rad]]: the
+            measured faces [m], relative speed L, R (low-passed over the approach's
+            ``relative_speed_time``) [m/s], orientation error [rad]]: the
             approach's state and the measures it decided on at the last tick (zeros before).
 
     Parameters:
