@@ -15,9 +15,10 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 from handover_drake import scenario_file as sf
+from handover_drake.errors import InputError
 from handover_drake.handover.recorded_path import RecordedPathConfig
 
-__all__ = ["CarrierConfig", "TaskConfig"]
+__all__ = ["CarrierConfig", "TakeDetectorConfig", "TakerConfig", "TaskConfig"]
 
 
 @dataclass
@@ -97,6 +98,123 @@ class CarrierConfig:
         """Whether the person follows a recorded path: ``path.file`` is anything but ``""`` (a blank
         or non-string name is then rejected by :meth:`validate`)."""
         return self.path.file != ""
+
+
+TAKER_ACTIONS = ("take", "grip_and_let_go", "push")
+"""What the taker does at the held box (see :class:`TakerConfig`)."""
+
+
+@dataclass
+class TakerConfig:
+    """The person who takes the box from the robots (paper Fig. 4 h; see
+    :class:`~handover_drake.handover.human_taker.HumanTaker`).
+
+    The hand starts at ``start_position``, reaches the presented box's ``grip_point`` over
+    ``reach_duration`` (minimum jerk), ``start_delay`` s after the robots began presenting, and
+    then, by ``action``:
+
+    - ``take``: grips (the hand's impedance ramps in over ``grip_duration``), keeps still for
+      ``hesitation`` s with the grip on, then pulls: a minimum-jerk move of ``pull_distance``
+      along ``pull_direction`` over ``pull_duration`` (or the recorded ``path``), taking the
+      box's weight as it goes;
+    - ``grip_and_let_go``: grips, and ``let_go_after`` s later lets go again (the grip ramps
+      out) without pulling;
+    - ``push``: does not grip: pushes the box with ``push_force`` for ``push_duration`` s.
+
+    Afterwards (a take: once the pull has ended and the box is the hand's) the hand holds its
+    last target; after a let-go or a push it goes back to ``start_position``.
+    """
+
+    action: str = "take"
+    """``take``, ``grip_and_let_go`` or ``push``."""
+    start_position: list[float] = field(default_factory=lambda: [1.0, -0.25, 0.3])
+    """Where the taker's hand waits, world [m]."""
+    start_delay: float = 1.0
+    """The hand sets off this long after the robots began presenting the box [s]."""
+    reach_duration: float = 1.2
+    """Minimum-jerk reach from the start to the grip point [s]."""
+    grip_point: list[float] = field(default_factory=lambda: [0.1325, 0.0, 0.0])
+    """Where the hand takes the box, box frame [m]: the centre of the face towards the person (+x)."""
+    grip_duration: float = 0.2
+    """The grip's impedance ramps in (and out, at a let-go) over this time [s]."""
+    hesitation: float = 0.3
+    """Stillness with the grip on before the pull [s]."""
+    pull_direction: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.3])
+    """Direction of the pull, world (normalized) [-]."""
+    pull_distance: float = 0.3
+    """[m]."""
+    pull_duration: float = 1.0
+    """Minimum-jerk pull: peak speed 1.875 x pull_distance / pull_duration [s]."""
+    let_go_after: float = 0.5
+    """``grip_and_let_go``: how long the grip is held before letting go [s]."""
+    push_force: list[float] = field(default_factory=lambda: [0.0, 30.0, 0.0])
+    """``push``: the force on the box, world [N] (paper Fig. 4 d-f: 20-40 N)."""
+    push_duration: float = 0.3
+    """``push``: [s]."""
+    stiffness: float = 400.0
+    """Hand impedance [N/m] (critically damped with the box mass)."""
+    rotational_stiffness: float = 10.0
+    """Hand rotational impedance about the box's orientation at the grip [N m/rad]."""
+    path: RecordedPathConfig = field(default_factory=RecordedPathConfig)
+    """A recorded take: the pull follows this path from its first sample (moved to the grip
+    point, turned about the vertical so its first 0.3 s head along ``pull_direction``) instead
+    of the minimum-jerk pull; ``file: ""`` (default): none."""
+
+    LIMITS: ClassVar[dict] = {
+        "action": sf.one_of(*TAKER_ACTIONS), "start_position": sf.vector(3), "start_delay": sf.at_least(0),
+        "reach_duration": sf.above(0), "grip_point": sf.vector(3), "grip_duration": sf.above(0),
+        "hesitation": sf.at_least(0), "pull_direction": sf.vector(3), "pull_distance": sf.at_least(0),
+        "pull_duration": sf.above(0), "let_go_after": sf.at_least(0), "push_force": sf.vector(3),
+        "push_duration": sf.above(0), "stiffness": sf.above(0), "rotational_stiffness": sf.at_least(0),
+    }
+    """What each field accepts (checked by :meth:`validate`)."""
+
+    def validate(self, path: str = "taker") -> None:
+        """Raise :class:`~handover_drake.errors.InputError` at the first bad field, named by ``path``."""
+        sf.check_limits(self, self.LIMITS, prefix=f"{path}.")
+        if not any(self.pull_direction):
+            raise InputError(f"{path}.pull_direction must not be zero, got {self.pull_direction!r}")
+        if self.has_recorded_path():
+            self.path.validate(f"{path}.path.")
+
+    def has_recorded_path(self) -> bool:
+        """Whether the pull follows a recorded path (``path.file`` set)."""
+        return self.path.file != ""
+
+
+@dataclass
+class TakeDetectorConfig:
+    """How the robots tell a take from a push (see
+    :class:`~handover_drake.handover.take_detector.TakeDetector`).  The estimator that measures
+    the box's departure from the held pose is the scenario's ``take.estimator``."""
+
+    confidence: float = 0.99
+    """Separation probability needed: the box has left the held pose by more than delta."""
+    take_direction: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.0])
+    """Where the taker stands, seen from the box: a take moves the box this way, world [-]."""
+    cone_deg: float = 60.0
+    """A displacement within this angle of ``take_direction`` counts [deg]."""
+    hand_reach: float = 0.25
+    """With the taker's hand markers: the hand is at the box within this distance of its centre [m]."""
+    grip_dwell: float = 0.2
+    """... for this long before a departure counts [s]."""
+    unmarked_dwell: float = 0.7
+    """Without hand markers: the departure must last this long [s]: longer than a push
+    (0.3 s) and the box's return after it (u1's 800 N/m, 150 N s/m hold: a 40 N push keeps the
+    box more than 1 cm off for about 0.57 s)."""
+
+    LIMITS: ClassVar[dict] = {
+        "confidence": sf.between(0, 1, low_open=True, high_open=True), "take_direction": sf.vector(3),
+        "cone_deg": sf.between(0, 180, low_open=True), "hand_reach": sf.above(0), "grip_dwell": sf.at_least(0),
+        "unmarked_dwell": sf.at_least(0),
+    }
+    """What each field accepts (checked by :meth:`validate`)."""
+
+    def validate(self, path: str = "take") -> None:
+        """Raise :class:`~handover_drake.errors.InputError` at the first bad field, named by ``path``."""
+        sf.check_limits(self, self.LIMITS, prefix=f"{path}.")
+        if not any(self.take_direction):
+            raise InputError(f"{path}.take_direction must not be zero, got {self.take_direction!r}")
 
 
 @dataclass

@@ -1,0 +1,218 @@
+"""The take-away's people and detector on their own (paper Fig. 4 h): the taker's hand
+(HumanTaker) and the TakeDetector that tells a take from a push."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.multibody.tree import BodyIndex, SpatialInertia, UnitInertia
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from handover_drake.errors import InputError
+from handover_drake.handover.config import TakeDetectorConfig, TakerConfig
+from handover_drake.handover.human_carrier import minimum_jerk
+from handover_drake.handover.human_taker import HumanTaker
+from handover_drake.handover.take_detector import TakeDetector
+
+BOX = np.array([1.0, 0.0, 0.0, 0.0, 0.55, 0.0, 0.45])
+MASS = 2.0
+
+
+def _taker_against_a_fixed_box(duration=5.0, **fields):
+    """The taker's outputs every 10 ms with the box held fixed at BOX and presented from t = 0."""
+    builder = DiagramBuilder()
+    taker = builder.AddSystem(HumanTaker(TakerConfig(**fields), BodyIndex(1), MASS))
+    box = builder.AddSystem(ConstantVectorSource(np.concatenate([BOX, np.zeros(6)])))
+    presenting = builder.AddSystem(ConstantVectorSource([1.0]))
+    builder.Connect(box.get_output_port(), taker.GetInputPort("box_state"))
+    builder.Connect(presenting.get_output_port(), taker.GetInputPort("presenting"))
+    names = ("hand_position", "gripping", "pulling", "hand_force")
+    logs = {name: LogVectorOutput(taker.GetOutputPort(name), builder, 0.01) for name in names}
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(duration)
+    context = simulator.get_context()
+    return logs["gripping"].FindLog(context).sample_times(), {n: log.FindLog(context).data() for n, log in logs.items()}
+
+
+def test_the_taker_reaches_grips_hesitates_and_pulls():
+    c = TakerConfig()
+    t, logs = _taker_against_a_fixed_box()
+    grip_point = BOX[4:] + np.array(c.grip_point)
+    arrive = c.start_delay + c.reach_duration
+    k = np.searchsorted(t, arrive - 0.005)
+    np.testing.assert_allclose(logs["hand_position"][:, 0], c.start_position)  # waits at the start ...
+    np.testing.assert_allclose(logs["hand_position"][:, k], grip_point, atol=1e-4)  # ... reaches the grip point
+    assert np.all(logs["hand_force"][:, t < arrive] == 0.0)  # nothing before the grip
+    # The grip ramps in over grip_duration, the pull starts after the hesitation.
+    gripping, pulling = logs["gripping"][0], logs["pulling"][0]
+    full = t[np.flatnonzero(gripping == 1.0)[0]]
+    assert full == pytest.approx(arrive + c.grip_duration, abs=0.011)
+    onset = t[np.flatnonzero(pulling)[0]]
+    assert onset == pytest.approx(arrive + c.grip_duration + c.hesitation, abs=0.011)
+    assert np.all(logs["hand_force"][:, (t > arrive) & (t < onset)] == 0.0)  # the box sits where gripped
+    # Against a box that does not move, the pull's force is the hand's impedance on its
+    # minimum-jerk target plus the feed-forward (pull acceleration, the weight taken so far).
+    u = np.array(c.pull_direction) / np.linalg.norm(c.pull_direction)
+    damping = 2 * math.sqrt(c.stiffness * MASS)
+    for time in (onset + 0.2, onset + 0.5, onset + 2.0):
+        k = np.searchsorted(t, time - 1e-9)
+        s, ds, dds = minimum_jerk((t[k] - onset) / c.pull_duration)
+        L, T = c.pull_distance, c.pull_duration
+        expected = (c.stiffness * L * s + damping * L * ds / T + MASS * L * dds / T**2) * u + [0, 0, MASS * 9.81 * s]
+        np.testing.assert_allclose(logs["hand_force"][:, k], expected, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(logs["hand_position"][:, k], grip_point + L * s * u, atol=1e-12)
+
+
+def test_a_taker_who_lets_go_again_and_a_pushing_one():
+    c = TakerConfig(action="grip_and_let_go")
+    t, logs = _taker_against_a_fixed_box(**vars(c))
+    arrive = c.start_delay + c.reach_duration
+    gripping = logs["gripping"][0]
+    assert gripping.max() == 1.0 and not np.any(logs["pulling"])
+    held = t[gripping > 0]
+    assert held[0] == pytest.approx(arrive, abs=0.011)
+    assert held[-1] == pytest.approx(arrive + 2 * c.grip_duration + c.let_go_after, abs=0.011)
+    np.testing.assert_allclose(logs["hand_position"][:, -1], c.start_position, atol=1e-9)  # back where it came from
+    c = TakerConfig(action="push", push_force=[0.0, 30.0, 0.0], push_duration=0.3)
+    t, logs = _taker_against_a_fixed_box(**vars(c))
+    pushing = np.flatnonzero(np.any(logs["hand_force"] != 0.0, axis=0))
+    assert t[pushing[-1]] - t[pushing[0]] == pytest.approx(0.3, abs=0.021)  # two 10 ms samples
+    np.testing.assert_array_equal(logs["hand_force"][:, pushing], np.tile([[0.0], [30.0], [0.0]], pushing.size))
+    assert not np.any(logs["gripping"])
+
+
+def test_a_gripped_free_box_follows_the_pull_and_hangs_in_the_hand():
+    """A free-floating box (no robots) gripped and pulled: it follows the hand's target, and with
+    gravity on the taker carries its weight at the end (the weight feed-forward)."""
+    c = TakerConfig(start_delay=0.0, reach_duration=0.2, hesitation=0.1, pull_distance=0.3, pull_duration=1.0)
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlantSceneGraph(builder, 1e-3)
+    body = plant.AddRigidBody("box", SpatialInertia(MASS, np.zeros(3), UnitInertia.SolidBox(0.265, 0.365, 0.25)))
+    plant.Finalize()
+    taker = builder.AddSystem(HumanTaker(c, body.index(), MASS))
+    presenting = builder.AddSystem(ConstantVectorSource([1.0]))
+    builder.Connect(plant.get_state_output_port(plant.GetModelInstanceByName("DefaultModelInstance")),
+                    taker.GetInputPort("box_state"))
+    builder.Connect(presenting.get_output_port(), taker.GetInputPort("presenting"))
+    builder.Connect(taker.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant.SetFreeBodyPose(plant_context, body, RigidTransform(BOX[4:]))
+    # Gravity waits for the grip: until then something else (the robots) holds the box.
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
+    simulator = Simulator(diagram, context)
+    simulator.AdvanceTo(0.25)
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -9.81])
+    simulator.AdvanceTo(4.0)
+    u = np.array(c.pull_direction) / np.linalg.norm(c.pull_direction)
+    final = plant.EvalBodyPoseInWorld(plant_context, body).translation()
+    np.testing.assert_allclose(final, BOX[4:] + c.pull_distance * u, atol=2e-3)
+
+
+# --------------------------------------------------------------------------------------------
+# The detector
+
+
+def _detect(box_offset, hand=None, probability=None, armed=1.0, duration=2.0, config=None):
+    """Run the detector alone at 240 Hz: the measured box at the desired position plus
+    ``box_offset(t)`` (3), the separation probability ``probability(t)`` (default: 1 while the
+    offset exceeds 1 cm, else 0), the hand at ``hand(t)`` (None: no hand markers).  Returns the
+    time the take was latched (None: never)."""
+    period = 1 / 240
+    times = np.arange(0.0, duration + period, period)
+    offsets = np.array([box_offset(t) for t in times]).T
+    desired = np.array([0.55, 0.0, 0.45])
+    if probability is None:
+        probability = lambda t: float(np.linalg.norm(box_offset(t)) > 0.01)  # noqa: E731
+    builder = DiagramBuilder()
+    detector = builder.AddSystem(TakeDetector(config or TakeDetectorConfig(), period))
+
+    def source(values):
+        return builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, np.atleast_2d(values))))
+
+    builder.Connect(source(desired[:, None] + offsets).get_output_port(), detector.GetInputPort("box_position_measured"))
+    builder.Connect(builder.AddSystem(ConstantVectorSource(desired)).get_output_port(),
+                    detector.GetInputPort("box_position_desired"))
+    builder.Connect(source([probability(t) for t in times]).get_output_port(),
+                    detector.GetInputPort("separation_probability"))
+    builder.Connect(builder.AddSystem(ConstantVectorSource([armed])).get_output_port(), detector.GetInputPort("armed"))
+    if hand is not None:
+        hands = np.array([hand(t) for t in times]).T
+        builder.Connect(source(desired[:, None] + hands).get_output_port(), detector.GetInputPort("hand_position_measured"))
+    log = LogVectorOutput(detector.GetOutputPort("take"), builder, period)
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(duration)
+    data = log.FindLog(simulator.get_context())
+    taken = np.flatnonzero(data.data()[0] > 0.5)
+    return float(data.sample_times()[taken[0]]) if taken.size else None
+
+
+def _pull(t, start=1.0, direction=(1.0, 0.0, 0.2)):
+    """A 0.3 m minimum-jerk pull over 1 s from ``start``."""
+    u = np.array(direction) / np.linalg.norm(direction)
+    return 0.3 * minimum_jerk(t - start)[0] * u
+
+
+def _push(t, start=1.0, force=(0.0, 30.0, 0.0)):
+    """The displacement of a 0.3 s push against an 800 N/m hold (up while pushed, decaying after)."""
+    if t < start:
+        return np.zeros(3)
+    grown = 1.0 - math.exp(-(min(t, start + 0.3) - start) / 0.17)
+    decay = math.exp(-max(0.0, t - start - 0.3) / 0.17)
+    return np.array(force) / 800.0 * grown * decay
+
+
+AT_THE_BOX = lambda t: np.array([0.15, 0.0, 0.0])  # noqa: E731  the taker's hand on the box's +x face
+
+
+def test_a_take_is_detected_once_the_box_leaves_towards_the_hand_at_it():
+    leaves = next(t for t in np.arange(1.0, 2.0, 1 / 240) if np.linalg.norm(_pull(t)) > 0.01)
+    taken = _detect(_pull, hand=lambda t: AT_THE_BOX(t) + _pull(t))
+    assert taken == pytest.approx(leaves, abs=2 / 240)  # the hand was there long before
+    # Without hand markers the departure must outlast a push.
+    taken = _detect(_pull)
+    assert taken == pytest.approx(leaves + TakeDetectorConfig().unmarked_dwell, abs=2 / 240)
+
+
+@pytest.mark.parametrize("hand", [None, AT_THE_BOX], ids=["no hand markers", "hand at the box"])
+def test_pushes_are_not_takes(hand):
+    assert _detect(_push, hand=hand) is None  # sideways (Fig. 4 d-f), 30 N for 0.3 s
+    assert _detect(lambda t: _push(t, force=(0.0, 0.0, -40.0)), hand=hand) is None  # down
+    if hand is None:  # towards the taker but short: only the dwell tells it from a take
+        assert _detect(lambda t: _push(t, force=(40.0, 0.0, 0.0))) is None
+
+
+def test_no_take_without_the_hand_at_the_box_or_when_not_armed():
+    far = lambda t: np.array([0.5, -0.3, -0.1])  # noqa: E731  the taker's hand still on its way
+    assert _detect(_pull, hand=far) is None
+    assert _detect(_pull, hand=AT_THE_BOX, armed=0.0) is None
+    # A hand that arrives just as the box leaves must first stay grip_dwell.
+    arrives = 1.15
+    taken = _detect(_pull, hand=lambda t: AT_THE_BOX(t) if t >= arrives else np.array([0.6, 0.0, 0.0]))
+    assert taken == pytest.approx(arrives + TakeDetectorConfig().grip_dwell, abs=2 / 240)
+
+
+@pytest.mark.parametrize("fields, message", [
+    ({"confidence": 1.0}, "take.confidence must be in (0, 1)"),
+    ({"take_direction": [0.0, 0.0, 0.0]}, "take.take_direction must not be zero"),
+    ({"cone_deg": 0.0}, "take.cone_deg must be in (0, 180]"),
+])
+def test_bad_detector_settings_are_one_line_errors(fields, message):
+    with pytest.raises(InputError, match=message.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[").replace("]", r"\]")):
+        TakeDetectorConfig(**fields).validate()
+
+
+@pytest.mark.parametrize("fields, message", [
+    ({"action": "wave"}, "taker.action must be one of"),
+    ({"pull_direction": [0.0, 0.0, 0.0]}, "taker.pull_direction must not be zero"),
+    ({"pull_duration": 0.0}, "taker.pull_duration must be > 0"),
+])
+def test_bad_taker_settings_are_one_line_errors(fields, message):
+    with pytest.raises(InputError, match=message):
+        TakerConfig(**fields).validate()
