@@ -164,19 +164,22 @@ def test_contact_monitor_peak_sees_every_plant_step_and_holds_the_logged_steps()
     box = plant.GetBodyByName("box", built.scene.box).index()
     paddles = [frame.body().index() for frame in built.scene.paddle_frames]
     first_step = 3120  # ms; seed 0's paddles touch at about 3.17 s and it switches at about 3.2 s
-    truth, held, peak, contact_mode = [], [], [], []
+    truth, held, net, peak, contact_mode = [], [], [], [], []
     for k in range(first_step, first_step + 160):
         simulator.AdvanceTo(k * 1e-3)  # exactly the plant's step times, before that step's updates
         # What the step at k * 1 ms reads: the contact results of the current state.
         truth.append(contact_truth(plant, plant_context, box, paddles))
         held.append(monitor.GetOutputPort("contact_summary").Eval(context).copy())
+        net.append(monitor.GetOutputPort("paddle_force_on_box").Eval(context).copy())
         # The one-port summary the hand-over logs is the three outputs stacked.
         np.testing.assert_array_equal(held[-1], np.concatenate(
             [monitor.GetOutputPort(name).Eval(context) for name in ("paddle_in_contact", "paddle_normal_force",
                                                                     "box_on_support")]))
         peak.append(monitor.GetOutputPort("paddle_normal_force_peak").Eval(context).copy())
         contact_mode.append(selector.GetOutputPort("mode").Eval(selector.GetMyContextFromRoot(root))[0] >= 0.5)
-    truth, held, peak, contact_mode = np.array(truth), np.array(held), np.array(peak), np.array(contact_mode)
+    truth, held, net, peak, contact_mode = (np.array(a) for a in (truth, held, net, peak, contact_mode))
+    truth, truth_net = truth[:, :5], truth[:, 5:]
+    assert np.abs(truth_net).max() > 1.0  # the paddles push the box: a net force to hold to
     force = truth[:, 2:4]
     assert force[~contact_mode].max() > 10.0  # the window holds the touch before the switch
     assert contact_mode[-1] and not contact_mode[0]
@@ -194,6 +197,7 @@ def test_contact_monitor_peak_sees_every_plant_step_and_holds_the_logged_steps()
         last_before_instant = np.floor(steps * 0.24 + 1e-9) + 1 <= (steps + 1) * 0.24 + 1e-9
         j = np.flatnonzero(last_before_instant)[-1]
         np.testing.assert_allclose(held[k], truth[j], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(net[k], truth_net[j], rtol=1e-12, atol=1e-12)  # read with it
     assert np.all(peak[-window:] == 0.0)  # held by u1: not read
     assert held[-1][2:4].min() > 10.0  # ... but the summary still is
     # What the hand-over's 240 Hz logs recorded: at each instant s, the reading of the last step

@@ -34,6 +34,9 @@ class PaddleContactMonitor(LeafSystem):
             table, an arm link).
         ``contact_summary`` (5): the three above in one vector [in contact (2), normal force
             (2), on support (1)].
+        ``paddle_force_on_box`` (3): the paddles' net contact force on the box (both summed,
+            so an even squeeze cancels), world [N]: what resists a person pulling the box away;
+            read when the contact outputs are (held with ``time_step``, as they are).
         ``paddle_normal_force_peak`` (2), only with ``time_step``: the largest
             ``paddle_normal_force`` of each paddle over the last ``peak_window`` seconds, read at
             every plant step [N].  A paddle meeting the box gives a force spike of 1-2 plant steps,
@@ -81,10 +84,14 @@ class PaddleContactMonitor(LeafSystem):
             # and the three outputs of those names read slices of it.
             self._summary_port = self.DeclareVectorOutputPort("contact_summary", 5, self._calc_summary,
                                                               {self._results.ticket()})
+            self.DeclareVectorOutputPort("paddle_force_on_box", 3, lambda c, o: o.SetFromVector(self._evaluate(c)[3]),
+                                         {self._results.ticket()})
         else:
             # Held: written by the per-step update below (served without a call into Python).
             self._summary_state = self.DeclareDiscreteState(5)
             self._summary_port = self.DeclareStateOutputPort("contact_summary", self._summary_state)
+            self._net_state = self.DeclareDiscreteState(3)
+            self.DeclareStateOutputPort("paddle_force_on_box", self._net_state)
         deps = {self._summary_port.cache_entry().ticket()}
         self.DeclareVectorOutputPort("paddle_in_contact", 2, lambda c, o: o.SetFromVector(self._summary(c)[0:2]), deps)
         self.DeclareVectorOutputPort("paddle_normal_force", 2, lambda c, o: o.SetFromVector(self._summary(c)[2:4]), deps)
@@ -106,7 +113,7 @@ class PaddleContactMonitor(LeafSystem):
                 raise ValueError(f"need summary_period >= time_step, got {self._summary_period} and {time_step}")
             self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._record_step)
             # The held outputs at t = 0 (the initial state's contacts, e.g. a box on the table).
-            self.DeclareInitializationDiscreteUpdateEvent(self._record_summary)
+            self.DeclareInitializationDiscreteUpdateEvent(lambda c, d: self._record_summary(c, d) and None)
             self.DeclareVectorOutputPort("paddle_normal_force_peak", 2, self._calc_peak,
                                          {self.discrete_state_ticket(self._ring)})
 
@@ -120,8 +127,7 @@ class PaddleContactMonitor(LeafSystem):
         summary_step = k * self._summary_period <= t + h * (1.0 + 1e-9)
         summary = None
         if summary_step:
-            summary = self._evaluate_summary(context)
-            discrete_state.get_mutable_vector(self._summary_state).SetFromVector(summary)
+            summary = self._record_summary(context, discrete_state)
         # Zero while u1 holds the box, and on the free-space steps where nothing touches (most of
         # them: then the count is all that is read; the summary costs ~40 µs a step in place).
         in_contact_mode = self._mode.HasValue(context) and self._mode.Eval(context)[0] >= 0.5
@@ -141,8 +147,13 @@ class PaddleContactMonitor(LeafSystem):
         ring[slot] = force[0]
         ring[n + slot] = force[1]
 
-    def _record_summary(self, context, discrete_state) -> None:
-        discrete_state.get_mutable_vector(self._summary_state).SetFromVector(self._evaluate_summary(context))
+    def _record_summary(self, context, discrete_state) -> list:
+        """Hold the contact outputs of ``context``'s contact results; returns the summary (5)."""
+        touching, force, support, net = self._evaluate(context)
+        summary = [touching[0], touching[1], force[0], force[1], support]
+        discrete_state.get_mutable_vector(self._summary_state).SetFromVector(summary)
+        discrete_state.get_mutable_vector(self._net_state).SetFromVector(net)
+        return summary
 
     def _calc_peak(self, context, output) -> None:
         ring = context.get_discrete_state(self._ring).get_value().tolist()  # a few floats: cheaper
@@ -157,23 +168,25 @@ class PaddleContactMonitor(LeafSystem):
 
     def _evaluate_summary(self, context) -> list:
         """[touching (2), normal force (2), support] from the contact results, as floats."""
-        touching, force, support = self._evaluate(context)
+        touching, force, support, _ = self._evaluate(context)
         return [touching[0], touching[1], force[0], force[1], support]
 
     def _evaluate(self, context):
-        """(touching (2), normal force (2), support) from the contact results."""
+        """(touching (2), normal force (2), support, the paddles' net force on the box (3)) from
+        the contact results."""
         results = self._results.Eval(context)
         box, paddles = self._box_int, self._paddle_ints
         touching = [0.0, 0.0]
         force = [0.0, 0.0]
         support = 0.0
+        net = [0.0, 0.0, 0.0]
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
             a, b = int(info.bodyA_index()), int(info.bodyB_index())
             if a == box:
-                other = b
+                other, sign = b, -1.0  # contact_force() is the force on B: on the box, its opposite
             elif b == box:
-                other = a
+                other, sign = a, 1.0
             else:
                 continue
             if other in paddles:
@@ -182,9 +195,12 @@ class PaddleContactMonitor(LeafSystem):
                 fx, fy, fz = info.contact_force().tolist()
                 nx, ny, nz = info.point_pair().nhat_BA_W.tolist()
                 force[k] += abs(fx * nx + fy * ny + fz * nz)
+                net[0] += sign * fx
+                net[1] += sign * fy
+                net[2] += sign * fz
             else:
                 support = 1.0
-        return np.array(touching), np.array(force), support
+        return np.array(touching), np.array(force), support, net
 
 
 def _max_or_nan(values: list) -> float:
