@@ -313,8 +313,9 @@ def test_supervisor_phase_flags_are_state_and_follow_the_phase():
     np.testing.assert_array_equal(reference, np.vstack(three))
     assert np.ptp(reference[11:13], axis=1).max() > 0.1  # the reference moved (carry and lower)
     assert phase[0] == Phase.APPROACH and phase[-1] == Phase.RETREAT
-    # Every phase of a hand-over visited (GAVE_UP ends an approach that never made contact).
-    assert set(np.unique(phase)) == set(float(p) for p in Phase if p != Phase.GAVE_UP)
+    # Every phase of a placing hand-over visited (GAVE_UP ends an approach that never made
+    # contact; PRESENT replaces the placing when the task ends by presenting).
+    assert set(np.unique(phase)) == set(float(p) for p in Phase if p not in (Phase.GAVE_UP, Phase.PRESENT))
     np.testing.assert_array_equal(release, (phase >= Phase.RELEASE).astype(float))
     np.testing.assert_array_equal(retreat, (phase == Phase.RETREAT).astype(float))
     sub = supervisor.GetMyContextFromRoot(context)

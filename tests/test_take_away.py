@@ -216,3 +216,62 @@ def test_bad_detector_settings_are_one_line_errors(fields, message):
 def test_bad_taker_settings_are_one_line_errors(fields, message):
     with pytest.raises(InputError, match=message):
         TakerConfig(**fields).validate()
+
+
+# --------------------------------------------------------------------------------------------
+# The take's metrics
+
+
+def _take_logs(release_at=30, leave_at=36, grip_until=None):
+    """50 samples at 10 ms: presenting, the pull from sample 20, release commanded at
+    ``release_at``, the last paddle leaving at ``leave_at``; the box follows the hand."""
+    from handover_drake.handover.handover_supervisor import Phase
+
+    n = 50
+    t = np.arange(n) * 0.01
+    phase = np.full(n, float(Phase.CARRY))
+    phase[10:] = float(Phase.PRESENT)
+    phase[release_at:] = float(Phase.RELEASE)
+    phase[leave_at + 5:] = float(Phase.RETREAT)
+    gripping = np.zeros((1, n))
+    gripping[0, 15:grip_until] = 1.0
+    pulling = np.zeros((1, n))
+    pulling[0, 20:] = 1.0
+    touching = np.zeros((2, n))
+    touching[:, :leave_at] = 1.0
+    touching[0, leave_at - 3] = 0.0  # a flicker before the last leave does not end the hold
+    force = np.zeros((3, n))
+    force[0, 20:leave_at] = -np.linspace(1.0, 12.0, leave_at - 20)  # resisting the pull along +x ...
+    force[0, 10:20] = -50.0  # ... (before the pull: not counted)
+    force[2, 20:leave_at] = 30.0  # across the pull: not resistance
+    yaw = 0.3
+    box = np.zeros((13, n))
+    box[0], box[3] = math.cos(yaw / 2), math.sin(yaw / 2)
+    box[4:7] = np.array([0.9, 0.0, 0.45])[:, None]
+    grip = np.array([0.1325, 0.0, 0.0])
+    hand = (box[4:7, -1] + np.array([math.cos(yaw), math.sin(yaw), 0.0]) * 0.1325)[:, None] * np.ones((1, n))
+    paddles = np.tile(np.array([0.55, 0.3, 0.45, 0.55, -0.3, 0.45])[:, None], (1, n))
+    logs = {"phase": phase[None], "gripping": gripping, "pulling": pulling, "paddle_in_contact": touching,
+            "paddle_force_on_box": force, "box_state": box, "hand_position": hand, "paddle_positions": paddles}
+    return t, logs, grip
+
+
+def test_take_metrics_from_synthetic_logs():
+    from handover_drake.handover.metrics import take_metrics
+
+    t, logs, grip = _take_logs()
+    m = take_metrics(t, logs, [1.0, 0.0, 0.0], grip)
+    assert m == {"taken": True, "take_release_delay_s": pytest.approx(0.16), "peak_resistance_n": pytest.approx(12.0),
+                 "false_release": False, "dropped": False}
+    # A release the taker did not hold: false, and the box fell.
+    t, logs, grip = _take_logs(grip_until=25)
+    logs["box_state"][6, 40:] = 0.127
+    m = take_metrics(t, logs, [1.0, 0.0, 0.0], grip)
+    assert m["false_release"] and m["dropped"] and not m["taken"]
+    # Paddles not home, or the box away from the hand: not taken.
+    t, logs, grip = _take_logs()
+    logs["paddle_positions"][1, -1] += 0.05
+    assert not take_metrics(t, logs, [1.0, 0.0, 0.0], grip)["taken"]
+    t, logs, grip = _take_logs()
+    logs["hand_position"][0, -1] += 0.05
+    assert not take_metrics(t, logs, [1.0, 0.0, 0.0], grip)["taken"]

@@ -27,6 +27,7 @@ class Phase(IntEnum):
     RELEASE = 5  # open the paddles (until the selector reports free mode)
     RETREAT = 6  # contact is confidently broken: return the arms home
     GAVE_UP = 7  # no contact within approach_timeout of the box entering reach: back off, go home
+    PRESENT = 8  # task.finish "present": hold the box at the present pose until a person takes it
 
 
 class HandoverSupervisor(LeafSystem):

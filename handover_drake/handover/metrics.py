@@ -134,3 +134,63 @@ def _longest_run(flags) -> int:
         run = run + 1 if flag else 0
         best = max(best, run)
     return best
+
+
+TAKEN_TOLERANCE_M = 0.03
+"""A take ends with the box's grip point this close to the taker's hand [m], ..."""
+HOME_TOLERANCE_M = 0.02
+"""... and each paddle this close to where it started (home) [m]."""
+
+
+def take_metrics(t, logs, pull_direction, grip_point) -> dict:
+    """The take-away's figures (paper Fig. 4 h) from a run's logs: the taker's ``gripping``,
+    ``pulling`` and ``hand_position``, the phase, the monitor's ``paddle_in_contact`` and
+    ``paddle_force_on_box``, the box state and the paddle positions.  ``pull_direction`` (3) and
+    ``grip_point`` (3, box frame) are the taker's.
+
+    - ``taken``: at the end the taker grips the box, its grip point is within
+      :data:`TAKEN_TOLERANCE_M` of the hand, no paddle touches it, and the paddles are home
+      (within :data:`HOME_TOLERANCE_M` of where they started).
+    - ``take_release_delay_s``: from the pull's onset to the last paddle leaving the box (the
+      first sample from which neither paddle touches it again; None without a pull or a leave).
+    - ``peak_resistance_n``: the largest component against the pull of the paddles' net force
+      on the box, from the pull's onset to that leave (0 if it never pushes back).
+    - ``false_release``: the release was commanded while the taker did not grip the box.
+    - ``dropped``: the box was released and ended more than 5 cm below where it was, ungripped.
+    """
+    phase = logs["phase"][0]
+    gripping = logs["gripping"][0] > 0.5
+    pulling = np.flatnonzero(logs["pulling"][0] > 0.5)
+    touching = (logs["paddle_in_contact"][0] > 0.5) | (logs["paddle_in_contact"][1] > 0.5)
+    box = logs["box_state"]
+    released = np.flatnonzero((phase >= Phase.RELEASE) & (phase <= Phase.RETREAT))
+    first_release = released[0] if released.size else None
+    still = np.flatnonzero(touching)
+    left = still[-1] + 1 if still.size else 0  # no paddle touches from here to the end
+    onset = pulling[0] if pulling.size else None
+    delay = resistance = None
+    if onset is not None:
+        if left < len(t) and left >= onset:
+            delay = float(t[left] - t[onset])
+        u = np.asarray(pull_direction, dtype=float)
+        u = u / np.linalg.norm(u)
+        against = -(u @ logs["paddle_force_on_box"][:, onset:min(left, len(t) - 1) + 1])
+        resistance = float(max(0.0, against.max())) if against.size else 0.0
+    q, p = box[:4, -1] / np.linalg.norm(box[:4, -1]), box[4:7, -1]
+    grip_world = p + _rotate(q, np.asarray(grip_point, dtype=float))
+    paddles = logs["paddle_positions"]
+    home = max(np.linalg.norm(paddles[:3, -1] - paddles[:3, 0]), np.linalg.norm(paddles[3:, -1] - paddles[3:, 0]))
+    taken = bool(gripping[-1] and np.linalg.norm(grip_world - logs["hand_position"][:, -1]) <= TAKEN_TOLERANCE_M
+                 and not touching[-1] and home <= HOME_TOLERANCE_M)
+    false_release = bool(first_release is not None and not gripping[first_release])
+    dropped = bool(first_release is not None and not gripping[-1]
+                   and box[6, -1] < box[6, first_release] - 0.05)
+    return {"taken": taken, "take_release_delay_s": delay, "peak_resistance_n": resistance,
+            "false_release": false_release, "dropped": dropped}
+
+
+def _rotate(q, v):
+    """v rotated by the unit quaternion q = (w, x, y, z)."""
+    w, x, y, z = q
+    u = np.array([x, y, z])
+    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
