@@ -199,9 +199,9 @@ def test_no_take_without_the_hand_at_the_box_or_when_not_armed():
 
 
 @pytest.mark.parametrize("fields, message", [
-    ({"confidence": 1.0}, "take.confidence must be in (0, 1)"),
-    ({"take_direction": [0.0, 0.0, 0.0]}, "take.take_direction must not be zero"),
-    ({"cone_deg": 0.0}, "take.cone_deg must be in (0, 180]"),
+    ({"confidence": 1.0}, "take.detector.confidence must be in (0, 1)"),
+    ({"take_direction": [0.0, 0.0, 0.0]}, "take.detector.take_direction must not be zero"),
+    ({"cone_deg": 0.0}, "take.detector.cone_deg must be in (0, 180]"),
 ])
 def test_bad_detector_settings_are_one_line_errors(fields, message):
     with pytest.raises(InputError, match=message.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[").replace("]", r"\]")):
@@ -275,3 +275,37 @@ def test_take_metrics_from_synthetic_logs():
     t, logs, grip = _take_logs()
     logs["hand_position"][0, -1] += 0.05
     assert not take_metrics(t, logs, [1.0, 0.0, 0.0], grip)["taken"]
+
+
+# --------------------------------------------------------------------------------------------
+# The whole experiment
+
+
+@pytest.mark.parametrize("action", ["take", "push"])
+def test_the_whole_experiment_releases_to_a_taker_and_never_on_a_push(action):
+    """diagrams/handover_take.yaml: brought, held, carried through a 30 N push, presented; a taker
+    who pulls gets the box (the paddles leave it, the arms go home, the taker holds it, nothing
+    fell); one who pushes instead does not (no release, the robots still hold it)."""
+    from handover_drake.handover.builder import build_handover
+    from handover_drake.handover.handover_supervisor import Phase
+    from handover_drake.handover.scenario import load_handover
+    from handover_drake.paths import DIAGRAMS_DIR
+
+    scenario = load_handover(DIAGRAMS_DIR / "handover_take.yaml")
+    scenario.taker.action = action
+    result = build_handover(scenario).run(0)
+    m, logs, t = result.metrics, result.logs, result.t
+    assert m["handed_over"] and not m["dropped"] and not m["false_release"] and m["false_contact_s"] == 0.0
+    assert np.any(np.abs(logs["box_state"][10:13]).max(axis=0) > 0.05)  # moved (carried, pushed)
+    phase = logs["phase"][0]
+    presented = np.flatnonzero(phase == Phase.PRESENT)
+    assert presented.size and t[presented[0]] < scenario.duration - 5.0
+    if action == "take":
+        assert m["taken"] and m["switches"] == 2
+        onset = t[np.flatnonzero(logs["pulling"][0] > 0.5)[0]]
+        assert t[np.flatnonzero(logs["take"][0] > 0.5)[0]] > onset  # released on the pull, not before
+        assert 0.0 < m["take_release_delay_s"] < 0.6 and 0.0 < m["peak_resistance_n"] < 60.0
+    else:
+        assert not m["taken"] and not np.any(logs["take"]) and phase[-1] == Phase.PRESENT
+        assert np.all(logs["paddle_in_contact"][:, -1] == 1.0)  # still held
+        assert m["take_release_delay_s"] is None

@@ -28,6 +28,7 @@ supervisor, the two mode switches, the contact monitor and the loggers.
 """
 
 import dataclasses
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +37,7 @@ from typing import Optional
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.math import RigidTransform
+from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, PortDataType
 from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, MatrixGain, Multiplexer
@@ -47,9 +49,14 @@ from handover_drake.criterion.mode_switch import ModeSwitch
 from handover_drake.free_space.builder import add_free_space_branch
 from handover_drake.handover.grasp_release_planner import GraspReleasePlanner
 from handover_drake.handover.handover_supervisor import HandoverSupervisor
+from handover_drake.criterion.stats import CriterionParameters
 from handover_drake.handover.human_carrier import HumanCarrier, recorded_path, start_position
+from handover_drake.handover.human_taker import HumanTaker
+from handover_drake.handover.recorded_path import RecordedPath
+from handover_drake.handover.take_detector import TakeDetector
+from handover_drake.sensing.noisy_sensor import NoisySensor
 from handover_drake.handover.meshcat_view import MeshcatPause, add_meshcat_view
-from handover_drake.handover.metrics import handover_metrics
+from handover_drake.handover.metrics import handover_metrics, take_metrics
 from handover_drake.handover.scenario import CarrierConfig, HandoverScenario, TaskConfig
 from handover_drake.progress import Progress
 from handover_drake.scene.controller_plant import make_arms_plant
@@ -151,6 +158,10 @@ class HandoverDiagram:
         times, logs = read_logs(self.loggers, simulator.get_context())
         scenario = self.scenario if seed == self.scenario.seed else dataclasses.replace(self.scenario, seed=int(seed))
         metrics = handover_metrics(times, logs, scenario)
+        if scenario.taker is not None:
+            take = take_metrics(times, logs, scenario.taker.pull_direction, scenario.taker.grip_point)
+            metrics["dropped"] = metrics["dropped"] or take.pop("dropped")
+            metrics.update(take)
         metrics["sim_time_s"] = float(scenario.duration)
         metrics["wall_time_s"] = float(wall)
         return HandoverResult(times, logs, metrics, scenario)
@@ -200,10 +211,15 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     mode = selector.GetOutputPort("mode")
     # The person and the supervisor watch the mode (and the supervisor the held pose) at the
     # motion capture's rate, at which both change.
-    carrier = add_carrier(builder, scene, s.carrier, s.seed, box_state, mode, replace, period=period, path=path)
+    carrier = add_carrier(builder, scene, s.carrier, s.seed, box_state, mode, replace, period=period, path=path,
+                          connect_forces=s.taker is None)
     supervisor = add_supervisor(builder, s.task, mode, carrier.GetOutputPort("released"),
                                 held_pose.GetOutputPort("held"), replace, period=period,
                                 reach_centre=scene.handover_zone_centre)
+    take = None
+    if s.taker is not None:
+        take = add_take_away(builder, scene, s, box_state, mocap.GetOutputPort("box_pose_measured"), supervisor,
+                             carrier.GetOutputPort("spatial_forces"), period=period)
 
     release_planner = make_release_planner(scene, s.task, s.free_space.ik_period)
     free = add_free_space_branch(builder, scene, arms, s.free_space, release_planner, plant_state,
@@ -221,6 +237,8 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
                "carrier": carrier, "supervisor": supervisor, "free_space": free, "contact": contact,
                "switch": switch, "release_switch": release_switch, "monitor": monitor,
                "box_pose_held": held_pose}
+    if take is not None:
+        systems.update(take)
     # The monitor's three ground-truth signals from its one summary port, split in C++.
     summary = builder.AddNamedSystem("contact_summary_split", Demultiplexer([2, 2, 1]))
     builder.Connect(monitor.GetOutputPort("contact_summary"), summary.get_input_port())
@@ -236,6 +254,13 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
         "box_on_support": summary.get_output_port(2),
         "carrier_released": carrier.GetOutputPort("released"),
     }
+    if take is not None:
+        signals.update({
+            "gripping": take["taker"].GetOutputPort("gripping"), "pulling": take["taker"].GetOutputPort("pulling"),
+            "hand_position": take["taker"].GetOutputPort("hand_position"),
+            "take": take["take_detector"].GetOutputPort("take"),
+            "paddle_force_on_box": monitor.GetOutputPort("paddle_force_on_box"),
+        })
     logged = ("contact_probability", "separation_probability", "distance_measured", "distance_mean")
     names = ContactProbabilityEstimator.OUTPUTS  # an "estimate" port stacks these, in this order
     estimate = ports(estimator, "output").get("estimate")
@@ -291,14 +316,15 @@ def add_contact_monitor(builder, scene, mode, period: float) -> PaddleContactMon
 
 
 def add_carrier(builder, scene, c: CarrierConfig, seed: int, box_state, mode, replace=None, *, period: float,
-                path=None):
+                path=None, connect_forces: bool = True):
     """Add the ``carrier`` slot: the person's hand (a :class:`HumanCarrier` unless replaced),
     pushing the box through the plant's applied forces.  ``seed`` is its default run (it draws
     the start offset); ``box_state`` (13) and ``mode`` (1) are the output ports it reads;
     ``period`` is how often the person looks at the mode (the hand's force itself is computed at
     every step).  With ``c.path.file`` set the person replays that recorded path, ending at the
     scene's hand-over zone centre: ``path`` if the caller has built it already
-    (:func:`~handover_drake.handover.human_carrier.recorded_path`), else built here."""
+    (:func:`~handover_drake.handover.human_carrier.recorded_path`), else built here.  Without
+    ``connect_forces`` the caller connects its ``spatial_forces`` (with another person's)."""
     plant = scene.plant
     box_body = plant.GetBodyByName("box", scene.box)
 
@@ -315,8 +341,58 @@ def add_carrier(builder, scene, c: CarrierConfig, seed: int, box_state, mode, re
         raise ValueError("slot 'carrier': needs an abstract output port 'spatial_forces' (ExternallyAppliedSpatialForce list)")
     builder.Connect(box_state, carrier.GetInputPort("box_state"))
     builder.Connect(mode, carrier.GetInputPort("mode"))
-    builder.Connect(forces, plant.get_applied_spatial_force_input_port())
+    if connect_forces:
+        builder.Connect(forces, plant.get_applied_spatial_force_input_port())
     return carrier
+
+
+def add_take_away(builder, scene, s: HandoverScenario, box_state, box_pose_measured, supervisor, carrier_forces, *,
+                  period: float) -> dict:
+    """The take-away (paper Fig. 4 h): the taker's hand (:class:`HumanTaker`), its markers, the
+    departure estimator and the :class:`TakeDetector`, wired to the supervisor (``presenting``
+    to the taker, ``take`` back); the two people's forces go to the plant together.  Returns the
+    systems by name ("taker", "hand_markers" (if any), "take_estimator", "take_detector")."""
+    plant = scene.plant
+    box_body = plant.GetBodyByName("box", scene.box)
+    recorded = (RecordedPath.from_config(dataclasses.replace(s.taker.path, align="none"), prefix="taker.path.")
+                if s.taker.has_recorded_path() else None)
+    taker = builder.AddNamedSystem("taker", HumanTaker(s.taker, box_body.index(), box_body.default_mass(),
+                                                        update_period=period, recorded_path=recorded))
+    builder.Connect(box_state, taker.GetInputPort("box_state"))
+    builder.Connect(supervisor.GetOutputPort("presenting"), taker.GetInputPort("presenting"))
+    both = builder.AddNamedSystem("people_forces", ExternallyAppliedSpatialForceMultiplexer(2))
+    builder.Connect(carrier_forces, both.get_input_port(0))
+    builder.Connect(taker.GetOutputPort("spatial_forces"), both.get_input_port(1))
+    builder.Connect(both.get_output_port(), plant.get_applied_spatial_force_input_port())
+    systems = {"taker": taker}
+
+    # The box's departure from the pose u1 holds: the criterion over the 3-D distance between
+    # the desired and the measured box centre.
+    t = s.take
+    noise = s.mocap.noise_std / math.sqrt(2.0) if t.noise_std is None else t.noise_std
+    criterion = CriterionParameters(dimension=3, window_size=t.window_size, contact_distance=t.displacement,
+                                    noise_std=noise)
+    estimator = builder.AddNamedSystem("take_estimator", ContactProbabilityEstimator(criterion, period))
+    measured = builder.AddNamedSystem("take_box_measured", Demultiplexer([4, 3]))
+    desired = builder.AddNamedSystem("take_box_desired", Demultiplexer([4, 3]))
+    builder.Connect(box_pose_measured, measured.get_input_port())
+    builder.Connect(supervisor.GetOutputPort("box_pose_desired"), desired.get_input_port())
+    builder.Connect(desired.get_output_port(1), estimator.GetInputPort("system_position"))
+    builder.Connect(measured.get_output_port(1), estimator.GetInputPort("agent_position"))
+    detector = builder.AddNamedSystem("take_detector", TakeDetector(t.detector, period))
+    builder.Connect(estimator.GetOutputPort("separation_probability"), detector.GetInputPort("separation_probability"))
+    builder.Connect(measured.get_output_port(1), detector.GetInputPort("box_position_measured"))
+    builder.Connect(desired.get_output_port(1), detector.GetInputPort("box_position_desired"))
+    builder.Connect(supervisor.GetOutputPort("presenting"), detector.GetInputPort("armed"))
+    if t.hand_markers:
+        markers = builder.AddNamedSystem("hand_markers", NoisySensor(
+            3, period, s.mocap.noise_std, s.mocap.dropout_probability, seed=s.seed))
+        builder.Connect(taker.GetOutputPort("hand_position"), markers.GetInputPort("value"))
+        builder.Connect(markers.GetOutputPort("measured"), detector.GetInputPort("hand_position_measured"))
+        systems["hand_markers"] = markers
+    builder.Connect(detector.GetOutputPort("take"), supervisor.GetInputPort("take"))
+    systems.update(take_estimator=estimator, take_detector=detector)
+    return systems
 
 
 def add_supervisor(builder, t: TaskConfig, mode, carrier_released, box_pose_held, replace=None, *, period: float,

@@ -12,13 +12,13 @@ folders' configs.
 
 # No ``from __future__ import annotations``: the configs are read by yaml_load_typed.
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import ClassVar, Optional
 
 from handover_drake import scenario_file as sf
 from handover_drake.errors import InputError
 from handover_drake.handover.recorded_path import RecordedPathConfig
 
-__all__ = ["CarrierConfig", "TakeDetectorConfig", "TakerConfig", "TaskConfig"]
+__all__ = ["CarrierConfig", "TakeConfig", "TakeDetectorConfig", "TakerConfig", "TaskConfig"]
 
 
 @dataclass
@@ -210,7 +210,7 @@ class TakeDetectorConfig:
     }
     """What each field accepts (checked by :meth:`validate`)."""
 
-    def validate(self, path: str = "take") -> None:
+    def validate(self, path: str = "take.detector") -> None:
         """Raise :class:`~handover_drake.errors.InputError` at the first bad field, named by ``path``."""
         sf.check_limits(self, self.LIMITS, prefix=f"{path}.")
         if not any(self.take_direction):
@@ -218,9 +218,51 @@ class TakeDetectorConfig:
 
 
 @dataclass
+class TakeConfig:
+    """What the robots measure to let a person take the presented box (the scenario's
+    ``take:`` entry; used with ``task.finish: present`` and a ``taker:``).
+
+    The box's departure from the pose u1 holds is the paper's criterion on a 3-D distance: the
+    separation probability (footnote 1's lower-bound model) that the measured box centre lies
+    more than ``displacement`` from the desired one, over ``window_size`` motion-capture samples;
+    the :class:`TakeDetectorConfig` ``detector`` decides with it.
+    """
+
+    window_size: int = 15
+    """T_k of the departure's window (62 ms at 240 Hz)."""
+    displacement: float = 0.01
+    """delta: a departure of more than this from the held pose counts [m] (at u1's 800 N/m, an
+    8 N pull)."""
+    noise_std: Optional[float] = None
+    """Per-axis noise of the measured box centre [m]; None: the motion capture's marker noise
+    over sqrt(2) (the centre is the mean of two markers)."""
+    hand_markers: bool = True
+    """The taker's hand wears markers (seen at the motion capture's rate and noise); False: the
+    detector works from the box alone and waits longer (``detector.unmarked_dwell``)."""
+    detector: TakeDetectorConfig = field(default_factory=TakeDetectorConfig)
+
+    LIMITS: ClassVar[dict] = {"window_size": sf.integer_at_least(2), "displacement": sf.above(0),
+                              "noise_std": sf.at_least(0)}
+    """What each field accepts (checked by :meth:`validate`; ``detector`` checks its own)."""
+
+    def validate(self, path: str = "take") -> None:
+        """Raise :class:`~handover_drake.errors.InputError` at the first bad field, named by ``path``."""
+        sf.check_limits(self, self.LIMITS, prefix=f"{path}.")
+        if not isinstance(self.hand_markers, bool):
+            raise InputError(f"{path}.hand_markers must be true or false, got {self.hand_markers!r}")
+        self.detector.validate(f"{path}.detector")
+
+
+@dataclass
 class TaskConfig:
     """What happens after the take-over (see :class:`~handover_drake.handover.handover_supervisor.HandoverSupervisor`)."""
 
+    finish: str = "place"
+    """How the task ends: ``place`` (carry the box to the table, put it down, let go) or
+    ``present`` (carry it to ``present_position`` and hold it there until a person takes it)."""
+    present_position: Optional[list[float]] = None
+    """Where ``finish: present`` holds the box (box centre, world) [m]; None: the hand-over
+    zone's centre."""
     approach_timeout: float = 4.0
     """Give up if contact has not come this long after the box entered reach [s]: the paddles
     back off, the arms go home and the person keeps the box (``inf``: wait for ever)."""
@@ -249,6 +291,7 @@ class TaskConfig:
     """Return home after the criterion confirms the release [s]."""
 
     LIMITS: ClassVar[dict] = {
+        "finish": sf.one_of("place", "present"), "present_position": sf.vector(3),
         "approach_timeout": sf.Limit(lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0,
                                      "must be > 0 (.inf: never give up)"),
         "reach_radius": sf.above(0),

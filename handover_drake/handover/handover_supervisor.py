@@ -46,6 +46,12 @@ class HandoverSupervisor(LeafSystem):
     ``opening_duration``), then the retreat (home); it is final: a contact mode after it is not
     a grasp, and the person keeps the box.
 
+    With ``finish: present`` (paper Fig. 4 g-h) the carry goes to ``present_position`` (default:
+    the hand-over zone's centre, ``reach_centre``) instead of above the place pose, and PRESENT
+    holds the box there until ``take`` turns 1 (a person has it,
+    :class:`~handover_drake.handover.take_detector.TakeDetector`): then RELEASE opens the
+    paddles and RETREAT follows as after placing.
+
     The desired box motion is a minimum-jerk path in position and a slerp in orientation from
     the held pose to upright (yaw kept) above the place pose, then straight down to
     ``press_depth`` below the resting height, so the table takes the weight before the release.
@@ -56,6 +62,7 @@ class HandoverSupervisor(LeafSystem):
         ``mode`` (1): the selector's mode.
         ``carrier_released`` (1): 1 once the person has let go.
         ``box_pose_measured`` (7): [qw qx qy qz x y z], finite (hold the last valid sample).
+        ``take`` (1), optional: >= 0.5 once a person takes the presented box (unconnected: never).
     Output ports:
         ``box_pose_desired`` (7): [qw qx qy qz x y z].
         ``box_velocity_desired`` (6): [omega; v] in world.
@@ -65,6 +72,7 @@ class HandoverSupervisor(LeafSystem):
         ``release_command`` (1): 1 from RELEASE on.
         ``retreat_command`` (1): 1 in RETREAT.
         ``phase`` (1): the :class:`Phase`.
+        ``presenting`` (1): 1 in PRESENT (what the taker watches for).
         ``free_space_idle`` (1): 1 while u1 holds the box (contact mode before the release), when
             the free-space branch is not in control and its IK should follow the measured arms.
     """
@@ -78,6 +86,9 @@ class HandoverSupervisor(LeafSystem):
         self._reach_radius = float(config.reach_radius)
         self._timeout = float(config.approach_timeout)
         self._opening_duration = float(config.opening_duration)
+        self._finish = config.finish
+        present = self._reach_centre if config.present_position is None else config.present_position
+        self._present = np.asarray(present, dtype=float)
         self._place = np.asarray(config.place_position, dtype=float)
         self._above = self._place + np.array([0.0, 0.0, config.lift_clearance])
         self._down = self._place - np.array([0.0, 0.0, config.press_depth])
@@ -87,6 +98,7 @@ class HandoverSupervisor(LeafSystem):
         self._mode = self.DeclareVectorInputPort("mode", 1)
         self._released = self.DeclareVectorInputPort("carrier_released", 1)
         self._pose = self.DeclareVectorInputPort("box_pose_measured", 7)
+        self._take = self.DeclareVectorInputPort("take", 1)
         # [phase, phase start time, time the person let go (NaN), segment start pose (7), segment
         #  end pose (7), time the box first came within reach (NaN)]
         self._state = self.DeclareDiscreteState(np.concatenate([[0.0, 0.0, np.nan], np.zeros(14), [np.nan]]))
@@ -113,6 +125,8 @@ class HandoverSupervisor(LeafSystem):
         self.DeclareStateOutputPort("release_command", self._release_state)
         self.DeclareStateOutputPort("retreat_command", self._retreat_state)
         self.DeclareStateOutputPort("phase", self._phase_state)
+        self._presenting_state = self.DeclareDiscreteState(np.zeros(1))
+        self.DeclareStateOutputPort("presenting", self._presenting_state)
         self.DeclareVectorOutputPort(
             "free_space_idle",
             1,
@@ -126,7 +140,7 @@ class HandoverSupervisor(LeafSystem):
 
     def _calc_free_space_idle(self, context, output) -> None:
         phase = context.get_discrete_state(self._state).GetAtIndex(0)
-        output.SetAtIndex(0, float(self._mode.Eval(context)[0] >= 0.5 and phase < Phase.RELEASE))
+        output.SetAtIndex(0, float(self._mode.Eval(context)[0] >= 0.5 and not _released(phase)))
 
     def gave_up(self, context) -> bool:
         """Whether the robots gave up waiting for contact in ``context``'s run."""
@@ -140,8 +154,9 @@ class HandoverSupervisor(LeafSystem):
         if phase != before:
             # The phase's own output groups follow the phase (written only on a change).
             discrete_state.get_mutable_value(self._phase_state)[0] = phase
-            discrete_state.get_mutable_value(self._release_state)[0] = float(phase >= Phase.RELEASE)
+            discrete_state.get_mutable_value(self._release_state)[0] = float(_released(phase))
             discrete_state.get_mutable_value(self._retreat_state)[0] = float(phase == Phase.RETREAT)
+            discrete_state.get_mutable_value(self._presenting_state)[0] = float(phase == Phase.PRESENT)
         if phase == Phase.GAVE_UP and context.get_time() - s[1] >= self._opening_duration:
             discrete_state.get_mutable_value(self._retreat_state)[0] = 1.0  # backed off: go home
 
@@ -171,16 +186,18 @@ class HandoverSupervisor(LeafSystem):
                 s[2] = let_go = t
             if let_go == let_go and t - let_go >= self._load_delay:
                 s[0], s[1] = float(Phase.CARRY), t
-                s[10:17] = np.concatenate([_upright(s[3:7]), self._above])
+                s[10:17] = np.concatenate([_upright(s[3:7]), self._above if self._finish == "place" else self._present])
         elif phase in self._durations:
             if t - start >= self._durations[phase]:
-                following = Phase(phase + 1)
+                following = Phase.PRESENT if phase == Phase.CARRY and self._finish == "present" else Phase(phase + 1)
                 s[0], s[1] = float(following), t
                 s[3:10] = s[10:17]
                 if following == Phase.LOWER:
                     s[14:17] = self._down
         elif phase == Phase.RELEASE and not self._mode.Eval(context)[0] >= 0.5:
             s[0], s[1] = float(Phase.RETREAT), t
+        elif phase == Phase.PRESENT and self._take.HasValue(context) and self._take.Eval(context)[0] >= 0.5:
+            s[0], s[1] = float(Phase.RELEASE), t  # a person has it: let go
 
     def _segment(self, context, s):
         """Pose, velocity, acceleration on the current segment at the context time."""
@@ -219,6 +236,11 @@ class HandoverSupervisor(LeafSystem):
     def _reference(self, context):
         """(pose (7), velocity (6), acceleration (6)) desired at the context time (copies)."""
         return _split(self._reference_vector(context))
+
+
+def _released(phase) -> bool:
+    """Whether the paddles are to open in ``phase``: after placing, after a take, at a give-up."""
+    return phase in (Phase.RELEASE, Phase.RETREAT, Phase.GAVE_UP)
 
 
 def _split(ref):

@@ -57,7 +57,7 @@ def handover_metrics(t, logs, scenario) -> dict:
     changes = np.flatnonzero(mode[1:] != mode[:-1]) + 1
     to_contact = [k for k in changes if mode[k]]
     to_free = [k for k in changes if not mode[k]]
-    robots_only = (phase >= Phase.CARRY) & (phase <= Phase.SETTLE)
+    robots_only = ((phase >= Phase.CARRY) & (phase <= Phase.SETTLE)) | (phase == Phase.PRESENT)
     lost = robots_only & none
     on_support = logs["box_on_support"][0] > 0.5
     handed_over = bool(np.any(logs["carrier_released"][0] > 0.5))

@@ -11,14 +11,14 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import ClassVar
+from typing import ClassVar, Optional
 
 from handover_drake.contact.config import ContactControllerConfig
 from handover_drake.criterion import config as sc
 from handover_drake.errors import InputError
 from handover_drake.free_space.config import FreeSpaceConfig
 from handover_drake.free_space.normal_approach import NormalApproachParameters
-from handover_drake.handover.config import CarrierConfig, TaskConfig
+from handover_drake.handover.config import CarrierConfig, TakeConfig, TakerConfig, TaskConfig
 from handover_drake.handover.recorded_path import resolve_path_file
 from handover_drake.paths import DIAGRAMS_DIR
 from handover_drake import scenario_file as sf
@@ -79,7 +79,11 @@ class HandoverScenario:
     contact: ContactControllerConfig = field(default_factory=ContactControllerConfig)
     """u1: projected inverse dynamics gains and friction model."""
     task: TaskConfig = field(default_factory=TaskConfig)
-    """Carry, place and release."""
+    """Carry, place and release (or present: ``task.finish``)."""
+    taker: Optional[TakerConfig] = None
+    """The person who takes the presented box (``task.finish: present``); None: nobody comes."""
+    take: TakeConfig = field(default_factory=TakeConfig)
+    """How the robots tell that the taker has the box (used only with a ``taker``)."""
 
     LIMITS: ClassVar[dict] = {"duration": sf.above(0), "seed": sf.integer_at_least(0)}
     """What the scenario's own fields accept; each entry checks its own (see :meth:`validate`)."""
@@ -90,10 +94,11 @@ class HandoverScenario:
         fields, then each entry's ``validate(path)`` with its field name as the path."""
         sf.check_limits(self, self.LIMITS)
         for name in ENTRIES:
-            getattr(self, name).validate(name)
+            if getattr(self, name) is not None:  # an optional entry left out
+                getattr(self, name).validate(name)
 
 
-ENTRIES = ("scene", "mocap", "carrier", "estimator", "selector", "free_space", "contact", "task")
+ENTRIES = ("scene", "mocap", "carrier", "estimator", "selector", "free_space", "contact", "task", "taker", "take")
 """The scenario's entries, each a config with its own ``validate(path)``, in the order checked."""
 
 
@@ -104,7 +109,11 @@ def field_limits(scenario: "HandoverScenario") -> dict:
     limits = dict(HandoverScenario.LIMITS)
     for name in ENTRIES:
         entry = getattr(scenario, name)
+        if entry is None:
+            continue
         limits.update({f"{name}.{key}": limit for key, limit in entry.LIMITS.items()})
+        if name == "take":
+            limits.update({f"take.detector.{key}": limit for key, limit in entry.detector.LIMITS.items()})
         if name == "free_space" and entry.approach is not None:
             limits.update({f"{name}.approach.{key}": limit for key, limit in entry.approach.LIMITS.items()})
     return limits
