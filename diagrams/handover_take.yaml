@@ -41,7 +41,7 @@ taker:
   pull_distance: 0.3
   pull_duration: 1.0            # peak 0.56 m/s
 take:
-  displacement: 0.01            # m: the box has left the held pose (delta of the departure)
+  displacement: 0.005           # m: the box has left the held pose (delta of the departure)
   hand_markers: true            # the taker's hand wears markers
   detector:
     confidence: 0.99

@@ -230,9 +230,11 @@ class TakeConfig:
 
     window_size: int = 15
     """T_k of the departure's window (62 ms at 240 Hz)."""
-    displacement: float = 0.01
-    """delta: a departure of more than this from the held pose counts [m] (at u1's 800 N/m, an
-    8 N pull)."""
+    displacement: float = 0.005
+    """delta: a departure of more than this from the held pose counts [m]; with the lower-bound
+    model the mean distance must pass delta + sigma m_3 (2.2 mm at 1.4 mm noise) first.  In the
+    default take (seed 0) 5 mm released 0.33 s after the pull's onset against 0.39 s at 10 mm,
+    at 26 N of resistance against 37 N."""
     noise_std: Optional[float] = None
     """Per-axis noise of the measured box centre [m]; None: the motion capture's marker noise
     over sqrt(2) (the centre is the mean of two markers)."""
