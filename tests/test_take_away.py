@@ -2,6 +2,7 @@
 (HumanTaker) and the TakeDetector that tells a take from a push."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -262,7 +263,7 @@ def test_take_metrics_from_synthetic_logs():
     t, logs, grip = _take_logs()
     m = take_metrics(t, logs, [1.0, 0.0, 0.0], grip)
     assert m == {"taken": True, "take_release_delay_s": pytest.approx(0.16), "peak_resistance_n": pytest.approx(12.0),
-                 "false_release": False, "dropped": False}
+                 "released": True, "false_release": False, "dropped": False}
     # A release the taker did not hold: false, and the box fell.
     t, logs, grip = _take_logs(grip_until=25)
     logs["box_state"][6, 40:] = 0.127
@@ -309,3 +310,43 @@ def test_the_whole_experiment_releases_to_a_taker_and_never_on_a_push(action):
         assert not m["taken"] and not np.any(logs["take"]) and phase[-1] == Phase.PRESENT
         assert np.all(logs["paddle_in_contact"][:, -1] == 1.0)  # still held
         assert m["take_release_delay_s"] is None
+
+
+# --------------------------------------------------------------------------------------------
+# The take's rows in the robustness matrix
+
+
+TAKE_GOOD = dict(handed_over=True, switches_to_contact=1, false_contact_s=0.0, dropped=False, taken=True,
+                 released=True, false_release=False, taker_action="take", placed_error_m=0.5)
+
+
+@pytest.mark.parametrize("change, reasons", [
+    ({}, []),  # placed far from the table's target: a presenting run is not placed
+    ({"taken": False}, ["not taken"]),
+    ({"false_release": True, "dropped": True}, ["dropped", "false release"]),
+    ({"taker_action": "push", "taken": False, "released": False}, []),
+    ({"taker_action": "grip_and_let_go", "taken": False}, ["released without a take"]),
+])
+def test_the_take_success_rule(change, reasons):
+    from handover_drake.evaluation import robustness as rb
+
+    assert rb.failure_reasons({**TAKE_GOOD, **change}) == reasons
+
+
+def test_take_matrix_rows_and_columns():
+    from handover_drake.evaluation import robustness as rb
+    from handover_drake.handover.scenario import HandoverScenario
+    from handover_drake.scenario_file import load_scenario
+
+    conditions = {c.name: load_scenario(HandoverScenario, data=c.scenario_yaml)
+                  for c in rb.load_matrix(Path(__file__).parents[1] / "diagrams" / "take_robustness.yaml")}
+    assert {s.taker.action for s in conditions.values()} == {"take", "grip_and_let_go", "push"}
+    assert all(s.task.finish == "present" for s in conditions.values())
+    assert not conditions["take_without_hand_markers"].take.hand_markers
+    rows = [{"condition": "c", "seed": k, "success": True, "failures": "", "detection_delay_s": 0.01,
+             "release_delay_s": 0.1, "peak_free_space_force_n": 20.0, "false_contact_s": 0.0, "dropped": False,
+             "taken": True, "take_release_delay_s": 0.1 * (k + 1), "peak_resistance_n": 10.0 * (k + 1),
+             "false_release": k == 2} for k in range(3)]
+    summary, = rb.summarize(rows)
+    assert summary["take_release_delay_p95_s"] == pytest.approx(0.29)
+    assert summary["peak_resistance_p95_n"] == pytest.approx(29.0) and summary["false_release_runs"] == 1

@@ -340,6 +340,8 @@ def scenario_text(path=None, overrides: dict | None = None) -> str:
 def failure_reasons(metrics: dict) -> list[str]:
     """Why a run is not a success (empty: success); see the module docstring."""
     reasons = []
+    if "taken" in metrics:
+        return _take_failure_reasons(metrics)
     if metrics.get("gave_up"):
         # The box stayed with the person: placing and switching do not apply; safety does.
         reasons.append("gave up")
@@ -357,6 +359,29 @@ def failure_reasons(metrics: dict) -> list[str]:
         reasons.append("switch count")
     if metrics["false_contact_s"] > 0.0:
         reasons.append("false contact")
+    return reasons
+
+
+def _take_failure_reasons(metrics: dict) -> list[str]:
+    """A run that ends by presenting (paper Fig. 4 h): brought and held as a hand-over, then a
+    taker who takes must end with the box (``taken``), and one who only grips and lets go, or
+    pushes, must not get it (no release); nobody drops it, nothing is released without a grip."""
+    reasons = []
+    if not metrics["handed_over"]:
+        reasons.append("not handed over")
+    if metrics["switches_to_contact"] != 1:
+        reasons.append("switch count")
+    if metrics["false_contact_s"] > 0.0:
+        reasons.append("false contact")
+    if metrics.get("dropped"):
+        reasons.append("dropped")
+    if metrics.get("false_release"):
+        reasons.append("false release")
+    if metrics.get("taker_action", "take") == "take":
+        if not metrics["taken"]:
+            reasons.append("not taken")
+    elif metrics.get("released"):
+        reasons.append("released without a take")
     return reasons
 
 
@@ -449,6 +474,14 @@ def summarize(rows) -> list[dict]:
             "box_speed_at_touch_p95_mps": _percentile(touch, 95),
             "slip_events": sum(int(r.get("slip_events") or 0) for r in mine),
         })
+        if any("taken" in r for r in mine):  # a presenting condition: the take's figures too
+            delays = [r["take_release_delay_s"] for r in mine if r.get("take_release_delay_s") is not None]
+            resistance = [r["peak_resistance_n"] for r in mine if r.get("peak_resistance_n") is not None]
+            out[-1].update({
+                "take_release_delay_p95_s": _percentile(delays, 95),
+                "peak_resistance_p95_n": _percentile(resistance, 95),
+                "false_release_runs": sum(bool(r.get("false_release")) for r in mine),
+            })
     return out
 
 

@@ -161,7 +161,7 @@ class HandoverDiagram:
         if scenario.taker is not None:
             take = take_metrics(times, logs, scenario.taker.pull_direction, scenario.taker.grip_point)
             metrics["dropped"] = metrics["dropped"] or take.pop("dropped")
-            metrics.update(take)
+            metrics.update(take, taker_action=scenario.taker.action)
         metrics["sim_time_s"] = float(scenario.duration)
         metrics["wall_time_s"] = float(wall)
         return HandoverResult(times, logs, metrics, scenario)

@@ -155,6 +155,7 @@ def take_metrics(t, logs, pull_direction, grip_point) -> dict:
       first sample from which neither paddle touches it again; None without a pull or a leave).
     - ``peak_resistance_n``: the largest component against the pull of the paddles' net force
       on the box, from the pull's onset to that leave (0 if it never pushes back).
+    - ``released``: the robots let go of the presented box (a release was commanded).
     - ``false_release``: the release was commanded while the taker did not grip the box.
     - ``dropped``: the box was released and ended more than 5 cm below where it was, ungripped.
     """
@@ -186,7 +187,7 @@ def take_metrics(t, logs, pull_direction, grip_point) -> dict:
     dropped = bool(first_release is not None and not gripping[-1]
                    and box[6, -1] < box[6, first_release] - 0.05)
     return {"taken": taken, "take_release_delay_s": delay, "peak_resistance_n": resistance,
-            "false_release": false_release, "dropped": dropped}
+            "released": first_release is not None, "false_release": false_release, "dropped": dropped}
 
 
 def _rotate(q, v):
