@@ -99,7 +99,7 @@ def plot_handover(result, path: str | Path) -> Path:
         ax.plot(t, logs["separation_probability"][0], color="tab:orange", lw=0.8, label="P(D > δ), lower bound")
     ax.step(t, logs["mode"][0], where="post", color="k", label="mode (1 = contact)")
     if "phase" in logs:
-        ax.step(t, logs["phase"][0] / 6.0, where="post", color="tab:purple", lw=0.8, alpha=0.7, label="phase / 6")
+        ax.step(t, logs["phase"][0] / 8.0, where="post", color="tab:purple", lw=0.8, alpha=0.7, label="phase / 8")
     ax.set_ylim(-0.05, 1.1)
     ax.set_ylabel("probability / mode")
     ax.legend(loc="center right", fontsize=8)
@@ -116,10 +116,15 @@ def plot_handover(result, path: str | Path) -> Path:
     m = result.metrics
     delay = m["detection_delay_s"]
     delay = "none" if delay is None else f"{1000 * delay:.0f} ms"
-    fig.suptitle(
-        f"hand-over: {m['switches']} switches, detection delay {delay}, "
-        f"placed error {100 * m['placed_error_m']:.1f} cm, tilt {m['tilt_deg']:.1f}°"
-    )
+    if "taken" in m:  # the task ended by presenting: the take, not the placing
+        release = m["take_release_delay_s"]
+        outcome = (f"{'taken' if m['taken'] else 'not taken'}, released "
+                   f"{'never' if release is None else f'{1000 * release:.0f} ms after the pull'}")
+    elif m.get("gave_up"):
+        outcome = "gave up (the person kept the box)"
+    else:
+        outcome = f"placed error {100 * m['placed_error_m']:.1f} cm, tilt {m['tilt_deg']:.1f}°"
+    fig.suptitle(f"hand-over: {m['switches']} switches, detection delay {delay}, {outcome}")
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -285,7 +285,9 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
         view = add_meshcat_view(
             builder, scene, meshcat, markers=signals["markers_measured"], mode=mode,
             contact_probability=signals["contact_probability"], carrier=carrier,
-            confidence=getattr(s.selector, "confidence", None), controls=meshcat_controls)
+            confidence=getattr(s.selector, "confidence", None), controls=meshcat_controls,
+            taker=None if take is None else take["taker"],
+            applied_forces=None if take is None else take["people_forces"].get_output_port())
         systems["meshcat_overlay"] = view.overlay
         if view.push_button is not None:
             systems["meshcat_push_button"] = view.push_button
@@ -364,7 +366,7 @@ def add_take_away(builder, scene, s: HandoverScenario, box_state, box_pose_measu
     builder.Connect(carrier_forces, both.get_input_port(0))
     builder.Connect(taker.GetOutputPort("spatial_forces"), both.get_input_port(1))
     builder.Connect(both.get_output_port(), plant.get_applied_spatial_force_input_port())
-    systems = {"taker": taker}
+    systems = {"taker": taker, "people_forces": both}
 
     # The box's departure from the pose u1 holds: the criterion over the 3-D distance between
     # the desired and the measured box centre.

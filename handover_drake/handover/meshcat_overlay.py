@@ -9,6 +9,8 @@ with ``time_in_recording``, so a recording (``MeshcatVisualizer.StartRecording``
   forearm.  It follows the box pose while the person holds it; once ``released`` turns 1 it
   withdraws (minimum-jerk, ``withdraw_duration``) along ``withdraw_offset``.  Track: the group's
   position and quaternion.
+- ``<prefix>/taker``, with a taker (``taker=True``): the taker's hand (palm against the box's
+  +x face) and forearm at ``taker_hand_position``.  Track: the group's position.
 - ``<prefix>/markers/{left,right}``: the measured marker positions (``marker_positions_measured``).
   A dropped sample (NaN) hides its sphere.  Tracks: position, quaternion, ``visible``.
 - ``<prefix>/pads/{left,right}/{free,contact}``: a cover over each paddle plate, in the free
@@ -73,6 +75,7 @@ class MeshcatHandoverOverlay(LeafSystem):
         ``mode`` (1): the selector's mode (0 free, 1 contact).
         ``contact_probability`` (1): P(contact) in [0, 1].
         ``released`` (1): the person's ``released`` flag (1 once the person has let go).
+        ``taker_hand_position`` (3), with ``taker=True``: where the taker's hand is [m].
 
     State: [time the withdrawal began (NaN: still holding), the box pose then (x y z qw qx qy qz)],
     updated at ``publish_period``; no outputs.
@@ -82,7 +85,7 @@ class MeshcatHandoverOverlay(LeafSystem):
                  pad_size=(0.15, 0.15, 0.02), pad_offset=(0.0, 0.0, 0.01), bar_position=(0.55, -0.85, 0.25),
                  bar_height: float = 0.5, confidence=0.99, withdraw_offset=(0.35, 0.0, -0.2),
                  withdraw_duration: float = 1.0, publish_period: float = 1.0 / 64, prefix: str = "/handover",
-                 see_through: Optional[dict] = None):
+                 see_through: Optional[dict] = None, taker: bool = False):
         super().__init__()
         if not publish_period > 0:
             raise ValueError(f"MeshcatHandoverOverlay: publish_period must be > 0, got {publish_period!r}")
@@ -105,6 +108,7 @@ class MeshcatHandoverOverlay(LeafSystem):
         self._mode = self.DeclareVectorInputPort("mode", 1)
         self._probability = self.DeclareVectorInputPort("contact_probability", 1)
         self._released = self.DeclareVectorInputPort("released", 1)
+        self._taker = self.DeclareVectorInputPort("taker_hand_position", 3) if taker else None
         self._withdrawal = self.DeclareDiscreteState(np.full(8, np.nan))
         self.DeclarePeriodicDiscreteUpdateEvent(publish_period, 0.0, self._watch_release)
         self.DeclarePeriodicPublishEvent(publish_period, 0.0, self._draw)
@@ -138,6 +142,16 @@ class MeshcatHandoverOverlay(LeafSystem):
         R = RotationMatrix.MakeFromOneVector(direction, 2)
         m.SetObject(self._path("person", "forearm"), Cylinder(0.035, forearm_length), SKIN_COLOUR)
         m.SetTransform(self._path("person", "forearm"), RigidTransform(R, wrist + direction * forearm_length / 2))
+
+        if self._taker is not None:
+            # The taker's hand at its grip point: the palm flat against the box's +x face, the
+            # forearm towards the taker (+x) and down.
+            m.SetObject(self._path("taker", "palm"), Box(0.025, 0.09, 0.17), SKIN_COLOUR)
+            m.SetTransform(self._path("taker", "palm"), RigidTransform([0.0125, 0.0, 0.0]))
+            direction = np.array([math.cos(tilt), 0.0, -math.sin(tilt)])
+            m.SetObject(self._path("taker", "forearm"), Cylinder(0.035, forearm_length), SKIN_COLOUR)
+            m.SetTransform(self._path("taker", "forearm"), RigidTransform(
+                RotationMatrix.MakeFromOneVector(direction, 2), [0.025, 0.0, 0.0] + direction * forearm_length / 2))
 
         for side in ("left", "right"):
             m.SetObject(self._path("markers", side), Sphere(0.016), MARKER_COLOUR)
@@ -205,6 +219,8 @@ class MeshcatHandoverOverlay(LeafSystem):
         poses = self._body_poses.Eval(context)
         X_WB = poses[int(self._box)]
         m.SetTransform(self._path("person"), self._hand_pose(context, X_WB), t)
+        if self._taker is not None:
+            m.SetTransform(self._path("taker"), RigidTransform(self._taker.Eval(context)), t)
 
         markers = self._markers.Eval(context)
         for i, side in enumerate(("left", "right")):

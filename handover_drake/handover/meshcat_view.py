@@ -74,15 +74,17 @@ def _visualizer_path(scene, body, name: str, prefix: str) -> str:
 
 def add_meshcat_view(builder, scene, meshcat, *, markers, mode, contact_probability, carrier,
                      confidence: Optional[float] = None, controls: bool = False,
-                     visualizer_prefix: str = "/drake/visualizer") -> MeshcatView:
+                     visualizer_prefix: str = "/drake/visualizer", taker=None, applied_forces=None) -> MeshcatView:
     """Add the overlay (and with ``controls`` the push button) for ``meshcat``; set the camera.
 
     ``markers``, ``mode`` and ``contact_probability`` are output ports (the motion capture's
     ``marker_positions_measured``, the selector's ``mode``, the estimator's
     ``contact_probability``); ``carrier`` is the person (its ``released`` output, and with
     ``controls`` its ``spatial_forces``, which must be connected to the plant already: the push
-    is merged with them).  ``confidence`` marks delta_p on the bar.  The box (drawn by the
-    MeshcatVisualizer at ``visualizer_prefix``) is made see-through, for the markers inside it.
+    is merged with them; ``applied_forces``: the port connected to the plant's applied forces
+    if not the carrier's, e.g. both people's).  ``confidence`` marks delta_p on the bar.  The box
+    (drawn by the MeshcatVisualizer at ``visualizer_prefix``) is made see-through, for the
+    markers inside it.  With a ``taker`` (its ``hand_position`` output) its hand is drawn too.
     """
     plant = scene.plant
     box = plant.GetBodyByName("box", scene.box)
@@ -92,7 +94,9 @@ def add_meshcat_view(builder, scene, meshcat, *, markers, mode, contact_probabil
     overlay = builder.AddNamedSystem("meshcat_overlay", MeshcatHandoverOverlay(
         meshcat, box.index(), [body.index() for body in paddles], box_size=box_size, pad_size=pad_size,
         pad_offset=X_PaddlePlate.translation(), bar_position=BAR_POSITION, confidence=confidence,
-        see_through={_visualizer_path(scene, box, "box", visualizer_prefix): BOX_OPACITY}))
+        see_through={_visualizer_path(scene, box, "box", visualizer_prefix): BOX_OPACITY}, taker=taker is not None))
+    if taker is not None:
+        builder.Connect(taker.GetOutputPort("hand_position"), overlay.GetInputPort("taker_hand_position"))
     builder.Connect(plant.get_body_poses_output_port(), overlay.GetInputPort("body_poses"))
     builder.Connect(markers, overlay.GetInputPort("marker_positions_measured"))
     builder.Connect(mode, overlay.GetInputPort("mode"))
@@ -103,7 +107,7 @@ def add_meshcat_view(builder, scene, meshcat, *, markers, mode, contact_probabil
     push = None
     if controls:
         push = builder.AddNamedSystem("meshcat_push_button", MeshcatPushButton(meshcat, box.index()))
-        forces = carrier.GetOutputPort("spatial_forces")
+        forces = carrier.GetOutputPort("spatial_forces") if applied_forces is None else applied_forces
         applied = plant.get_applied_spatial_force_input_port()
         builder.Disconnect(forces, applied)
         both = builder.AddNamedSystem("applied_forces", ExternallyAppliedSpatialForceMultiplexer(2))
