@@ -1,7 +1,8 @@
 """``handover-drake demo``: the main job, headless, on the built-in default scenario.
 
-Runs the dual-arm hand-over (``diagrams/handover.yaml``) and writes its Fig. 5-style plot and a
-self-contained Meshcat replay, then the paper's Fig. 2 reproduction (the 1-D example), into
+Runs the dual-arm hand-over (``diagrams/handover.yaml``) and the whole experiment with its
+take-away (``diagrams/handover_take.yaml``: paper Fig. 4), writes their Fig. 5-style plots and
+self-contained Meshcat replays, then the paper's Fig. 2 reproduction (the 1-D example), into
 ``--out``.
 """
 
@@ -9,6 +10,7 @@ import json
 from pathlib import Path
 
 from handover_drake import handover
+from handover_drake.paths import DIAGRAMS_DIR
 
 
 def register(subparsers):
@@ -25,12 +27,13 @@ def run(args) -> int:
     if not args.skip_handover:
         from handover_drake.evaluation.plotting import plot_handover
 
-        scenario = handover.load_handover()
-        scenario.seed = args.seed
-        result = handover.simulate_handover(scenario, record=str(out / "handover_replay.html"))
-        plot_handover(result, out / "handover.png")
-        print(json.dumps(result.metrics))
-        print(f"hand-over: plot {out / 'handover.png'}, Meshcat replay {out / 'handover_replay.html'}")
+        for name, file in (("handover", "handover.yaml"), ("handover_take", "handover_take.yaml")):
+            scenario = handover.load_handover(DIAGRAMS_DIR / file)
+            scenario.seed = args.seed
+            result = handover.simulate_handover(scenario, record=str(out / f"{name}_replay.html"))
+            plot_handover(result, out / f"{name}.png")
+            print(json.dumps(result.metrics))
+            print(f"{file}: plot {out / f'{name}.png'}, Meshcat replay {out / f'{name}_replay.html'}")
     from handover_drake.evaluation.fig2 import format_fig2, reproduce_fig2
 
     print(format_fig2(reproduce_fig2(str(out / "fig2.png"), args.seed)))
