@@ -350,3 +350,17 @@ def test_take_matrix_rows_and_columns():
     summary, = rb.summarize(rows)
     assert summary["take_release_delay_p95_s"] == pytest.approx(0.29)
     assert summary["peak_resistance_p95_n"] == pytest.approx(29.0) and summary["false_release_runs"] == 1
+
+
+@pytest.mark.parametrize("direction_time", [0.05, 0.0], ids=["smoothed", "latest sample"])
+def test_a_noisy_box_returning_from_a_push_does_not_point_at_the_taker(direction_time):
+    """After a sideways push the window still reads a departure while the box, back within a few
+    mm, is seen through 1.4 mm of noise: one sample of it may point anywhere.  The smoothed
+    direction says "sideways" throughout; the latest sample alone (direction_time 0) does not."""
+    rng = np.random.default_rng(3)
+    noise = {round(t, 6): rng.normal(0.0, 0.0014, 3) for t in np.arange(0.0, 2.0 + 1 / 240, 1 / 240)}
+    offset = lambda t: _push(t) + noise[round(t, 6)]  # noqa: E731
+    lagging = lambda t: float(1.0 <= t < 1.9)  # noqa: E731  the window's separation probability, lagging
+    config = TakeDetectorConfig(direction_time=direction_time)
+    taken = _detect(offset, hand=AT_THE_BOX, probability=lagging, config=config)
+    assert (taken is None) == (direction_time > 0)

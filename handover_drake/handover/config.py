@@ -195,6 +195,10 @@ class TakeDetectorConfig:
     """Where the taker stands, seen from the box: a take moves the box this way, world [-]."""
     cone_deg: float = 60.0
     """A displacement within this angle of ``take_direction`` counts [deg]."""
+    direction_time: float = 0.05
+    """Time constant of the low-pass on the displacement whose direction is judged [s] (0: the
+    latest sample): a box returning from a push is a few mm off, and one noisy sample of it
+    (1.4 mm per axis) can point anywhere."""
     hand_reach: float = 0.25
     """With the taker's hand markers: the hand is at the box within this distance of its centre [m]."""
     grip_dwell: float = 0.2
@@ -206,7 +210,7 @@ class TakeDetectorConfig:
 
     LIMITS: ClassVar[dict] = {
         "confidence": sf.between(0, 1, low_open=True, high_open=True), "take_direction": sf.vector(3),
-        "cone_deg": sf.between(0, 180, low_open=True), "hand_reach": sf.above(0), "grip_dwell": sf.at_least(0),
+        "cone_deg": sf.between(0, 180, low_open=True), "direction_time": sf.at_least(0), "hand_reach": sf.above(0), "grip_dwell": sf.at_least(0),
         "unmarked_dwell": sf.at_least(0),
     }
     """What each field accepts (checked by :meth:`validate`)."""
@@ -266,6 +270,11 @@ class TaskConfig:
     present_position: Optional[list[float]] = None
     """Where ``finish: present`` holds the box (box centre, world) [m]; None: the hand-over
     zone's centre."""
+    present_compliance: float = 0.3
+    """Factor on u1's translational box stiffness and damping while presenting (1: as stiff as
+    the carry).  Softer yields to a taker's pull sooner (default take, seed 0: 0.30 s after the
+    pull's onset at 18 N of resistance, against 0.33 s and 26 N at 1); a 30 N push then moves
+    the box up to about 12 cm instead of 4 (it is not released)."""
     approach_timeout: float = 4.0
     """Give up if contact has not come this long after the box entered reach [s]: the paddles
     back off, the arms go home and the person keeps the box (``inf``: wait for ever)."""
@@ -295,6 +304,7 @@ class TaskConfig:
 
     LIMITS: ClassVar[dict] = {
         "finish": sf.one_of("place", "present"), "present_position": sf.vector(3),
+        "present_compliance": sf.between(0, 1, low_open=True),
         "approach_timeout": sf.Limit(lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0,
                                      "must be > 0 (.inf: never give up)"),
         "reach_radius": sf.above(0),

@@ -52,7 +52,9 @@ class HandoverSupervisor(LeafSystem):
     the hand-over zone's centre, ``reach_centre``) instead of above the place pose, and PRESENT
     holds the box there until ``take`` turns 1 (a person has it,
     :class:`~handover_drake.handover.take_detector.TakeDetector`): then RELEASE opens the
-    paddles and RETREAT follows as after placing.
+    paddles and RETREAT follows as after placing.  While presenting, u1's translational
+    stiffness and damping are scaled by ``present_compliance`` (``impedance_scale``), so the box
+    yields to a pull: it leaves the held pose sooner, against less resistance.
 
     The desired box motion is a minimum-jerk path in position and a slerp in orientation from
     the held pose to upright (yaw kept) above the place pose, then straight down to
@@ -109,6 +111,7 @@ class HandoverSupervisor(LeafSystem):
         self._finish = config.finish
         present = self._reach_centre if config.present_position is None else config.present_position
         self._present = np.asarray(present, dtype=float)
+        self._presenting_scale = np.array([1.0] * 3 + [float(config.present_compliance)] * 3)
         self._place = np.asarray(config.place_position, dtype=float)
         self._above = self._place + np.array([0.0, 0.0, config.lift_clearance])
         self._down = self._place - np.array([0.0, 0.0, config.press_depth])
@@ -175,6 +178,8 @@ class HandoverSupervisor(LeafSystem):
         before = s[0]
         self._advance(context, s)
         wanted = self._stiff
+        if s[0] == Phase.PRESENT:
+            wanted = self._presenting_scale  # yield to a taker's pull (the box is at rest: no ramp)
         if s[0] == Phase.HOLD:
             # Compliant while the person holds, ramping in from the switch and back out from the
             # let-go (a step of the damping with the box still moving bumps the squeeze).
