@@ -12,12 +12,14 @@ folders' configs.
 
 # No ``from __future__ import annotations``: the configs are read by yaml_load_typed.
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import ClassVar, Optional
 
 from handover_drake import scenario_file as sf
+from handover_drake.errors import InputError
 from handover_drake.handover.recorded_path import RecordedPathConfig
 
-__all__ = ["CarrierConfig", "TaskConfig", "GraspMonitorConfig", "HoldConfig"]
+__all__ = ["CarrierConfig", "TakeConfig", "TakeDetectorConfig", "TakerConfig", "TaskConfig", "GraspMonitorConfig",
+           "HoldConfig"]
 
 
 @dataclass
@@ -99,10 +101,180 @@ class CarrierConfig:
         return self.path.file != ""
 
 
+TAKER_ACTIONS = ("take", "grip_and_let_go", "push")
+"""What the taker does at the held box (see :class:`TakerConfig`)."""
+
+
+@dataclass
+class TakerConfig:
+    """The person who takes the box from the robots (paper Fig. 4 h; see
+    :class:`~handover_drake.handover.human_taker.HumanTaker`).
+
+    The hand starts at ``start_position``, reaches the presented box's ``grip_point`` over
+    ``reach_duration`` (minimum jerk), ``start_delay`` s after the robots began presenting, and
+    then, by ``action``:
+
+    - ``take``: grips (the hand's impedance ramps in over ``grip_duration``), keeps still for
+      ``hesitation`` s with the grip on, then pulls: a minimum-jerk move of ``pull_distance``
+      along ``pull_direction`` over ``pull_duration`` (or the recorded ``path``), taking the
+      box's weight as it goes;
+    - ``grip_and_let_go``: grips, and ``let_go_after`` s later lets go again (the grip ramps
+      out) without pulling;
+    - ``push``: does not grip: pushes the box with ``push_force`` for ``push_duration`` s.
+
+    Afterwards (a take: once the pull has ended and the box is the hand's) the hand holds its
+    last target; after a let-go or a push it goes back to ``start_position``.
+    """
+
+    action: str = "take"
+    """``take``, ``grip_and_let_go`` or ``push``."""
+    start_position: list[float] = field(default_factory=lambda: [1.0, -0.25, 0.3])
+    """Where the taker's hand waits, world [m]."""
+    start_delay: float = 1.0
+    """The hand sets off this long after the robots began presenting the box [s]."""
+    reach_duration: float = 1.2
+    """Minimum-jerk reach from the start to the grip point [s]."""
+    grip_point: list[float] = field(default_factory=lambda: [0.1325, 0.0, 0.0])
+    """Where the hand takes the box, box frame [m]: the centre of the face towards the person (+x)."""
+    grip_duration: float = 0.2
+    """The grip's impedance ramps in (and out, at a let-go) over this time [s]."""
+    hesitation: float = 0.3
+    """Stillness with the grip on before the pull [s]."""
+    pull_direction: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.3])
+    """Direction of the pull, world (normalized) [-]."""
+    pull_distance: float = 0.3
+    """[m]."""
+    pull_duration: float = 1.0
+    """Minimum-jerk pull: peak speed 1.875 x pull_distance / pull_duration [s]."""
+    let_go_after: float = 0.5
+    """``grip_and_let_go``: how long the grip is held before letting go [s]."""
+    push_force: list[float] = field(default_factory=lambda: [0.0, 30.0, 0.0])
+    """``push``: the force on the box, world [N] (paper Fig. 4 d-f: 20-40 N)."""
+    push_duration: float = 0.3
+    """``push``: [s]."""
+    stiffness: float = 400.0
+    """Hand impedance [N/m] (critically damped with the box mass)."""
+    rotational_stiffness: float = 10.0
+    """Hand rotational impedance about the box's orientation at the grip [N m/rad]."""
+    path: RecordedPathConfig = field(default_factory=RecordedPathConfig)
+    """A recorded take: the pull follows this path from its first sample (moved to the grip
+    point, turned about the vertical so its first 0.3 s head along ``pull_direction``) instead
+    of the minimum-jerk pull; ``file: ""`` (default): none."""
+
+    LIMITS: ClassVar[dict] = {
+        "action": sf.one_of(*TAKER_ACTIONS), "start_position": sf.vector(3), "start_delay": sf.at_least(0),
+        "reach_duration": sf.above(0), "grip_point": sf.vector(3), "grip_duration": sf.above(0),
+        "hesitation": sf.at_least(0), "pull_direction": sf.vector(3), "pull_distance": sf.at_least(0),
+        "pull_duration": sf.above(0), "let_go_after": sf.at_least(0), "push_force": sf.vector(3),
+        "push_duration": sf.above(0), "stiffness": sf.above(0), "rotational_stiffness": sf.at_least(0),
+    }
+    """What each field accepts (checked by :meth:`validate`)."""
+
+    def validate(self, path: str = "taker") -> None:
+        """Raise :class:`~handover_drake.errors.InputError` at the first bad field, named by ``path``."""
+        sf.check_limits(self, self.LIMITS, prefix=f"{path}.")
+        if not any(self.pull_direction):
+            raise InputError(f"{path}.pull_direction must not be zero, got {self.pull_direction!r}")
+        if self.has_recorded_path():
+            self.path.validate(f"{path}.path.")
+
+    def has_recorded_path(self) -> bool:
+        """Whether the pull follows a recorded path (``path.file`` set)."""
+        return self.path.file != ""
+
+
+@dataclass
+class TakeDetectorConfig:
+    """How the robots tell a take from a push (see
+    :class:`~handover_drake.handover.take_detector.TakeDetector`).  The estimator that measures
+    the box's departure from the held pose is the scenario's ``take.estimator``."""
+
+    confidence: float = 0.99
+    """Separation probability needed: the box has left the held pose by more than delta."""
+    take_direction: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.0])
+    """Where the taker stands, seen from the box: a take moves the box this way, world [-]."""
+    cone_deg: float = 60.0
+    """A displacement within this angle of ``take_direction`` counts [deg]."""
+    direction_time: float = 0.05
+    """Time constant of the low-pass on the displacement whose direction is judged [s] (0: the
+    latest sample): a box returning from a push is a few mm off, and one noisy sample of it
+    (1.4 mm per axis) can point anywhere."""
+    hand_reach: float = 0.25
+    """With the taker's hand markers: the hand is at the box within this distance of its centre [m]."""
+    grip_dwell: float = 0.2
+    """... for this long before a departure counts [s]."""
+    unmarked_dwell: float = 0.7
+    """Without hand markers: the departure must last this long [s]: longer than a push
+    (0.3 s) and the box's return after it (u1's 800 N/m, 150 N s/m hold: a 40 N push keeps the
+    box more than 1 cm off for about 0.57 s)."""
+
+    LIMITS: ClassVar[dict] = {
+        "confidence": sf.between(0, 1, low_open=True, high_open=True), "take_direction": sf.vector(3),
+        "cone_deg": sf.between(0, 180, low_open=True), "direction_time": sf.at_least(0), "hand_reach": sf.above(0), "grip_dwell": sf.at_least(0),
+        "unmarked_dwell": sf.at_least(0),
+    }
+    """What each field accepts (checked by :meth:`validate`)."""
+
+    def validate(self, path: str = "take.detector") -> None:
+        """Raise :class:`~handover_drake.errors.InputError` at the first bad field, named by ``path``."""
+        sf.check_limits(self, self.LIMITS, prefix=f"{path}.")
+        if not any(self.take_direction):
+            raise InputError(f"{path}.take_direction must not be zero, got {self.take_direction!r}")
+
+
+@dataclass
+class TakeConfig:
+    """What the robots measure to let a person take the presented box (the scenario's
+    ``take:`` entry; used with ``task.finish: present`` and a ``taker:``).
+
+    The box's departure from the pose u1 holds is the paper's criterion on a 3-D distance: the
+    separation probability (footnote 1's lower-bound model) that the measured box centre lies
+    more than ``displacement`` from the desired one, over ``window_size`` motion-capture samples;
+    the :class:`TakeDetectorConfig` ``detector`` decides with it.
+    """
+
+    window_size: int = 15
+    """T_k of the departure's window (62 ms at 240 Hz)."""
+    displacement: float = 0.005
+    """delta: a departure of more than this from the held pose counts [m]; with the lower-bound
+    model the mean distance must pass delta + sigma m_3 (2.2 mm at 1.4 mm noise) first.  In the
+    default take (seed 0) 5 mm released 0.33 s after the pull's onset against 0.39 s at 10 mm,
+    at 26 N of resistance against 37 N."""
+    noise_std: Optional[float] = None
+    """Per-axis noise of the measured box centre [m]; None: the motion capture's marker noise
+    over sqrt(2) (the centre is the mean of two markers)."""
+    hand_markers: bool = True
+    """The taker's hand wears markers (seen at the motion capture's rate and noise); False: the
+    detector works from the box alone and waits longer (``detector.unmarked_dwell``)."""
+    detector: TakeDetectorConfig = field(default_factory=TakeDetectorConfig)
+
+    LIMITS: ClassVar[dict] = {"window_size": sf.integer_at_least(2), "displacement": sf.above(0),
+                              "noise_std": sf.at_least(0)}
+    """What each field accepts (checked by :meth:`validate`; ``detector`` checks its own)."""
+
+    def validate(self, path: str = "take") -> None:
+        """Raise :class:`~handover_drake.errors.InputError` at the first bad field, named by ``path``."""
+        sf.check_limits(self, self.LIMITS, prefix=f"{path}.")
+        if not isinstance(self.hand_markers, bool):
+            raise InputError(f"{path}.hand_markers must be true or false, got {self.hand_markers!r}")
+        self.detector.validate(f"{path}.detector")
+
+
 @dataclass
 class TaskConfig:
     """What happens after the take-over (see :class:`~handover_drake.handover.handover_supervisor.HandoverSupervisor`)."""
 
+    finish: str = "place"
+    """How the task ends: ``place`` (carry the box to the table, put it down, let go) or
+    ``present`` (carry it to ``present_position`` and hold it there until a person takes it)."""
+    present_position: Optional[list[float]] = None
+    """Where ``finish: present`` holds the box (box centre, world) [m]; None: the hand-over
+    zone's centre."""
+    present_compliance: float = 0.3
+    """Factor on u1's translational box stiffness and damping while presenting (1: as stiff as
+    the carry).  Softer yields to a taker's pull sooner (default take, seed 0: 0.30 s after the
+    pull's onset at 18 N of resistance, against 0.33 s and 26 N at 1); a 30 N push then moves
+    the box up to about 12 cm instead of 4 (it is not released)."""
     approach_timeout: float = 4.0
     """Give up if contact has not come this long after the box entered reach [s]: the paddles
     back off, the arms go home and the person keeps the box (``inf``: wait for ever)."""
@@ -131,6 +303,8 @@ class TaskConfig:
     """Return home after the criterion confirms the release [s]."""
 
     LIMITS: ClassVar[dict] = {
+        "finish": sf.one_of("place", "present"), "present_position": sf.vector(3),
+        "present_compliance": sf.between(0, 1, low_open=True),
         "approach_timeout": sf.Limit(lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0,
                                      "must be > 0 (.inf: never give up)"),
         "reach_radius": sf.above(0),
