@@ -48,6 +48,11 @@ take:
     take_direction: [1.0, 0.0, 0.0]   # the taker's side
     cone_deg: 60.0
 free_space:
+  # Grasp on the move (issue 23): at the default 8 rad/s the filter's velocity and acceleration
+  # estimates of a hand swaying at 0.9 Hz lag 70-105 degrees, and the virtual object fed forward
+  # with them overshoots the sway twice over, so the paddles never matched the box's speed.
+  filter_bandwidth: 25.0        # rad/s: follows a hand's sway up to ~1.2 Hz
+  object_gain: 10.0             # 1/s
   coordination_radius: 0.08     # gamma = 1 within 8 cm of the hand-over point
   coordination_sharpness: 30.0
   standoff: -0.004              # close to 4 mm inside the faces (a light press)
@@ -55,6 +60,7 @@ free_space:
     pregrasp_standoff: 0.06     # hover 6 cm outside the faces until aligned
     lateral_tolerance: 0.01     # close only within 1 cm of the face centres,
     speed_tolerance: 0.05       # moving with the box within 5 cm/s,
+    relative_speed_time: 0.05   # s: judged on the paddle-minus-box velocity low-passed (not the estimate's noise)
     orientation_tolerance: 0.087  # and within 5 degrees of its orientation
     closing_speed: 0.1          # m/s, slowing to
     touch_speed: 0.05           # m/s over the last touch_zone (8 mm) and into the face
