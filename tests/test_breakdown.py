@@ -130,9 +130,12 @@ def test_in_place_time_goes_to_the_system_that_spends_it():
     costs = bd.in_place_us_per_tick(make, 0.5, 1e-2)
     by_name = {path.rsplit("::", 1)[-1]: us for path, us in costs.items()}
     assert set(by_name) == {"source", "reader", "idle"}
-    assert 1950 <= by_name["source"] <= 2900
-    assert 975 <= by_name["reader"] <= 1900, "the source's time must not be counted in its reader"
-    assert by_name["idle"] < 200
+    # Each spins at least its own time, and a loaded machine only adds to each (no upper bound
+    # in microseconds).  A reader timed inclusive of the source it pulls would show the source's
+    # time plus its own 1 ms: at least source + 975 us.
+    assert by_name["source"] >= 1950 and by_name["reader"] >= 975
+    assert by_name["reader"] < by_name["source"] + 900, "the source's time must not be counted in its reader"
+    assert by_name["idle"] < by_name["reader"] / 5
     assert _Spinner._update is original  # the classes are restored on exit
 
 
