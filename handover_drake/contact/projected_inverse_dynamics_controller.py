@@ -209,6 +209,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
         self._acceleration_desired = self.DeclareVectorInputPort("box_acceleration_desired", 6)
         self._active = self.DeclareVectorInputPort("active", 1)
         self._impedance_scale = self.DeclareVectorInputPort("impedance_scale", 6)
+        self._scaled_constants = None  # (scale, constants): see _constants
 
         # Gains and box model as arrays, once.
         c = config
@@ -564,13 +565,20 @@ class ProjectedInverseDynamicsController(LeafSystem):
     _K_SLICE, _D_SLICE = slice(7, 13), slice(13, 19)
 
     def _constants(self, impedance_scale) -> np.ndarray:
-        """The kernel's constants, with K and D scaled by ``impedance_scale`` (None: as built)."""
+        """The kernel's constants, with K and D scaled by ``impedance_scale`` (None: as built).
+        The scale changes a few times a run, so the scaled copy of the last one is kept (a pure
+        function of the input: a memo, not state) and checked and made only on a change."""
         if impedance_scale is None:
             return self._kernel_constants
+        key = tuple(np.asarray(impedance_scale, dtype=float).tolist())
+        memo = self._scaled_constants
+        if memo is not None and memo[0] == key:
+            return memo[1]
         scale = self._checked_scale(impedance_scale)
         const = self._kernel_constants.copy()
         const[self._K_SLICE] *= scale
         const[self._D_SLICE] *= scale
+        self._scaled_constants = (key, const)
         return const
 
     @staticmethod

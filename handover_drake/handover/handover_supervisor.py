@@ -98,10 +98,11 @@ class HandoverSupervisor(LeafSystem):
         config.validate()
         hold = hold if hold is not None else HoldConfig()
         hold.validate()
-        self._compliant, self._stiff = np.array(hold.impedance_scale()), np.ones(6)
+        # The scales as tuples of floats: compared and blended every tick (numpy costs more here).
+        self._compliant, self._stiff = tuple(float(f) for f in hold.impedance_scale()), (1.0,) * 6
         self._ramp = float(hold.compliance_ramp)
         # Re-anchor the orientation at the let-go only if it was compliant too (else it was held).
-        self._reanchor_rotation = bool(np.any(self._compliant[:3] < 1.0))
+        self._reanchor_rotation = any(f < 1.0 for f in self._compliant[:3])
         if not period > 0:
             raise ValueError(f"HandoverSupervisor: period must be > 0, got {period!r}")
         self._reach_centre = [float(v) for v in np.asarray(reach_centre, dtype=float).reshape(3)]
@@ -111,7 +112,7 @@ class HandoverSupervisor(LeafSystem):
         self._finish = config.finish
         present = self._reach_centre if config.present_position is None else config.present_position
         self._present = np.asarray(present, dtype=float)
-        self._presenting_scale = np.array([1.0] * 3 + [float(config.present_compliance)] * 3)
+        self._presenting_scale = (1.0,) * 3 + (float(config.present_compliance),) * 3
         self._place = np.asarray(config.place_position, dtype=float)
         self._above = self._place + np.array([0.0, 0.0, config.lift_clearance])
         self._down = self._place - np.array([0.0, 0.0, config.press_depth])
@@ -189,9 +190,9 @@ class HandoverSupervisor(LeafSystem):
             else:
                 softened = 0.0 if ramp <= 0 else max(0.0, 1.0 - (t - s[2]) / ramp)
             if softened > 0.0:
-                wanted = self._compliant if softened >= 1.0 else 1.0 + softened * (self._compliant - 1.0)
+                wanted = self._compliant if softened >= 1.0 else tuple(1.0 + softened * (f - 1.0) for f in self._compliant)
         scale = discrete_state.get_mutable_value(self._scale_state)
-        if not np.array_equal(scale, wanted):
+        if scale.tolist() != list(wanted):
             scale[:] = wanted
         phase = s[0]
         if phase != before:

@@ -95,6 +95,11 @@ class HumanTaker(LeafSystem):
         self._applied = ExternallyAppliedSpatialForce()
         self._applied.body_index = self._body
         self._applied.p_BoBq_B = np.zeros(3)  # at the box's centre: a two-handed grip carries the weight without a tilt
+        idle = ExternallyAppliedSpatialForce()  # the output while the hand exerts nothing (most of a run)
+        idle.body_index = self._body
+        idle.p_BoBq_B = np.zeros(3)
+        idle.F_Bq_W = SpatialForce(np.zeros(6))
+        self._idle_forces = [idle]
         self.DeclareAbstractOutputPort(
             "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]), self._calc_forces,
             prerequisites_of_calc=deps)
@@ -245,7 +250,11 @@ class HumanTaker(LeafSystem):
         return [grip * c for c in torque + force]
 
     def _calc_forces(self, context, output):
-        self._applied.F_Bq_W = SpatialForce(np.array(self._wrench(context)))
+        wrench = self._wrench(context)
+        if not any(wrench):
+            output.set_value(self._idle_forces)  # prebuilt: no SpatialForce made at every step
+            return
+        self._applied.F_Bq_W = SpatialForce(np.array(wrench))
         output.set_value([self._applied])
 
     def _calc_hand_position(self, context, output):
