@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
+from conftest import run_planner_with_ideal_arms
 from handover_drake.free_space.config import FreeSpaceConfig
 from handover_drake.free_space.normal_approach import (
     CLOSE,
@@ -162,42 +163,9 @@ def _run_planner(scene, approach, box_path, duration):
     the motion capture's sampler does when read at its own instants.  Returns per tick: time,
     box position, commanded paddle positions (2, 3) and velocities, the approach state."""
     config = FreeSpaceConfig(coordination_radius=0.08, coordination_sharpness=30.0, standoff=STANDOFF, approach=approach)
-    step = config.planner_period
     offsets = tuple(f.GetFixedPoseInBodyFrame() for f in (scene.grasp_left, scene.grasp_right))
     planner = VirtualObjectPlanner(config.planner_parameters(scene), offsets)
-    context = planner.CreateDefaultContext()
-    ee_p = np.array([0.55, 0.30, 0.45, 0.55, -0.30, 0.45])
-    ee_v, ee_a = np.zeros(6), np.zeros(6)
-    meas_period = config.measurement_period
-    out = dict(t=[], box=[], paddle=[], paddle_velocity=[], approach=[])
-    next_measure = 0.0
-    for k in range(int(round(duration / step))):
-        t = k * step
-        context.SetTime(t)
-        box_p, _ = box_path(t)
-        sample, _ = box_path(max(0.0, t - meas_period))
-        planner.GetInputPort("box_pose_measured").FixValue(context, np.concatenate([[1.0, 0.0, 0.0, 0.0], sample]))
-        planner.GetInputPort("end_effector_position").FixValue(context, ee_p)
-        planner.GetInputPort("end_effector_velocity").FixValue(context, ee_v)
-        planner.GetInputPort("end_effector_acceleration").FixValue(context, ee_a)
-        state = context.get_discrete_state().Clone()
-        if t >= next_measure - 1e-12:
-            planner._measure(context, state)
-            context.SetDiscreteState(state)
-            state = context.get_discrete_state().Clone()
-            next_measure += meas_period
-        planner._tick(context, state)
-        context.SetDiscreteState(state)
-        ee_p = planner.GetOutputPort("grasp_position_desired").Eval(context).copy()
-        v = planner.GetOutputPort("grasp_velocity_desired").Eval(context)
-        a = planner.GetOutputPort("grasp_acceleration_desired").Eval(context)
-        ee_v, ee_a = np.concatenate([v[3:6], v[9:12]]), np.concatenate([a[3:6], a[9:12]])
-        out["t"].append(t)
-        out["box"].append(box_p)
-        out["paddle"].append(ee_p.reshape(2, 3))
-        out["paddle_velocity"].append(ee_v.reshape(2, 3))
-        out["approach"].append(planner.GetOutputPort("approach_state").Eval(context).copy())
-    return {name: np.array(values) for name, values in out.items()}
+    return run_planner_with_ideal_arms(planner, config, box_path, duration)
 
 
 def _arrival(start, duration, t0=0.2):

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
+from conftest import run_planner_with_ideal_arms
 from handover_drake.errors import InputError
 from handover_drake.free_space.normal_approach import (
     CLOSE,
@@ -80,37 +81,13 @@ def _sway_path(t):
 
 
 def _run_planner(scene, config, duration, path=_sway_path):
-    """The planner fed ``path(t) -> (position, velocity)`` (upright box, each sample one period
-    old), the end-effectors where it commanded them the tick before (as in
-    tests/test_free_space_approach.py).  Returns per tick: t, box, paddles (N, 2, 3), approach state."""
+    """The planner fed ``path(t) -> (position, velocity)`` with ideal arms
+    (:func:`conftest.run_planner_with_ideal_arms`), its intercept point at X_I.  Returns per
+    tick: t, box, paddles (N, 2, 3), approach state."""
     offsets = tuple(f.GetFixedPoseInBodyFrame() for f in (scene.grasp_left, scene.grasp_right))
     config = dataclasses.replace(config, intercept_point=X_I.tolist())
     planner = VirtualObjectPlanner(config.planner_parameters(scene), offsets)
-    context = planner.CreateDefaultContext()
-    ee_p = np.array([0.55, 0.30, 0.45, 0.55, -0.30, 0.45])
-    ee_v, ee_a = np.zeros(6), np.zeros(6)
-    step = config.planner_period
-    out = dict(t=[], box=[], paddle=[], approach=[])
-    for k in range(int(round(duration / step))):
-        t = k * step
-        context.SetTime(t)
-        sample, _ = path(max(0.0, t - config.measurement_period))
-        planner.GetInputPort("box_pose_measured").FixValue(context, np.concatenate([[1.0, 0.0, 0.0, 0.0], sample]))
-        planner.GetInputPort("end_effector_position").FixValue(context, ee_p)
-        planner.GetInputPort("end_effector_velocity").FixValue(context, ee_v)
-        planner.GetInputPort("end_effector_acceleration").FixValue(context, ee_a)
-        state = context.get_discrete_state().Clone()
-        planner._measure_and_tick(context, state)  # the one event at equal periods
-        context.SetDiscreteState(state)
-        ee_p = planner.GetOutputPort("grasp_position_desired").Eval(context).copy()
-        v = planner.GetOutputPort("grasp_velocity_desired").Eval(context)
-        a = planner.GetOutputPort("grasp_acceleration_desired").Eval(context)
-        ee_v, ee_a = np.concatenate([v[3:6], v[9:12]]), np.concatenate([a[3:6], a[9:12]])
-        out["t"].append(t)
-        out["box"].append(path(t)[0])
-        out["paddle"].append(ee_p.reshape(2, 3))
-        out["approach"].append(planner.GetOutputPort("approach_state").Eval(context).copy())
-    return {name: np.array(values) for name, values in out.items()}
+    return run_planner_with_ideal_arms(planner, config, path, duration)
 
 
 def _scenario_free_space():

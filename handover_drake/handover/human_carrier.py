@@ -32,6 +32,27 @@ def advance_release_timers(timers, t: float, in_contact, release_delay: float) -
         timers[0] = np.nan
 
 
+BOX_LARGEST_INERTIA = 0.04
+"""The box's largest principal inertia [kg m^2] (about 0.04): a hand's rotational impedance is
+critically damped with it."""
+
+
+def check_hand_arguments(who: str, config, box_mass: float, update_period: float, recorded_path) -> tuple:
+    """The checks a simulated person's constructor shares (``who``: the class name; ``config``
+    validated, with a ``path``), then the hand's critically damped gains ``(k, d, k_r, d_r)`` for
+    the box mass: translational and rotational stiffness and damping."""
+    config.validate()
+    if config.has_recorded_path() != (recorded_path is not None):
+        raise ValueError(f"{who}: give recorded_path exactly when config.path.file is set "
+                         f"(path.file = {config.path.file!r}, recorded_path = {recorded_path!r})")
+    if not box_mass > 0:
+        raise ValueError(f"{who}: box_mass must be > 0, got {box_mass!r}")
+    if not update_period > 0:
+        raise ValueError(f"{who}: update_period must be > 0, got {update_period!r}")
+    k, k_r = float(config.stiffness), float(config.rotational_stiffness)
+    return k, 2.0 * math.sqrt(k * float(box_mass)), k_r, 2.0 * math.sqrt(k_r * BOX_LARGEST_INERTIA)
+
+
 def minimum_jerk(s: float) -> tuple[float, float, float]:
     """Minimum-jerk profile and its first two derivatives at normalised time s in [0, 1]."""
     if s <= 0.0:
@@ -133,15 +154,9 @@ class HumanCarrier(LeafSystem):
     def __init__(self, config, box_body_index, box_mass: float, handover_position, *,
                  gravity: float = 9.81, update_period: float = 1e-3, seed: int = 0, recorded_path=None):
         super().__init__()
-        config.validate()
-        if config.has_recorded_path() != (recorded_path is not None):
-            raise ValueError("HumanCarrier: give recorded_path exactly when config.path.file is set "
-                             f"(carrier.path.file = {config.path.file!r}, recorded_path = {recorded_path!r})")
+        self._k, self._d, self._kr, self._dr = check_hand_arguments(
+            "HumanCarrier", config, box_mass, update_period, recorded_path)
         self._recorded = recorded_path
-        if not box_mass > 0:
-            raise ValueError(f"HumanCarrier: box_mass must be > 0, got {box_mass!r}")
-        if not update_period > 0:
-            raise ValueError(f"HumanCarrier: update_period must be > 0, got {update_period!r}")
         c = config
         self._config = config
         self._body = box_body_index
@@ -156,11 +171,6 @@ class HumanCarrier(LeafSystem):
         self._sway_axes = tuple(float(v) for v in c.sway_axes)
         self._drift = tuple(float(v) for v in c.drift_velocity) if any(c.drift_velocity) else None
         self._pause_fraction, self._pause_duration = float(c.pause_fraction), float(c.pause_duration)
-        self._k = float(c.stiffness)
-        self._d = 2.0 * math.sqrt(self._k * self._mass)
-        self._kr = float(c.rotational_stiffness)
-        # Critical damping for the rotational impedance with the box's largest inertia (~0.04).
-        self._dr = 2.0 * math.sqrt(self._kr * 0.04)
         self._release_delay = float(c.release_delay)
         self._release_duration = float(c.release_duration)
         self._push = np.asarray(c.push_force, dtype=float)

@@ -9,7 +9,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
 from handover_drake.handover.config import TakerConfig
-from handover_drake.handover.human_carrier import minimum_jerk
+from handover_drake.handover.human_carrier import check_hand_arguments, minimum_jerk
 from handover_drake.rotations import (
     quaternion_conjugate,
     quaternion_multiply,
@@ -64,22 +64,12 @@ class HumanTaker(LeafSystem):
     def __init__(self, config: TakerConfig, box_body_index, box_mass: float, *, gravity: float = 9.81,
                  update_period: float = 1e-3, recorded_path=None):
         super().__init__()
-        config.validate()
-        if config.has_recorded_path() != (recorded_path is not None):
-            raise ValueError("HumanTaker: give recorded_path exactly when config.path.file is set "
-                             f"(taker.path.file = {config.path.file!r}, recorded_path = {recorded_path!r})")
-        if not box_mass > 0:
-            raise ValueError(f"HumanTaker: box_mass must be > 0, got {box_mass!r}")
-        if not update_period > 0:
-            raise ValueError(f"HumanTaker: update_period must be > 0, got {update_period!r}")
+        self._k, self._d, self._kr, self._dr = check_hand_arguments(
+            "HumanTaker", config, box_mass, update_period, recorded_path)
         c = config
         self._config = c
         self._action = c.action
         self._mass, self._g = float(box_mass), float(gravity)
-        self._k = float(c.stiffness)
-        self._d = 2.0 * math.sqrt(self._k * self._mass)
-        self._kr = float(c.rotational_stiffness)
-        self._dr = 2.0 * math.sqrt(self._kr * 0.04)  # critical with the box's largest inertia (~0.04)
         self._start = [float(v) for v in c.start_position]
         self._grip_point = [float(v) for v in c.grip_point]
         direction = np.asarray(c.pull_direction, dtype=float)
