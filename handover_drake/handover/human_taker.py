@@ -20,8 +20,9 @@ from handover_drake.rotations import (
 _RECORDED_HEADING_WINDOW = 0.3
 """A recorded pull is turned so that its first this-many seconds head along pull_direction [s]."""
 
-# The state's layout: [t_present, t_grip, reach target (3), box pose at the grip (7)]
-_T_PRESENT, _T_GRIP, _TARGET, _GRIP_POSE = 0, 1, slice(2, 5), slice(5, 12)
+# The state's layout: [t_present, t_grip, reach target (3), box pose at the grip (7), the grip
+# point (world) at the grip (3): the pull's origin, computed once]
+_T_PRESENT, _T_GRIP, _TARGET, _GRIP_POSE, _ORIGIN = 0, 1, slice(2, 5), slice(5, 12), slice(12, 15)
 
 
 class HumanTaker(LeafSystem):
@@ -79,7 +80,7 @@ class HumanTaker(LeafSystem):
         self._body = box_body_index
         self._box_state = self.DeclareVectorInputPort("box_state", 13)
         self._presenting = self.DeclareVectorInputPort("presenting", 1)
-        self._state = self.DeclareDiscreteState(np.full(12, np.nan))
+        self._state = self.DeclareDiscreteState(np.full(15, np.nan))
         self.DeclarePeriodicDiscreteUpdateEvent(update_period, 0.0, self._update)
         deps = {self.time_ticket(), self.discrete_state_ticket(self._state), self._box_state.ticket()}
         self._applied = ExternallyAppliedSpatialForce()
@@ -121,6 +122,7 @@ class HumanTaker(LeafSystem):
         if s[_T_GRIP] != s[_T_GRIP] and t >= reach_start + self._config.reach_duration:
             s[_T_GRIP] = t
             s[_GRIP_POSE] = box[:7]
+            s[_ORIGIN] = self._grip_point_world(box)
 
     def grip_time(self, context) -> float:
         """When the hand arrived at the box (NaN: not yet)."""
@@ -206,8 +208,7 @@ class HumanTaker(LeafSystem):
     def _target(self, context, t: float):
         """The grip point's target (position, velocity, acceleration) and the pull's progress."""
         s = context.get_discrete_state(self._state).get_value()
-        grip_pose = s[_GRIP_POSE]
-        origin = self._grip_point_world(grip_pose)
+        origin = s[_ORIGIN].tolist()
         offset, velocity, acceleration, progress = self._pull(context, t)
         return [o + d for o, d in zip(origin, offset)], velocity, acceleration, progress
 
