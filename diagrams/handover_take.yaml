@@ -31,6 +31,7 @@ carrier:
 task:
   finish: present               # hold the box at present_position until a person takes it
   present_position: [0.55, 0.0, 0.45]
+  opening_duration: 0.5         # s: after a take the paddles clear the box faster (default 1 s)
 taker:
   action: take                  # take | grip_and_let_go | push
   start_position: [1.0, -0.25, 0.3]
@@ -41,12 +42,14 @@ taker:
   pull_distance: 0.3
   pull_duration: 1.0            # peak 0.56 m/s
 take:
-  displacement: 0.005           # m: the box has left the held pose (delta of the departure)
+  mode: exact                   # the window's sum of squares against the noncentral chi-square law
+  window_size: 8                # 33 ms at 240 Hz
+  displacement: 0.003           # m: the box has left the held pose (delta of the departure)
   hand_markers: true            # the taker's hand wears markers
   detector:
     confidence: 0.99
-    take_direction: [1.0, 0.0, 0.0]   # the taker's side
-    cone_deg: 60.0
+    take_direction: [1.0, 0.0, 1.0]   # towards the taker's side and up (a pull or a hoist)
+    cone_deg: 70.0
 free_space:
   # Grasp on the move (issue 23): at the default 8 rad/s the filter's velocity and acceleration
   # estimates of a hand swaying at 0.9 Hz lag 70-105 degrees, and the virtual object fed forward

@@ -118,3 +118,61 @@ conditions:
     overrides: {carrier: {sway_amplitude: 0.025, sway_frequency: 0.8, sway_axes: [0.7, 0.7, 0.5],
                           drift_velocity: [0.0, 0.05, 0.0]},
                 mocap: {burst_dropout_fraction: 0.01, burst_duration: [0.02, 0.1]}}
+
+  # The take-away (paper Fig. 4 g-h): the whole experiment (diagrams/handover_take.yaml: brought,
+  # held, carried through a 30 N push, presented) with its own taker.  A take succeeds when the
+  # taker ends with the box, nothing fell and nothing was released without the taker's grip; a
+  # taker who only grips and lets go, or pushes, must not get the box.  Peak speeds are
+  # 1.875 x pull_distance (0.3 m) / pull_duration.
+  - name: take
+    scenario: handover_take.yaml
+  - name: take_hoist_0.3mps
+    scenario: handover_take.yaml
+    overrides: {taker: {pull_direction: [0.0, 0.0, 1.0], pull_duration: 1.875}}
+  - name: take_hoist_0.6mps
+    scenario: handover_take.yaml
+    overrides: {taker: {pull_direction: [0.0, 0.0, 1.0], pull_duration: 0.94}}
+  - name: take_hoist_1.0mps
+    scenario: handover_take.yaml
+    overrides: {taker: {pull_direction: [0.0, 0.0, 1.0], pull_duration: 0.5625}}
+  - name: take_pull_0.3mps
+    scenario: handover_take.yaml
+    overrides: {taker: {pull_direction: [1.0, 0.0, 0.0], pull_duration: 1.875}}
+  - name: take_pull_0.6mps
+    scenario: handover_take.yaml
+    overrides: {taker: {pull_direction: [1.0, 0.0, 0.0], pull_duration: 0.94}}
+  - name: take_pull_1.0mps
+    scenario: handover_take.yaml
+    overrides: {taker: {pull_direction: [1.0, 0.0, 0.0], pull_duration: 0.5625}}
+  - name: take_sideways
+    scenario: handover_take.yaml
+    overrides: {taker: {pull_direction: [1.0, 0.6, 0.0]}}
+  - name: take_diagonal
+    scenario: handover_take.yaml
+    overrides: {taker: {pull_direction: [1.0, -0.5, 1.0]}}
+  - name: take_hold_0.5s_first
+    scenario: handover_take.yaml
+    overrides: {taker: {hesitation: 0.5}}
+  - name: take_mocap_bursts
+    scenario: handover_take.yaml
+    overrides: {mocap: {burst_dropout_fraction: 0.01, burst_duration: [0.02, 0.1]}}
+  - name: take_without_hand_markers
+    scenario: handover_take.yaml
+    overrides: {take: {hand_markers: false}}
+  # The real KTH take (diagrams/givers/kth_take.csv: the baton after the taker's grip, 0.6 m/s
+  # peak), turned to head along the pull direction.
+  - name: take_recorded_kth
+    scenario: handover_take.yaml
+    overrides: {taker: {path: {file: givers/kth_take.csv}, pull_direction: [1.0, 0.0, 0.0]}}
+  - name: grip_and_let_go
+    scenario: handover_take.yaml
+    overrides: {taker: {action: grip_and_let_go}}
+  - name: push_sideways_40N
+    scenario: handover_take.yaml
+    overrides: {taker: {action: push, push_force: [0.0, 40.0, 0.0]}}
+  - name: push_down_40N
+    scenario: handover_take.yaml
+    overrides: {taker: {action: push, push_force: [0.0, 0.0, -40.0]}}
+  - name: push_towards_the_robots_40N
+    scenario: handover_take.yaml
+    overrides: {taker: {action: push, push_force: [-40.0, 0.0, 0.0]}}

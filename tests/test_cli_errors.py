@@ -171,16 +171,21 @@ def test_a_bug_keeps_its_traceback(monkeypatch, bug):
         cli.main(["run"])
 
 
-def test_every_limit_is_wired_to_its_field():
+@pytest.mark.parametrize("file", ["handover.yaml", "handover_take.yaml"])
+def test_every_limit_is_wired_to_its_field(file):
     """Each range check of the hand-over's entries (their ``LIMITS``, gathered by field_limits:
-    the selector's and the estimator's too) rejects a bad value at its own path (no stale paths)."""
+    the selector's, the estimator's and the nested configs' too) rejects a bad value at its own
+    path (no stale paths)."""
     candidates = [math.nan, [], "not-a-choice", -1]
-    limits = field_limits(handover.load_handover())
+    load = lambda: handover.load_handover(handover.DEFAULT_SCENARIO.parent / file)  # noqa: E731
+    limits = field_limits(load())
     assert {"mocap.rate", "contact.solver", "task.carry_duration", "free_space.approach.dodge_horizon",
-            "estimator.window_size (T_k)", "selector.confidence (delta_p)"} <= set(limits)
+            "estimator.window_size (T_k)", "selector.confidence (delta_p)", "hold.monitor.stable_time"} <= set(limits)
+    if file == "handover_take.yaml":
+        assert {"taker.pull_duration", "take.mode", "take.detector.cone_deg"} <= set(limits)
     for key, limit in limits.items():
         path = key.split(" (")[0]
-        scenario = handover.load_handover()
+        scenario = load()
         *parents, name = path.split(".")
         owner = scenario
         for parent in parents:

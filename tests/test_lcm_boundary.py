@@ -25,6 +25,7 @@ from handover_drake.hardware.gravity_torques import GravityTorques
 from handover_drake.hardware.iiwa_status_monitor import IiwaStatusMonitor
 from handover_drake.hardware.optitrack_box_receiver import OptitrackBoxReceiver
 from handover_drake.hardware.optitrack_frame_sender import OptitrackFrameSender
+from handover_drake.hardware.optitrack_hand_receiver import OptitrackHandReceiver
 from handover_drake.scene import iiwa_facts
 from handover_drake.scene.controller_plant import make_arms_plant
 from handover_drake.scene.plant import SceneConfig
@@ -48,15 +49,17 @@ def test_generated_optitrack_messages_have_the_wire_format_of_plain_lcm_gen(tmp_
     assert plain.optitrack_frame_t.decode(frame.encode()).utime == 123
 
 
-def _frame_from(sender, pose, markers, t):
+def _frame_from(sender, pose, markers, t, hand=None):
     context = sender.CreateDefaultContext()
     context.SetTime(t)
     sender.GetInputPort("box_pose_measured").FixValue(context, pose)
     sender.GetInputPort("marker_positions_measured").FixValue(context, markers)
+    if hand is not None:
+        sender.GetInputPort("hand_position_measured").FixValue(context, hand)
     return sender.get_output_port().Eval(context)
 
 
-def _receive(receiver, frames_by_time):
+def _receive(receiver, frames_by_time, outputs=("box_pose_measured", "marker_positions_measured", "mocap_ok")):
     """Step the receiver over (t, frame) pairs; returns its outputs after each tick."""
     context = receiver.CreateDefaultContext()
     context.SetTime(0.5 / 240)  # between two ticks: each AdvanceTo below crosses exactly one
@@ -68,7 +71,7 @@ def _receive(receiver, frames_by_time):
         simulator.AdvanceTo(t + 1e-6)
         c = simulator.get_context()
         out.append(tuple(receiver.GetOutputPort(n).Eval(c).copy()
-                         for n in ("box_pose_measured", "marker_positions_measured", "mocap_ok")))
+                         for n in outputs))
     return out
 
 
@@ -108,6 +111,22 @@ def test_a_frame_without_the_box_body_is_a_missing_sample():
     receiver = OptitrackBoxReceiver(rigid_body_id=4, rate=240.0, timeout=0.05)
     frame = _frame_from(sender, np.array([1.0, 0, 0, 0, 0.5, 0, 0.3]), np.zeros(6), 1 / 240)
     assert np.all(np.isnan(_receive(receiver, [(1 / 240, frame)])[0][0]))
+
+
+def test_the_takers_hand_is_a_second_rigid_body_and_a_lost_hand_is_missing():
+    sender = OptitrackFrameSender(rigid_body_id=1, rate=240.0, hand_rigid_body_id=2)
+    hand = OptitrackHandReceiver(rigid_body_id=2, rate=240.0)
+    box = OptitrackBoxReceiver(rigid_body_id=1, rate=240.0, timeout=0.05)
+    pose, markers = np.array([1.0, 0, 0, 0, 0.5, 0, 0.3]), np.zeros(6)
+    seen = _frame_from(sender, pose, markers, 1 / 240, hand=[0.68, 0.01, 0.46])
+    lost = _frame_from(sender, pose, markers, 2 / 240, hand=[np.nan] * 3)
+    assert [b.id for b in seen.rigid_bodies] == [1, 2] and seen.num_rigid_bodies == 2
+    (h1,), (h2,) = _receive(hand, [(1 / 240, seen), (2 / 240, lost)], outputs=("position_measured",))
+    np.testing.assert_allclose(h1, [0.68, 0.01, 0.46], atol=1e-7)
+    assert np.all(np.isnan(h2))
+    np.testing.assert_allclose(_receive(box, [(1 / 240, lost)])[0][0], pose, atol=1e-7)  # the box is still seen
+    with pytest.raises(ValueError, match="must differ"):
+        OptitrackFrameSender(rigid_body_id=1, rate=240.0, hand_rigid_body_id=1)
 
 
 # --- gravity, torque mode -------------------------------------------------------------------
@@ -422,6 +441,37 @@ def test_a_mocap_blackout_in_contact_keeps_the_squeeze_and_the_box(contact_black
     assert np.abs(logs["box_state"][6][window] - nominal_z).max() < 0.002
     assert np.all(logs["paddle_in_contact"][:, window] > 0.5)
     assert metrics["status_rejected"] == 0
+
+
+def _take(over_lcm):
+    """diagrams/handover_take.yaml, seed 0, in process or over the loopback: the take's metrics
+    and when the pull began and the take was detected."""
+    from handover_drake.hardware.loopback import simulate_lcm_loopback
+    from handover_drake.paths import DIAGRAMS_DIR
+
+    scenario = handover.load_handover(DIAGRAMS_DIR / "handover_take.yaml")
+    result = (simulate_lcm_loopback(scenario, show_progress=False) if over_lcm
+              else handover.simulate_handover(scenario, show_progress=False))
+    t, logs = result.t, result.logs
+    first = lambda name: float(t[np.flatnonzero(logs[name][0] > 0.5)[0]])  # noqa: E731
+    return result.metrics, first("pulling"), first("take")
+
+
+def test_a_take_over_the_lcm_loopback_releases_on_the_pull_as_in_process():
+    """The take-away across the boundary: the robots signal that they present on
+    HANDOVER_PRESENTING, the taker's hand markers arrive as a second rigid body in
+    OPTITRACK_FRAMES, and the controller releases on the pull as the in-process run does."""
+    with _workers() as pool:
+        in_process, (metrics, onset, detected) = pool.map(_take, (False, True))
+    reference, reference_onset, reference_detected = in_process
+    assert metrics["transport"] == "lcm" and metrics["taker_action"] == "take"
+    assert metrics["taken"] and metrics["released"] and not metrics["false_release"] and not metrics["dropped"]
+    assert onset < detected < onset + 0.5  # released on the pull, never before it
+    # The bus adds a motion-capture sample of latency and up to 2 ms of status and command
+    # latency: the detection and the release move by at most three samples.
+    assert abs((detected - onset) - (reference_detected - reference_onset)) <= 3 / 240 + 1e-9
+    assert abs(metrics["take_release_delay_s"] - reference["take_release_delay_s"]) <= 3 / 240 + 1e-9
+    assert metrics["peak_resistance_n"] == pytest.approx(reference["peak_resistance_n"], abs=3.0)
 
 
 def test_run_lcm_loopback_prints_the_transport_and_latency(tmp_path):

@@ -1,6 +1,7 @@
 """The take-away's people and detector on their own (paper Fig. 4 h): the taker's hand
 (HumanTaker) and the TakeDetector that tells a take from a push."""
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -18,21 +19,23 @@ from handover_drake.errors import InputError
 from handover_drake.handover.config import TakeDetectorConfig, TakerConfig
 from handover_drake.handover.human_carrier import minimum_jerk
 from handover_drake.handover.human_taker import HumanTaker
+from handover_drake.handover.recorded_path import RecordedPath, RecordedPathConfig
 from handover_drake.handover.take_detector import TakeDetector
 
+DIAGRAMS = Path(__file__).parents[1] / "diagrams"
 BOX = np.array([1.0, 0.0, 0.0, 0.0, 0.55, 0.0, 0.45])
 MASS = 2.0
 
 
-def _taker_against_a_fixed_box(duration=5.0, **fields):
+def _taker_against_a_fixed_box(duration=5.0, recorded_path=None, **fields):
     """The taker's outputs every 10 ms with the box held fixed at BOX and presented from t = 0."""
     builder = DiagramBuilder()
-    taker = builder.AddSystem(HumanTaker(TakerConfig(**fields), BodyIndex(1), MASS))
+    taker = builder.AddSystem(HumanTaker(TakerConfig(**fields), BodyIndex(1), MASS, recorded_path=recorded_path))
     box = builder.AddSystem(ConstantVectorSource(np.concatenate([BOX, np.zeros(6)])))
     presenting = builder.AddSystem(ConstantVectorSource([1.0]))
     builder.Connect(box.get_output_port(), taker.GetInputPort("box_state"))
     builder.Connect(presenting.get_output_port(), taker.GetInputPort("presenting"))
-    names = ("hand_position", "gripping", "pulling", "hand_force")
+    names = ("hand_position", "hand_target", "gripping", "pulling", "hand_force")
     logs = {name: LogVectorOutput(taker.GetOutputPort(name), builder, 0.01) for name in names}
     simulator = Simulator(builder.Build())
     simulator.AdvanceTo(duration)
@@ -66,7 +69,8 @@ def test_the_taker_reaches_grips_hesitates_and_pulls():
         L, T = c.pull_distance, c.pull_duration
         expected = (c.stiffness * L * s + damping * L * ds / T + MASS * L * dds / T**2) * u + [0, 0, MASS * 9.81 * s]
         np.testing.assert_allclose(logs["hand_force"][:, k], expected, rtol=1e-9, atol=1e-9)
-        np.testing.assert_allclose(logs["hand_position"][:, k], grip_point + L * s * u, atol=1e-12)
+        np.testing.assert_allclose(logs["hand_target"][:, k], grip_point + L * s * u, atol=1e-12)
+        np.testing.assert_allclose(logs["hand_position"][:, k], grip_point, atol=1e-12)  # on the (fixed) box
 
 
 def test_a_taker_who_lets_go_again_and_a_pushing_one():
@@ -114,6 +118,54 @@ def test_a_gripped_free_box_follows_the_pull_and_hangs_in_the_hand():
     u = np.array(c.pull_direction) / np.linalg.norm(c.pull_direction)
     final = plant.EvalBodyPoseInWorld(plant_context, body).translation()
     np.testing.assert_allclose(final, BOX[4:] + c.pull_distance * u, atol=2e-3)
+
+
+KTH_TAKE = DIAGRAMS / "givers" / "kth_take.csv"
+
+
+@pytest.mark.parametrize("align", ["auto", "none"])
+def test_a_recorded_take_follows_the_kth_path_from_the_grip(align):
+    """taker.path = the real KTH take (the baton after the taker's grip).  ``auto``: from the
+    pull's onset the hand's target is the grip point plus the recording's displacement, turned
+    about the vertical so that its first 0.3 s head along pull_direction (lengths and heights
+    kept); ``none``: the recorded world positions.  Held to the raw CSV (the path is smoothed:
+    within 3 mm)."""
+    c = TakerConfig(path=RecordedPathConfig(file=str(KTH_TAKE), align=align), pull_direction=[0.0, -1.0, 0.2])
+    path = RecordedPath.from_config(dataclasses.replace(c.path, align="none"), prefix="taker.path.")
+    t, logs = _taker_against_a_fixed_box(duration=7.0, recorded_path=path, **vars(c))
+    raw = np.loadtxt(KTH_TAKE, delimiter=",", skiprows=1)
+    onset = t[np.flatnonzero(logs["pulling"][0])[0]]
+    grip_point = BOX[4:] + np.array(c.grip_point)
+    hand = logs["hand_target"]
+    for tau in (0.0, 0.3, 0.8, 1.5, raw[-1, 0]):
+        k = np.searchsorted(t, onset + tau - 1e-9)
+        recorded = raw[np.argmin(np.abs(raw[:, 0] - (t[k] - onset))), 1:4]
+        if align == "none":
+            np.testing.assert_allclose(hand[:, k], recorded, atol=3e-3)
+            continue
+        moved, expected = hand[:, k] - grip_point, recorded - raw[0, 1:4]
+        assert np.linalg.norm(moved[:2]) == pytest.approx(np.linalg.norm(expected[:2]), abs=3e-3)
+        assert moved[2] == pytest.approx(expected[2], abs=3e-3)
+        if tau == 0.3:  # the recording heads along +y; the pull direction is -y: turned half a turn
+            heading = math.atan2(moved[1], moved[0])
+            assert heading == pytest.approx(-math.pi / 2, abs=1e-6)
+    if align == "auto":
+        np.testing.assert_allclose(hand[:, np.searchsorted(t, onset)], grip_point, atol=1e-9)
+
+
+def test_a_taker_path_is_found_beside_its_scenario(tmp_path):
+    """taker.path.file named relative to the scenario's folder is resolved on loading; a name
+    found nowhere is a one-line error naming the file."""
+    from handover_drake.handover.scenario import load_handover
+
+    (tmp_path / "take.csv").write_text(KTH_TAKE.read_text())
+    text = (DIAGRAMS / "handover_take.yaml").read_text()
+    text = text.replace("  action: take ", "  path: {file: take.csv}\n  action: take ", 1)
+    (tmp_path / "s.yaml").write_text(text)
+    assert load_handover(tmp_path / "s.yaml").taker.path.file == str((tmp_path / "take.csv").resolve())
+    (tmp_path / "s.yaml").write_text(text.replace("take.csv", "missing.csv"))
+    with pytest.raises(InputError, match=r"taker\.path\.file 'missing.csv' not found"):
+        load_handover(tmp_path / "s.yaml")
 
 
 # --------------------------------------------------------------------------------------------
@@ -253,7 +305,7 @@ def _take_logs(release_at=30, leave_at=36, grip_until=None):
     hand = (box[4:7, -1] + np.array([math.cos(yaw), math.sin(yaw), 0.0]) * 0.1325)[:, None] * np.ones((1, n))
     paddles = np.tile(np.array([0.55, 0.3, 0.45, 0.55, -0.3, 0.45])[:, None], (1, n))
     logs = {"phase": phase[None], "gripping": gripping, "pulling": pulling, "paddle_in_contact": touching,
-            "paddle_force_on_box": force, "box_state": box, "hand_position": hand, "paddle_positions": paddles}
+            "paddle_force_on_box": force, "box_state": box, "hand_target": hand, "paddle_positions": paddles}
     return t, logs, grip
 
 
@@ -274,7 +326,7 @@ def test_take_metrics_from_synthetic_logs():
     logs["paddle_positions"][1, -1] += 0.05
     assert not take_metrics(t, logs, [1.0, 0.0, 0.0], grip)["taken"]
     t, logs, grip = _take_logs()
-    logs["hand_position"][0, -1] += 0.05
+    logs["hand_target"][0, -1] += 0.05
     assert not take_metrics(t, logs, [1.0, 0.0, 0.0], grip)["taken"]
 
 
@@ -338,11 +390,19 @@ def test_take_matrix_rows_and_columns():
     from handover_drake.handover.scenario import HandoverScenario
     from handover_drake.scenario_file import load_scenario
 
-    conditions = {c.name: load_scenario(HandoverScenario, data=c.scenario_yaml)
-                  for c in rb.load_matrix(Path(__file__).parents[1] / "diagrams" / "take_robustness.yaml")}
+    every = {c.name: load_scenario(HandoverScenario, data=c.scenario_yaml) for c in rb.load_matrix()}
+    conditions = {name: s for name, s in every.items() if s.taker is not None}
+    assert len(conditions) >= 17 and all(s.task.finish == "present" for s in conditions.values())
+    assert every["nominal"].taker is None and every["nominal"].task.finish == "place"
     assert {s.taker.action for s in conditions.values()} == {"take", "grip_and_let_go", "push"}
-    assert all(s.task.finish == "present" for s in conditions.values())
     assert not conditions["take_without_hand_markers"].take.hand_markers
+    assert conditions["take_recorded_kth"].taker.has_recorded_path()
+    # The hoists and horizontal pulls at about 0.3, 0.6 and 1.0 m/s of peak speed.
+    for kind, direction in (("hoist", [0.0, 0.0, 1.0]), ("pull", [1.0, 0.0, 0.0])):
+        for speed in (0.3, 0.6, 1.0):
+            taker = conditions[f"take_{kind}_{speed}mps"].taker
+            assert taker.pull_direction == direction
+            assert 1.875 * taker.pull_distance / taker.pull_duration == pytest.approx(speed, rel=0.01)
     rows = [{"condition": "c", "seed": k, "success": True, "failures": "", "detection_delay_s": 0.01,
              "release_delay_s": 0.1, "peak_free_space_force_n": 20.0, "false_contact_s": 0.0, "dropped": False,
              "taken": True, "take_release_delay_s": 0.1 * (k + 1), "peak_resistance_n": 10.0 * (k + 1),

@@ -20,6 +20,7 @@ BENCHES = {
         "handover_drake.evaluation.robustness:bench_handovers",
     ],
     "handover": ["handover_drake.evaluation.benchmarks:bench_handover"],
+    "control-loop": ["handover_drake.evaluation.control_loop_bench:bench_control_loop"],
 }
 
 

@@ -39,6 +39,7 @@ COMMAND_MODULES = [
     "handover_drake.cli.draw",
     "handover_drake.cli.evaluate_recording",
     "handover_drake.cli.example_1d",
+    "handover_drake.cli.replay_log",
     "handover_drake.cli.robustness",
     "handover_drake.cli.run",
     "handover_drake.cli.show_scene",

@@ -26,6 +26,8 @@ def register(subparsers):
     parser.add_argument("--lcm-loopback", action="store_true",
                         help="run the controller and the station as two diagrams over one in-process LCM bus")
     parser.add_argument("--lcm-config", metavar="FILE", help="LCM boundary settings (YAML of LcmBoundaryConfig)")
+    parser.add_argument("--lcm-log", metavar="FILE", help="with --lcm-loopback: write the session's LCM log "
+                        "(status, frames, commands) for handover-drake replay-log")
     parser.set_defaults(func=run)
 
 
@@ -39,6 +41,8 @@ def run(args) -> int:
     scenario = dataclasses.replace(scenario, **changes)
     if args.lcm_loopback:
         return _run_lcm_loopback(args, scenario)
+    if args.lcm_log:
+        raise InputError("--lcm-log needs --lcm-loopback")
     meshcat = None
     if args.meshcat or args.record:
         from pydrake.geometry import Meshcat
@@ -67,8 +71,11 @@ def _run_lcm_loopback(args, scenario) -> int:
     from handover_drake.hardware.cli_support import load_boundary_config
     from handover_drake.hardware.loopback import simulate_lcm_loopback
 
-    result = simulate_lcm_loopback(scenario, load_boundary_config(args.lcm_config), show_progress=not args.quiet)
+    result = simulate_lcm_loopback(scenario, load_boundary_config(args.lcm_config), show_progress=not args.quiet,
+                                   lcm_log=args.lcm_log)
     metrics = dict(result.metrics, scenario=args.scenario, seed=scenario.seed)
+    if args.lcm_log:
+        metrics["lcm_log"] = args.lcm_log
     if args.plot:
         from handover_drake.evaluation.plotting import plot_handover
 

@@ -11,6 +11,8 @@ height: -0.1}``; see :func:`start_position`)::
       - name: nominal
       - name: approach_1.5s
         overrides: {carrier: {approach_duration: 1.5}}
+      - name: take                     # a condition may have its own base scenario
+        scenario: handover_take.yaml
 
 The overrides are merged into the base file's YAML (component tags such as
 ``!ThresholdSelector`` survive), checked field by field against :class:`HandoverScenario`
@@ -60,7 +62,7 @@ PLACED_TOLERANCE_M = 0.03
 TILT_TOLERANCE_DEG = 5.0
 """... and tilted less than this [deg]."""
 
-CONDITION_KEYS = ("name", "overrides", "start")
+CONDITION_KEYS = ("name", "scenario", "overrides", "start")
 START_KEYS = ("distance", "azimuth_deg", "height")
 
 
@@ -253,7 +255,8 @@ def _first_bad_field(base, overrides) -> str | None:
 def load_matrix(path=DEFAULT_MATRIX, base_scenario=None, duration: float | None = None) -> list[Condition]:
     """The conditions of a matrix file, each with its merged scenario text (checked to load).
 
-    ``base_scenario`` overrides the file's ``scenario:`` entry; ``duration`` [s] sets every
+    A condition's own ``scenario:`` (relative to the matrix file) replaces the file's base for
+    it.  ``base_scenario`` overrides the file's ``scenario:`` entry; ``duration`` [s] sets every
     run's simulated time (short smoke runs; a condition may still set its own).  Errors are one-line
     ValueErrors naming the file, the condition and the field.
     """
@@ -273,11 +276,18 @@ def load_matrix(path=DEFAULT_MATRIX, base_scenario=None, duration: float | None 
         path.parent / spec["scenario"] if spec.get("scenario") else DEFAULT_SCENARIO)
     if not base_path.is_file():
         raise FileNotFoundError(f"{path}: base scenario not found: {base_path}")
-    base = _load_yaml(base_path.read_text()) or {}
-    if duration is not None:
-        base = merge(base, {"duration": float(duration)})
-    base_scenario_object = load_scenario(HandoverScenario, base_path)
-    centre = base_scenario_object.scene.handover_zone_centre
+    bases = {}
+
+    def base_of(file: Path) -> tuple[dict, list]:
+        """(YAML data with the duration applied, hand-over zone centre) of a base scenario, read once."""
+        if file not in bases:
+            data = _load_yaml(file.read_text()) or {}
+            if duration is not None:
+                data = merge(data, {"duration": float(duration)})
+            bases[file] = data, load_scenario(HandoverScenario, file).scene.handover_zone_centre
+        return bases[file]
+
+    base_of(base_path)
     entries = spec.get("conditions") or []
     if not isinstance(entries, list) or not entries:
         raise InputError(f"{path}: 'conditions' must be a non-empty list")
@@ -293,6 +303,10 @@ def load_matrix(path=DEFAULT_MATRIX, base_scenario=None, duration: float | None 
         unknown = [key for key in entry if key not in CONDITION_KEYS]
         if unknown:
             raise InputError(f"{where}: unknown key '{unknown[0]}' (valid: {', '.join(CONDITION_KEYS)})")
+        own = entry.get("scenario")
+        if own is not None and not (path.parent / str(own)).is_file():
+            raise InputError(f"{where}: scenario not found: {path.parent / str(own)}")
+        base, centre = base_of(path.parent / str(own) if own is not None else base_path)
         overrides = entry.get("overrides") or {}
         if not isinstance(overrides, dict):
             raise InputError(f"{where}: 'overrides' must be a mapping")

@@ -57,7 +57,7 @@ from handover_drake.handover.recorded_path import RecordedPath
 from handover_drake.handover.take_detector import TakeDetector
 from handover_drake.sensing.noisy_sensor import NoisySensor
 from handover_drake.handover.meshcat_view import MeshcatPause, add_meshcat_view
-from handover_drake.handover.metrics import handover_metrics, take_metrics
+from handover_drake.handover.metrics import run_metrics
 from handover_drake.handover.config import HoldConfig
 from handover_drake.handover.scenario import CarrierConfig, HandoverScenario, TaskConfig
 from handover_drake.progress import Progress
@@ -160,11 +160,7 @@ class HandoverDiagram:
             Path(record).write_text(self.meshcat.StaticHtml())
         times, logs = read_logs(self.loggers, simulator.get_context())
         scenario = self.scenario if seed == self.scenario.seed else dataclasses.replace(self.scenario, seed=int(seed))
-        metrics = handover_metrics(times, logs, scenario)
-        if scenario.taker is not None:
-            take = take_metrics(times, logs, scenario.taker.pull_direction, scenario.taker.grip_point)
-            metrics["dropped"] = metrics["dropped"] or take.pop("dropped")
-            metrics.update(take, taker_action=scenario.taker.action)
+        metrics = run_metrics(times, logs, scenario)
         metrics["sim_time_s"] = float(scenario.duration)
         metrics["wall_time_s"] = float(wall)
         return HandoverResult(times, logs, metrics, scenario)
@@ -267,6 +263,7 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
         signals.update({
             "gripping": take["taker"].GetOutputPort("gripping"), "pulling": take["taker"].GetOutputPort("pulling"),
             "hand_position": take["taker"].GetOutputPort("hand_position"),
+            "hand_target": take["taker"].GetOutputPort("hand_target"),
             "take": take["take_detector"].GetOutputPort("take"),
             "paddle_force_on_box": monitor.GetOutputPort("paddle_force_on_box"),
         })
@@ -359,10 +356,24 @@ def add_carrier(builder, scene, c: CarrierConfig, seed: int, box_state, mode, re
 
 def add_take_away(builder, scene, s: HandoverScenario, box_state, box_pose_measured, supervisor, carrier_forces, *,
                   period: float) -> dict:
-    """The take-away (paper Fig. 4 h): the taker's hand (:class:`HumanTaker`), its markers, the
-    departure estimator and the :class:`TakeDetector`, wired to the supervisor (``presenting``
-    to the taker, ``take`` back); the two people's forces go to the plant together.  Returns the
-    systems by name ("taker", "hand_markers" (if any), "take_estimator", "take_detector")."""
+    """The take-away (paper Fig. 4 h) in process: the taker and its markers
+    (:func:`add_taker`) and the robots' take detection (:func:`add_take_detection`), wired to the
+    supervisor (``presenting`` to both, ``take`` back).  Returns the systems by name ("taker",
+    "people_forces", "hand_markers" (if any), "take_estimator", "take_detector")."""
+    systems = add_taker(builder, scene, s, box_state, supervisor.GetOutputPort("presenting"), carrier_forces,
+                        period=period)
+    hand = systems["hand_markers"].GetOutputPort("measured") if "hand_markers" in systems else None
+    estimator, detector = add_take_detection(builder, s, box_pose_measured, supervisor, hand, period=period)
+    systems.update(take_estimator=estimator, take_detector=detector)
+    return systems
+
+
+def add_taker(builder, scene, s: HandoverScenario, box_state, presenting, carrier_forces, *, period: float) -> dict:
+    """The person who takes the box (:class:`HumanTaker`, ``s.taker``), watching ``presenting``
+    (1); the two people's forces go to the plant together; with ``s.take.hand_markers`` the
+    hand is seen by a :class:`NoisySensor` at the motion capture's rate and noise (its output
+    ``measured``: what the robots may read).  Returns the systems by name ("taker",
+    "people_forces", "hand_markers" (if any))."""
     plant = scene.plant
     box_body = plant.GetBodyByName("box", scene.box)
     recorded = (RecordedPath.from_config(dataclasses.replace(s.taker.path, align="none"), prefix="taker.path.")
@@ -370,19 +381,31 @@ def add_take_away(builder, scene, s: HandoverScenario, box_state, box_pose_measu
     taker = builder.AddNamedSystem("taker", HumanTaker(s.taker, box_body.index(), box_body.default_mass(),
                                                         update_period=period, recorded_path=recorded))
     builder.Connect(box_state, taker.GetInputPort("box_state"))
-    builder.Connect(supervisor.GetOutputPort("presenting"), taker.GetInputPort("presenting"))
+    builder.Connect(presenting, taker.GetInputPort("presenting"))
     both = builder.AddNamedSystem("people_forces", ExternallyAppliedSpatialForceMultiplexer(2))
     builder.Connect(carrier_forces, both.get_input_port(0))
     builder.Connect(taker.GetOutputPort("spatial_forces"), both.get_input_port(1))
     builder.Connect(both.get_output_port(), plant.get_applied_spatial_force_input_port())
     systems = {"taker": taker, "people_forces": both}
+    if s.take.hand_markers:
+        markers = builder.AddNamedSystem("hand_markers", NoisySensor(
+            3, period, s.mocap.noise_std, s.mocap.dropout_probability, seed=s.seed))
+        builder.Connect(taker.GetOutputPort("hand_position"), markers.GetInputPort("value"))
+        systems["hand_markers"] = markers
+    return systems
 
-    # The box's departure from the pose u1 holds: the criterion over the 3-D distance between
-    # the desired and the measured box centre.
+
+def add_take_detection(builder, s: HandoverScenario, box_pose_measured, supervisor, hand_position_measured=None, *,
+                       period: float):
+    """The robots' side of the take-away: the box's departure from the pose u1 holds (the
+    criterion over the 3-D distance between the supervisor's desired and the measured box
+    centre, ``s.take``) and the :class:`TakeDetector`, armed by the supervisor's
+    ``presenting`` and feeding its ``take``; ``hand_position_measured`` (3, or None) is the
+    taker's hand as motion capture sees it.  Returns ``(estimator, detector)``."""
     t = s.take
     noise = s.mocap.noise_std / math.sqrt(2.0) if t.noise_std is None else t.noise_std
     criterion = CriterionParameters(dimension=3, window_size=t.window_size, contact_distance=t.displacement,
-                                    noise_std=noise)
+                                    noise_std=noise, mode=t.mode)
     estimator = builder.AddNamedSystem("take_estimator", ContactProbabilityEstimator(criterion, period))
     measured = builder.AddNamedSystem("take_box_measured", Demultiplexer([4, 3]))
     desired = builder.AddNamedSystem("take_box_desired", Demultiplexer([4, 3]))
@@ -395,15 +418,10 @@ def add_take_away(builder, scene, s: HandoverScenario, box_state, box_pose_measu
     builder.Connect(measured.get_output_port(1), detector.GetInputPort("box_position_measured"))
     builder.Connect(desired.get_output_port(1), detector.GetInputPort("box_position_desired"))
     builder.Connect(supervisor.GetOutputPort("presenting"), detector.GetInputPort("armed"))
-    if t.hand_markers:
-        markers = builder.AddNamedSystem("hand_markers", NoisySensor(
-            3, period, s.mocap.noise_std, s.mocap.dropout_probability, seed=s.seed))
-        builder.Connect(taker.GetOutputPort("hand_position"), markers.GetInputPort("value"))
-        builder.Connect(markers.GetOutputPort("measured"), detector.GetInputPort("hand_position_measured"))
-        systems["hand_markers"] = markers
+    if hand_position_measured is not None:
+        builder.Connect(hand_position_measured, detector.GetInputPort("hand_position_measured"))
     builder.Connect(detector.GetOutputPort("take"), supervisor.GetInputPort("take"))
-    systems.update(take_estimator=estimator, take_detector=detector)
-    return systems
+    return estimator, detector
 
 
 def add_supervisor(builder, t: TaskConfig, mode, carrier_released, box_pose_held, replace=None, *, period: float,

@@ -157,9 +157,10 @@ class TakerConfig:
     rotational_stiffness: float = 10.0
     """Hand rotational impedance about the box's orientation at the grip [N m/rad]."""
     path: RecordedPathConfig = field(default_factory=RecordedPathConfig)
-    """A recorded take: the pull follows this path from its first sample (moved to the grip
-    point, turned about the vertical so its first 0.3 s head along ``pull_direction``) instead
-    of the minimum-jerk pull; ``file: ""`` (default): none."""
+    """A recorded take (e.g. ``givers/kth_take.csv``): the pull follows this path instead of the
+    minimum-jerk pull.  ``align: auto`` moves its first sample to the grip point and turns it
+    about the vertical so that its first 0.3 s head along ``pull_direction``; ``none`` follows
+    the recorded world positions; ``file: ""`` (default): none."""
 
     LIMITS: ClassVar[dict] = {
         "action": sf.one_of(*TAKER_ACTIONS), "start_position": sf.vector(3), "start_delay": sf.at_least(0),
@@ -191,10 +192,14 @@ class TakeDetectorConfig:
 
     confidence: float = 0.99
     """Separation probability needed: the box has left the held pose by more than delta."""
-    take_direction: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.0])
-    """Where the taker stands, seen from the box: a take moves the box this way, world [-]."""
-    cone_deg: float = 60.0
-    """A displacement within this angle of ``take_direction`` counts [deg]."""
+    take_direction: list[float] = field(default_factory=lambda: [1.0, 0.0, 1.0])
+    """The way a take moves the box, world [-]: towards the taker's side (+x) and up, so that
+    a horizontal pull and a hoist (Fig. 4 h) both lie 45 deg off it, while pushes down, from the
+    side or towards the robots lie 90 deg or more off."""
+    cone_deg: float = 70.0
+    """A displacement within this angle of ``take_direction`` counts [deg]: a pull turned 30 deg
+    sideways lies 53 deg off it, before the sag of a box whose weight the taker is only
+    beginning to carry; a push straight sideways lies 90 deg off."""
     direction_time: float = 0.05
     """Time constant of the low-pass on the displacement whose direction is judged [s] (0: the
     latest sample): a box returning from a push is a few mm off, and one noisy sample of it
@@ -233,23 +238,25 @@ class TakeConfig:
     the :class:`TakeDetectorConfig` ``detector`` decides with it.
     """
 
-    window_size: int = 15
-    """T_k of the departure's window (62 ms at 240 Hz)."""
-    displacement: float = 0.005
-    """delta: a departure of more than this from the held pose counts [m]; with the lower-bound
-    model the mean distance must pass delta + sigma m_3 (2.2 mm at 1.4 mm noise) first.  In the
-    default take (seed 0) 5 mm released 0.33 s after the pull's onset against 0.39 s at 10 mm,
-    at 26 N of resistance against 37 N."""
+    window_size: int = 8
+    """T_k of the departure's window (33 ms at 240 Hz)."""
+    displacement: float = 0.003
+    """delta: a departure of more than this from the held pose counts [m]."""
     noise_std: Optional[float] = None
     """Per-axis noise of the measured box centre [m]; None: the motion capture's marker noise
     over sqrt(2) (the centre is the mean of two markers)."""
+    mode: str = "exact"
+    """The estimator's reading of the window (``normal``, ``chi`` or ``exact``; see
+    :mod:`handover_drake.criterion.stats`).  ``exact``, the test on the window's sum of
+    squares, is the sharpest at d T_k = 24 (the normal reading wants >= 50); see
+    docs/design.md, "The take-away", for the figures."""
     hand_markers: bool = True
     """The taker's hand wears markers (seen at the motion capture's rate and noise); False: the
     detector works from the box alone and waits longer (``detector.unmarked_dwell``)."""
     detector: TakeDetectorConfig = field(default_factory=TakeDetectorConfig)
 
     LIMITS: ClassVar[dict] = {"window_size": sf.integer_at_least(2), "displacement": sf.above(0),
-                              "noise_std": sf.at_least(0)}
+                              "noise_std": sf.at_least(0), "mode": sf.one_of("normal", "chi", "exact")}
     """What each field accepts (checked by :meth:`validate`; ``detector`` checks its own)."""
 
     def validate(self, path: str = "take") -> None:
@@ -272,9 +279,14 @@ class TaskConfig:
     zone's centre."""
     present_compliance: float = 0.3
     """Factor on u1's translational box stiffness and damping while presenting (1: as stiff as
-    the carry).  Softer yields to a taker's pull sooner (default take, seed 0: 0.30 s after the
-    pull's onset at 18 N of resistance, against 0.33 s and 26 N at 1); a 30 N push then moves
-    the box up to about 12 cm instead of 4 (it is not released)."""
+    the carry).  Softer yields to a taker's pull sooner (figures in docs/design.md, "The
+    take-away"); a 30 N push then moves the box up to about 12 cm instead of 4 (it is not
+    released)."""
+    present_withdrawal: list[float] = field(default_factory=lambda: [-0.1, 0.0, 0.0])
+    """``finish: present``: as the paddles open off the faces they also draw back by this,
+    world [m] (default: towards the robots, away from the taker's side), and the arms go home
+    only once that opening is complete, so that a box pulled sideways past a paddle does not
+    run into it."""
     approach_timeout: float = 4.0
     """Give up if contact has not come this long after the box entered reach [s]: the paddles
     back off, the arms go home and the person keeps the box (``inf``: wait for ever)."""
@@ -304,7 +316,7 @@ class TaskConfig:
 
     LIMITS: ClassVar[dict] = {
         "finish": sf.one_of("place", "present"), "present_position": sf.vector(3),
-        "present_compliance": sf.between(0, 1, low_open=True),
+        "present_compliance": sf.between(0, 1, low_open=True), "present_withdrawal": sf.vector(3),
         "approach_timeout": sf.Limit(lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0,
                                      "must be > 0 (.inf: never give up)"),
         "reach_radius": sf.above(0),

@@ -17,7 +17,9 @@ class GraspReleasePlanner(LeafSystem):
     ``release_command``, then moves the paddles straight back from the box faces by ``opening``
     (minimum jerk over ``opening_duration``), and once ``retreat_command`` arrives (contact
     confirmed broken) moves them to ``home_positions`` over ``retreat_duration``: the three
-    fields of the task's :class:`~handover_drake.handover.config.TaskConfig`.  Orientations
+    fields of the task's :class:`~handover_drake.handover.config.TaskConfig`.  After a take
+    (``finish: present``) the opening also draws back by ``present_withdrawal`` and the retreat
+    waits for it to complete: the taker's pull may carry the box across a paddle's place.  Orientations
     are held at their values when the release began: the IK's commanded paddle orientations
     (``end_effector_orientation``, which are the measured paddles' when the IK was following
     them), or, if that port is unconnected, the planner's targets.
@@ -62,6 +64,10 @@ class GraspReleasePlanner(LeafSystem):
                 raise ValueError(f"GraspReleasePlanner: {name} must be > 0, got {value!r}")
         self._home = np.asarray(home_positions, dtype=float).reshape(6)
         self._opening = float(config.opening)
+        # A take (finish: present): the opening also draws back, and is completed before the retreat.
+        presenting = config.finish == "present"
+        self._withdrawal = np.tile(np.asarray(config.present_withdrawal, dtype=float), 2) if presenting else np.zeros(6)
+        self._complete_opening = presenting
         self._durations = (float(config.opening_duration), float(config.retreat_duration))
         self._kp, self._kd = float(gain) ** 2, 2.0 * float(gain)
         self._in = {name: self.DeclareVectorInputPort(name, size) for name, size in _TARGETS}
@@ -104,14 +110,15 @@ class GraspReleasePlanner(LeafSystem):
             quats = self._in["grasp_orientation_desired"].Eval(context)
         # Paddle z points into the box: back off along -z.
         away = np.concatenate([-rotation_matrix(quats[4 * i : 4 * i + 4])[:, 2] for i in range(2)])
-        return np.concatenate([[1.0, t], start, start + self._opening * away, quats])
+        return np.concatenate([[1.0, t], start, start + self._opening * away + self._withdrawal, quats])
 
     def _update(self, context, discrete_state):
         s = discrete_state.get_mutable_value(self._state)
         t = context.get_time()
         if s[0] == 0 and self._release.Eval(context)[0] >= 0.5:
             s[:] = self._opening_stage(context, t)
-        elif s[0] == 1 and self._retreat.Eval(context)[0] >= 0.5:
+        elif (s[0] == 1 and self._retreat.Eval(context)[0] >= 0.5
+              and not (self._complete_opening and t - s[1] < self._durations[0] - 1e-9)):
             current = self._trajectory(t, s)[0]
             s[:2] = (2.0, t)
             s[2:8], s[8:14] = current, self._home

@@ -36,9 +36,12 @@ class HumanTaker(LeafSystem):
 
     The grip is an impedance on the box's grip point, towards the hand's target: the grip
     point where it was at the grip, plus the pull (minimum jerk of ``pull_distance`` along
-    ``pull_direction``, or the recorded path), critically damped with the box mass, with the
+    ``pull_direction``, or the recorded path: with ``path.align`` ``auto`` its motion from its
+    first sample, turned about the vertical so that its first 0.3 s head along
+    ``pull_direction``; with ``none`` the recorded positions themselves), critically damped with the box mass, with the
     pull's acceleration and, as the pull progresses, the box's weight as feed-forward; a
-    rotational impedance holds the box's orientation at the grip.  Its gain ramps in over
+    rotational impedance holds the box's orientation at the grip.  The weight is taken over
+    ``pull_duration`` for a recorded pull too.  Its gain ramps in over
     ``grip_duration`` (and out again at a let-go).  The force acts at the box's centre (two
     hands that carry the weight without tilting the box).  Before the grip and after a let-go
     or a push the hand exerts nothing; the push is a constant force.
@@ -55,8 +58,10 @@ class HumanTaker(LeafSystem):
         ``presenting`` (1): 1 once the robots present the box (hold it still for the taker).
     Output ports:
         ``spatial_forces`` (abstract list of ExternallyAppliedSpatialForce): the hand's wrench.
-        ``hand_position`` (3): where the hand is: its reach and withdrawal paths, and while
-            gripping its target (the grip point it moves the box towards) [m].
+        ``hand_position`` (3): where the hand is (what markers on it see): its reach and
+            withdrawal paths, and while it holds the box the box's grip point [m].
+        ``hand_target`` (3): where the hand is headed: as ``hand_position`` but, while holding,
+            the target of the grip (where the arm moves the box to) [m].
         ``gripping`` (1): the grip's gain in [0, 1] (0: not holding the box).
         ``pulling`` (1): 1 from the pull's onset on (a take only).
         ``hand_force`` (3): the hand's force on the box [N].
@@ -94,7 +99,8 @@ class HumanTaker(LeafSystem):
         self.DeclareAbstractOutputPort(
             "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]), self._calc_forces,
             prerequisites_of_calc=deps)
-        self.DeclareVectorOutputPort("hand_position", 3, self._calc_hand_position,
+        self.DeclareVectorOutputPort("hand_position", 3, self._calc_hand_position, prerequisites_of_calc=deps)
+        self.DeclareVectorOutputPort("hand_target", 3, self._calc_hand_target,
                                      prerequisites_of_calc={self.time_ticket(), self.discrete_state_ticket(self._state)})
         self.DeclareVectorOutputPort("gripping", 1, lambda c, o: o.SetAtIndex(0, self.grip(c)),
                                      prerequisites_of_calc={self.time_ticket(), self.discrete_state_ticket(self._state)})
@@ -168,6 +174,9 @@ class HumanTaker(LeafSystem):
             u = self._direction
             return ([L * s * e for e in u], [L * ds / T * e for e in u], [L * dds / T**2 * e for e in u], progress)
         p, v, a = self._recorded.at(elapsed)
+        if self._config.path.align == "none":  # as recorded, in the world: the offset from the pull's origin
+            origin = context.get_discrete_state(self._state).get_value()[_ORIGIN]
+            return [float(p[k] - origin[k]) for k in range(3)], v.tolist(), a.tolist(), progress
         p = p - self._recorded.start_position
         cy, sy = math.cos(self._yaw), math.sin(self._yaw)
         turn = lambda w: [cy * w[0] - sy * w[1], sy * w[0] + cy * w[1], float(w[2])]  # noqa: E731
@@ -248,11 +257,20 @@ class HumanTaker(LeafSystem):
         self._applied.F_Bq_W = SpatialForce(np.array(wrench))
         output.set_value([self._applied])
 
+    def _holding(self, context, s) -> bool:
+        """Whether the hand is on the box: from the grip on (a take: to the end; a let-go: while
+        the grip lasts); a push never holds."""
+        return (self._action != "push" and s[_T_GRIP] == s[_T_GRIP]
+                and (self._action == "take" or self.grip(context) > 0.0))
+
     def _calc_hand_position(self, context, output):
         s = context.get_discrete_state(self._state).get_value()
-        t = context.get_time()
-        holding = s[_T_GRIP] == s[_T_GRIP] and (self.grip(context) > 0.0 or self._action == "take")
-        if holding and self._action != "push":
-            output.SetFromVector(self._target(context, t)[0])
+        if self._holding(context, s):  # the hand is where it holds the box
+            output.SetFromVector(self._grip_point_world(self._box_state.Eval(context)))
         else:
-            output.SetFromVector(self._reach_path(s, t))
+            output.SetFromVector(self._reach_path(s, context.get_time()))
+
+    def _calc_hand_target(self, context, output):
+        s = context.get_discrete_state(self._state).get_value()
+        t = context.get_time()
+        output.SetFromVector(self._target(context, t)[0] if self._holding(context, s) else self._reach_path(s, t))

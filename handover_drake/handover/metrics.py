@@ -93,6 +93,17 @@ def handover_metrics(t, logs, scenario) -> dict:
     }
 
 
+def run_metrics(t, logs, scenario) -> dict:
+    """A run's metrics: :func:`handover_metrics`, and with a taker :func:`take_metrics` too
+    (``dropped`` then counts a drop after the take's release as well) and ``taker_action``."""
+    metrics = handover_metrics(t, logs, scenario)
+    if scenario.taker is not None:
+        take = take_metrics(t, logs, scenario.taker.pull_direction, scenario.taker.grip_point)
+        metrics["dropped"] = metrics["dropped"] or take.pop("dropped")
+        metrics.update(take, taker_action=scenario.taker.action)
+    return metrics
+
+
 def slip_events(box_position, paddle_positions, held, distance: float = SLIP_DISTANCE_M) -> int:
     """How often the box (centre, 3 x N) moved more than ``distance`` against the paddles
     (contact points, 6 x N: left then right) over the samples where ``held``: its offset from
@@ -144,7 +155,7 @@ HOME_TOLERANCE_M = 0.02
 
 def take_metrics(t, logs, pull_direction, grip_point) -> dict:
     """The take-away's figures (paper Fig. 4 h) from a run's logs: the taker's ``gripping``,
-    ``pulling`` and ``hand_position``, the phase, the monitor's ``paddle_in_contact`` and
+    ``pulling`` and ``hand_target``, the phase, the monitor's ``paddle_in_contact`` and
     ``paddle_force_on_box``, the box state and the paddle positions.  ``pull_direction`` (3) and
     ``grip_point`` (3, box frame) are the taker's.
 
@@ -181,7 +192,7 @@ def take_metrics(t, logs, pull_direction, grip_point) -> dict:
     grip_world = p + _rotate(q, np.asarray(grip_point, dtype=float))
     paddles = logs["paddle_positions"]
     home = max(np.linalg.norm(paddles[:3, -1] - paddles[:3, 0]), np.linalg.norm(paddles[3:, -1] - paddles[3:, 0]))
-    taken = bool(gripping[-1] and np.linalg.norm(grip_world - logs["hand_position"][:, -1]) <= TAKEN_TOLERANCE_M
+    taken = bool(gripping[-1] and np.linalg.norm(grip_world - logs["hand_target"][:, -1]) <= TAKEN_TOLERANCE_M
                  and not touching[-1] and home <= HOME_TOLERANCE_M)
     false_release = bool(first_release is not None and not gripping[first_release])
     dropped = bool(first_release is not None and not gripping[-1]

@@ -112,30 +112,37 @@ def field_limits(scenario: "HandoverScenario") -> dict:
     limits = dict(HandoverScenario.LIMITS)
     for name in ENTRIES:
         entry = getattr(scenario, name)
-        if entry is None:
-            continue
-        limits.update({f"{name}.{key}": limit for key, limit in entry.LIMITS.items()})
-        if name == "take":
-            limits.update({f"take.detector.{key}": limit for key, limit in entry.detector.LIMITS.items()})
-        if name == "free_space" and entry.approach is not None:
-            limits.update({f"{name}.approach.{key}": limit for key, limit in entry.approach.LIMITS.items()})
+        if entry is not None:
+            limits.update(_limits_of(name, entry))
+    return limits
+
+
+def _limits_of(path: str, config) -> dict:
+    """``config``'s LIMITS by field path, and those of the configs nested in it (e.g.
+    ``hold.monitor``, ``take.detector``, ``free_space.approach``)."""
+    limits = {f"{path}.{key}": limit for key, limit in config.LIMITS.items()}
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        if dataclasses.is_dataclass(value) and hasattr(value, "LIMITS"):
+            limits.update(_limits_of(f"{path}.{f.name}", value))
     return limits
 
 
 def load_handover(path=DEFAULT_SCENARIO) -> HandoverScenario:
     """Read a :class:`HandoverScenario` from a YAML file.
 
-    A recorded giver's file (``carrier.path.file``) given by a relative name is resolved here,
+    A recorded person's file (``carrier.path.file``, ``taker.path.file``) given by a relative name is resolved here,
     against the scenario file's folder first, then the working directory and the packaged
     ``diagrams/`` folder (:func:`~handover_drake.handover.recorded_path.resolve_path_file`), and
     stored as the path found; a name found nowhere is a one-line InputError naming the file.
     """
     scenario = load_scenario(HandoverScenario, path)
-    carrier = scenario.carrier
-    if carrier.has_recorded_path():
-        try:
-            found = resolve_path_file(carrier.path.file, base_dir=Path(path).parent, prefix="carrier.path.")
-        except InputError as error:
-            raise InputError(f"{path}: {error}") from None
-        carrier.path = dataclasses.replace(carrier.path, file=str(found.resolve()))
+    for name in ("carrier", "taker"):
+        person = getattr(scenario, name)
+        if person is not None and person.has_recorded_path():
+            try:
+                found = resolve_path_file(person.path.file, base_dir=Path(path).parent, prefix=f"{name}.path.")
+            except InputError as error:
+                raise InputError(f"{path}: {error}") from None
+            person.path = dataclasses.replace(person.path, file=str(found.resolve()))
     return scenario

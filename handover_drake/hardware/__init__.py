@@ -3,7 +3,9 @@ controller and the robot station as two diagrams that talk over LCM, as Drake's 
 
 Exports ``build_controller``, ``build_station``, ``simulate_lcm_loopback`` (both on one in-process
 bus), ``LcmBoundaryConfig``, and the boundary's systems (``IiwaStatusMonitor``, ``CommandGuard``,
-``GravityTorques``, ``OptitrackFrameSender``, ``OptitrackBoxReceiver``, ``AssumedRelease``).
+``GravityTorques``, ``OptitrackFrameSender``, ``OptitrackBoxReceiver``, ``OptitrackHandReceiver``,
+``AssumedRelease``), and a session's LCM traffic for offline replay (``SessionRecorder``,
+``read_session``).
 """
 
 from handover_drake._exports import lazy_exports
@@ -19,6 +21,10 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "GravityTorques": "gravity_torques",
     "OptitrackFrameSender": "optitrack_frame_sender",
     "OptitrackBoxReceiver": "optitrack_box_receiver",
+    "OptitrackHandReceiver": "optitrack_hand_receiver",
+    "SessionRecorder": "session_log",
+    "RecordedSession": "session_log",
+    "read_session": "session_log",
     "AssumedRelease": "assumed_release",
     "ScopeReceiver": "scope_receiver",
     "MessageAge": "message_age",

@@ -20,14 +20,24 @@ def load_boundary_config(path: str | None) -> LcmBoundaryConfig:
     return config
 
 
-def run_alone(diagram, duration: float, realtime_rate: float, label: str, quiet: bool) -> float:
+def run_alone(diagram, duration: float, realtime_rate: float, label: str, quiet: bool, lcm=None, lcm_log=None,
+              config: LcmBoundaryConfig | None = None) -> float:
     """Simulate one side for ``duration`` s paced at ``realtime_rate`` (0: as fast as possible);
-    returns the wall time [s]."""
+    with ``lcm_log`` the session's status, frames and commands on ``lcm`` go to that LCM log
+    (stamped with the side's simulated time); returns the wall time [s]."""
     from handover_drake.handover.builder import advance_in_steps
+    from handover_drake.hardware.session_log import SessionRecorder
 
     simulator = Simulator(diagram)
     simulator.set_target_realtime_rate(realtime_rate)
-    return advance_in_steps(simulator, duration, label, not quiet)
+    recorder = None
+    if lcm_log is not None:
+        recorder = SessionRecorder(lcm, lambda: simulator.get_context().get_time(), config, lcm_log)
+    wall = advance_in_steps(simulator, duration, label, not quiet)
+    if recorder is not None:
+        lcm.HandleSubscriptions(0)
+        recorder.close()
+    return wall
 
 
 def make_lcm(url: str) -> DrakeLcm:
@@ -47,6 +57,8 @@ def register_side(subparsers, side: str, what: str, build) -> None:
     parser.add_argument("--duration", type=float, metavar="S", help="how long to run [s] (default: the scenario's)")
     parser.add_argument("--realtime-rate", type=float, default=1.0, metavar="R",
                         help="pace at R x real time (default %(default)s; 0: as fast as possible)")
+    parser.add_argument("--lcm-log", metavar="FILE", help="write the session's LCM log (status, frames, "
+                        "commands) for handover-drake replay-log")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(func=lambda args: _run_side(args, side, build))
 
@@ -58,7 +70,12 @@ def _run_side(args, side: str, build) -> int:
     duration = scenario.duration if args.duration is None else args.duration
     if not duration > 0:
         raise InputError(f"--duration must be > 0, got {duration!r}")
-    built = build(scenario, make_lcm(args.lcm), load_boundary_config(args.lcm_config))
-    wall = run_alone(built.diagram, duration, args.realtime_rate, side, args.quiet)
-    print(json.dumps({"side": side, "lcm": args.lcm, "sim_time_s": duration, "wall_time_s": wall}))
+    lcm, config = make_lcm(args.lcm), load_boundary_config(args.lcm_config)
+    built = build(scenario, lcm, config)
+    wall = run_alone(built.diagram, duration, args.realtime_rate, side, args.quiet, lcm=lcm, lcm_log=args.lcm_log,
+                     config=config)
+    summary = {"side": side, "lcm": args.lcm, "sim_time_s": duration, "wall_time_s": wall}
+    if args.lcm_log:
+        summary["lcm_log"] = args.lcm_log
+    print(json.dumps(summary))
     return 0

@@ -21,6 +21,11 @@ class LcmBoundaryConfig:
     """Channel of ``optitrack_frame_t`` messages."""
     box_rigid_body_id: int = 1
     """OptiTrack rigid-body id of the box; its first two markers are the grasp markers (left, right)."""
+    hand_rigid_body_id: int = 2
+    """OptiTrack rigid-body id of the taker's hand markers (read when ``take.hand_markers``)."""
+    presenting_channel: str = "HANDOVER_PRESENTING"
+    """``lcmt_scope`` with 1 while the robots present the box (``task.finish: present``): what
+    they signal to the person who is to take it."""
     mode_channel: str = "HANDOVER_MODE"
     """``lcmt_scope`` with the controller's mode (0 free, 1 contact): what the robots signal to the
     person, who lets go once they hold."""
@@ -66,3 +71,6 @@ class LcmBoundaryConfig:
         so the default names the class): ``LcmBoundaryConfig.status_timeout must be > 0, got 0.0``."""
         self.suffixes()
         sf.check_limits(self, self.LIMITS, prefix=f"{path}.")
+        if self.hand_rigid_body_id == self.box_rigid_body_id:
+            raise InputError(f"{path}.hand_rigid_body_id must differ from box_rigid_body_id, "
+                             f"both {self.box_rigid_body_id!r}")

@@ -9,6 +9,7 @@ against real arms::
          arm state, mocap ──▶ PaddlePositions, estimator, selector, supervisor, u2, u1, switches
     tau ──▶ GravityTorques (-g: torque mode) ──▶ CommandGuard ──▶ IiwaCommandSender ──▶ IIWA_COMMAND_<SUFFIX>
     mode ──▶ LcmScopeSystem ──▶ HANDOVER_MODE (what the robots signal to the person)
+    presenting ──▶ LcmScopeSystem ──▶ HANDOVER_PRESENTING (task.finish: present: to the taker)
 
 Conventions at the boundary (iiwa FRI torque mode):
 
@@ -23,6 +24,9 @@ Conventions at the boundary (iiwa FRI torque mode):
   right.  A lost body is a missing sample.
 - The person's release: nothing on the robot side measures the hand, so the task supervisor is
   told by :class:`AssumedRelease` (the hand-over protocol's timing).
+- The take-away (``task.finish: present``): the same take detection as in process
+  (:func:`~handover_drake.handover.builder.add_take_detection`) on the box's frames and, with
+  ``take.hand_markers``, the taker's hand as rigid body ``hand_rigid_body_id``.
 
 Safety: statuses that are non-finite or out of range are rejected (:class:`IiwaStatusMonitor`);
 if no valid status or box frame arrives for ``status_timeout`` / ``mocap_timeout`` the
@@ -44,7 +48,7 @@ from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 from handover_drake.contact.builder import add_contact_branch
 from handover_drake.criterion.builder import add_criterion
 from handover_drake.free_space.builder import add_free_space_branch
-from handover_drake.handover.builder import add_mode_switches, add_supervisor, make_release_planner
+from handover_drake.handover.builder import add_mode_switches, add_supervisor, add_take_detection, make_release_planner
 from handover_drake.handover.scenario import HandoverScenario
 from handover_drake.hardware.assumed_release import AssumedRelease
 from handover_drake.hardware.command_guard import CommandGuard
@@ -53,6 +57,7 @@ from handover_drake.hardware.gravity_torques import GravityTorques
 from handover_drake.hardware.iiwa_status_monitor import IiwaStatusMonitor
 from handover_drake.hardware.lcm_messages import optitrack
 from handover_drake.hardware.optitrack_box_receiver import OptitrackBoxReceiver
+from handover_drake.hardware.optitrack_hand_receiver import OptitrackHandReceiver
 from handover_drake.scene.controller_plant import make_arms_plant
 from handover_drake.scene.paddle_positions import PaddlePositions
 from handover_drake.scene.plant import arm_state_selector, make_scene_diagram
@@ -77,7 +82,8 @@ def build_controller(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig 
     caller adds one for a shared ``lcm`` (the loopback, where both sides share one bus).
     Exported outputs: ``mode``, ``phase``, ``holding``, ``contact_probability``,
     ``separation_probability``, ``distance_measured``, ``distance_mean``, ``tau_command`` (14),
-    ``status_rejected`` (2: statuses rejected so far, per arm).
+    ``status_rejected`` (2: statuses rejected so far, per arm); with ``task.finish: present``
+    also ``take`` (1: the take detected).
     """
     config = config or LcmBoundaryConfig()
     config.validate()
@@ -158,6 +164,18 @@ def build_controller(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig 
     contact = add_contact_branch(builder, scene, arms, s.contact, plant_state, held_pose.GetOutputPort("held"),
                                  supervisor)
     switch, _ = add_mode_switches(builder, free, contact, supervisor, mode)
+    take = None
+    if t.finish == "present":  # the take-away: tell the taker, watch the box (and the hand's markers)
+        hand = None
+        if s.take.hand_markers:
+            hand = builder.AddNamedSystem("optitrack_hand_receiver", OptitrackHandReceiver(
+                config.hand_rigid_body_id, s.mocap.rate))
+            builder.Connect(frames.get_output_port(), hand.get_input_port())
+            hand = hand.GetOutputPort("position_measured")
+        _, take = add_take_detection(builder, s, mocap.GetOutputPort("box_pose_measured"), supervisor, hand,
+                                     period=period)
+        LcmScopeSystem.AddToBuilder(builder, lcm, supervisor.GetOutputPort("presenting"), config.presenting_channel,
+                                    period)
 
     # --- commands: torque mode (gravity left to the robot), guarded, one sender per arm.
     without_gravity = builder.AddNamedSystem("remove_gravity", GravityTorques(arms.plant, -1.0))
@@ -190,6 +208,8 @@ def build_controller(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig 
     builder.ExportOutput(rejected.get_output_port(), "status_rejected")
     for name in ("contact_probability", "separation_probability", "distance_measured", "distance_mean"):
         builder.ExportOutput(estimator.GetOutputPort(name), name)
+    if take is not None:
+        builder.ExportOutput(take.GetOutputPort("take"), "take")
     diagram = builder.Build()
     diagram.set_name("controller")
     systems = {"estimator": estimator, "selector": selector, "supervisor": supervisor, "guard": guard,

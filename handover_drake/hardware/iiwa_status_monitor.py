@@ -49,6 +49,9 @@ class IiwaStatusMonitor(LeafSystem):
         self._q_min = np.asarray(lower) - config.position_margin
         self._v_max = np.asarray(iiwa_facts.velocity_limits()) * config.velocity_factor
         self._tau_max = np.asarray(iiwa_facts.effort_limits()) * config.torque_factor
+        # All 21 bounds as one box, for one comparison per status (NaN fails it too).
+        self._low = np.concatenate([self._q_min, -self._v_max, -self._tau_max])
+        self._high = np.concatenate([self._q_max, self._v_max, self._tau_max])
         self._stamp = self.DeclareVectorInputPort("time_measured", 1)
         self._q = self.DeclareVectorInputPort("position_measured", 7)
         self._v = self.DeclareVectorInputPort("velocity_estimated", 7)
@@ -69,6 +72,9 @@ class IiwaStatusMonitor(LeafSystem):
     def problem(self, q, v, tau) -> str:
         """Why a status is rejected ('' when it is valid)."""
         values = np.concatenate([q, v, tau])
+        inside = (values >= self._low) & (values <= self._high)
+        if inside.all():  # the common case: one check; the reasons only for a bad status
+            return ""
         if not np.all(np.isfinite(values)):
             return "non-finite values"
         if np.any(q > self._q_max) or np.any(q < self._q_min):

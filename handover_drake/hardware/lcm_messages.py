@@ -53,9 +53,22 @@ def generate(destination: Path, package_prefix: str | None = PACKAGE_PREFIX) -> 
 
 
 def optitrack():
-    """The generated ``optitrack`` message module (``optitrack_frame_t``, ``optitrack_rigid_body_t``, ...)."""
+    """The generated ``optitrack`` message module (``optitrack_frame_t``, ``optitrack_rigid_body_t``, ...).
+
+    A received ``optitrack_frame_t`` is a value: nothing changes it after it is decoded (the
+    receivers only read it, the sender builds a new one per frame).  So copying one (Drake
+    clones an abstract input or state value with ``copy.deepcopy``, several times per frame)
+    returns the same object instead of walking its bodies and markers: the deep copy took
+    about a third of a millisecond per frame, at 240 Hz, in the 1 kHz controller."""
     global _generated
     if _generated is None:
         _generated = generate(Path(tempfile.mkdtemp(prefix="handover_drake_lcmtypes_")))
         sys.path.insert(0, str(_generated))
-    return importlib.import_module(f"{PACKAGE_PREFIX}.optitrack")
+    module = importlib.import_module(f"{PACKAGE_PREFIX}.optitrack")
+    module.optitrack_frame_t.__deepcopy__ = _same_value
+    return module
+
+
+def _same_value(message, memo):
+    """``copy.deepcopy`` of a message treated as an immutable value: the message itself."""
+    return message

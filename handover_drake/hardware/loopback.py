@@ -5,7 +5,8 @@
 one parent diagram with a single ``LcmInterfaceSystem``, so that messages are handled while the
 one Simulator steps (Drake handles LCM messages only then).  Every signal crosses the bus: arm
 status and commands at 1 kHz, OptiTrack frames at 240 Hz, the mode at 1 kHz.  The metrics are
-those of the in-process run (:func:`~handover_drake.handover.metrics.handover_metrics`), plus
+those of the in-process run (:func:`~handover_drake.handover.metrics.run_metrics`: with a taker,
+the take's too), plus
 ``transport: "lcm"`` and the command latency: the age of the latest command when the station
 applies it, from the command's utime.
 """
@@ -23,10 +24,11 @@ from pydrake.systems.lcm import LcmInterfaceSystem
 from pydrake.systems.primitives import LogVectorOutput
 
 from handover_drake.handover.builder import advance_in_steps, read_logs
-from handover_drake.handover.metrics import handover_metrics
+from handover_drake.handover.metrics import run_metrics
 from handover_drake.handover.scenario import HandoverScenario
 from handover_drake.hardware.config import LcmBoundaryConfig
 from handover_drake.hardware.controller import build_controller
+from handover_drake.hardware.session_log import SessionRecorder
 from handover_drake.hardware.station import build_station
 
 CONTROLLER_SIGNALS = ("mode", "phase", "holding", "contact_probability", "separation_probability",
@@ -34,6 +36,8 @@ CONTROLLER_SIGNALS = ("mode", "phase", "holding", "contact_probability", "separa
 STATION_SIGNALS = ("box_state", "paddle_positions", "markers_measured", "paddle_in_contact",
                    "paddle_normal_force", "paddle_normal_force_peak", "box_on_support", "carrier_released",
                    "command_latency")
+TAKE_CONTROLLER_SIGNALS = ("take",)
+TAKE_STATION_SIGNALS = ("gripping", "pulling", "hand_position", "hand_target", "paddle_force_on_box")
 
 
 @dataclass
@@ -57,7 +61,10 @@ def build_loopback(scenario: HandoverScenario, config: Optional[LcmBoundaryConfi
     builder.AddSystem(station.diagram)
     period = 1.0 / scenario.mocap.rate
     loggers = {}
-    for diagram, names in ((controller.diagram, CONTROLLER_SIGNALS), (station.diagram, STATION_SIGNALS)):
+    take = (TAKE_CONTROLLER_SIGNALS if scenario.task.finish == "present" else (),
+            TAKE_STATION_SIGNALS if scenario.taker is not None else ())
+    for diagram, names in ((controller.diagram, CONTROLLER_SIGNALS + take[0]),
+                           (station.diagram, STATION_SIGNALS + take[1])):
         for name in names:
             loggers[name] = LogVectorOutput(diagram.GetOutputPort(name), builder, period)
             loggers[name].set_name(f"log_{name}")
@@ -67,13 +74,22 @@ def build_loopback(scenario: HandoverScenario, config: Optional[LcmBoundaryConfi
 
 
 def simulate_lcm_loopback(scenario: HandoverScenario, config: Optional[LcmBoundaryConfig] = None,
-                          show_progress: bool = True) -> LoopbackResult:
-    """Run the hand-over for ``scenario.duration`` with every signal crossing LCM."""
-    parent, loggers, _, _ = build_loopback(scenario, config)
+                          show_progress: bool = True, lcm_log=None) -> LoopbackResult:
+    """Run the hand-over for ``scenario.duration`` with every signal crossing LCM; ``lcm_log``:
+    write the session's status, frames and commands to this LCM log file
+    (:class:`~handover_drake.hardware.session_log.SessionRecorder`, for ``replay-log``)."""
+    lcm = DrakeLcm("memq://")
+    parent, loggers, _, _ = build_loopback(scenario, config, lcm=lcm)
     simulator = Simulator(parent)
+    recorder = None
+    if lcm_log is not None:
+        recorder = SessionRecorder(lcm, lambda: simulator.get_context().get_time(), config, lcm_log)
     wall = advance_in_steps(simulator, scenario.duration, "handover (lcm)", show_progress)
+    if recorder is not None:
+        lcm.HandleSubscriptions(0)  # what the last step sent
+        recorder.close()
     times, logs = read_logs(loggers, simulator.get_context())
-    metrics = handover_metrics(times, logs, scenario)
+    metrics = run_metrics(times, logs, scenario)
     latency = logs["command_latency"][0]
     latency = latency[np.isfinite(latency)]
     metrics.update(

@@ -6,7 +6,8 @@ and applies the torque commands it receives (``IIWA_COMMAND_<SUFFIX>``) as the i
 mode does, adding the arm's gravity compensation (:class:`GravityTorques`).  Before the first
 command arrives an arm gets zero torque on top of its gravity compensation.  The person
 (:class:`~handover_drake.handover.human_carrier.HumanCarrier`) reads the mode the robots signal
-on ``HANDOVER_MODE``.  The station also holds the ground truth for the metrics: Drake's contact
+on ``HANDOVER_MODE``; a taker (``taker:``) watches ``HANDOVER_PRESENTING`` and, with
+``take.hand_markers``, its hand is a second rigid body in the frames.  The station also holds the ground truth for the metrics: Drake's contact
 results (:class:`PaddleContactMonitor`).
 """
 
@@ -29,7 +30,7 @@ from handover_drake.hardware.message_age import MessageAge
 from handover_drake.hardware.optitrack_frame_sender import OptitrackFrameSender
 from handover_drake.hardware.scope_receiver import ScopeReceiver
 from handover_drake.hardware.status_faults import StatusFaults
-from handover_drake.handover.builder import add_carrier, add_contact_monitor
+from handover_drake.handover.builder import add_carrier, add_contact_monitor, add_taker
 from handover_drake.handover.scenario import HandoverScenario
 from handover_drake.handover.human_carrier import recorded_path, start_position
 from handover_drake.scene.controller_plant import make_arms_plant
@@ -55,7 +56,8 @@ def build_station(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig | N
     ``paddle_normal_force`` (2), ``paddle_normal_force_peak`` (2: the per-step peak while the
     robots' mode is free, as in the in-process hand-over), ``box_on_support`` (1),
     ``carrier_released`` (1), ``command_latency`` (1: how old the latest left-arm command is
-    when applied [s])."""
+    when applied [s]); with a ``taker:`` also ``gripping``, ``pulling``, ``hand_position``, ``hand_target`` (the
+    taker's) and ``paddle_force_on_box`` (3)."""
     config = config or LcmBoundaryConfig()
     config.validate()
     scenario.validate()
@@ -120,7 +122,9 @@ def build_station(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig | N
     builder.Connect(arm_state, paddles.GetInputPort("arm_state"))
     mocap, _ = add_motion_capture(builder, scene, box_state, paddles.GetOutputPort("paddle_positions"),
                                   s.mocap, s.seed, start)
-    frame = builder.AddNamedSystem("optitrack_sender", OptitrackFrameSender(config.box_rigid_body_id, s.mocap.rate))
+    hand_seen = s.taker is not None and s.take.hand_markers
+    frame = builder.AddNamedSystem("optitrack_sender", OptitrackFrameSender(
+        config.box_rigid_body_id, s.mocap.rate, config.hand_rigid_body_id if hand_seen else None))
     builder.Connect(mocap.GetOutputPort("box_pose_measured"), frame.GetInputPort("box_pose_measured"))
     builder.Connect(mocap.GetOutputPort("marker_positions_measured"), frame.GetInputPort("marker_positions_measured"))
     frames = builder.AddNamedSystem("optitrack_publisher", LcmPublisherSystem.Make(
@@ -132,8 +136,20 @@ def build_station(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig | N
     mode = builder.AddNamedSystem("mode_receiver", ScopeReceiver(1))
     builder.Connect(mode_subscriber.get_output_port(), mode.get_input_port())
     carrier = add_carrier(builder, scene, s.carrier, s.seed, box_state, mode.get_output_port(),
-                          period=1.0 / s.mocap.rate, path=path)  # as in the in-process hand-over
+                          period=1.0 / s.mocap.rate, path=path, connect_forces=s.taker is None)  # as in process
     monitor = add_contact_monitor(builder, scene, mode.get_output_port(), 1.0 / s.mocap.rate)
+    # --- the person who takes the box once the robots signal that they present it.
+    taker = None
+    if s.taker is not None:
+        presenting_subscriber = builder.AddNamedSystem("presenting_subscriber", LcmSubscriberSystem.Make(
+            config.presenting_channel, lcmt_scope, lcm))
+        presenting = builder.AddNamedSystem("presenting_receiver", ScopeReceiver(1))
+        builder.Connect(presenting_subscriber.get_output_port(), presenting.get_input_port())
+        people = add_taker(builder, scene, s, box_state, presenting.get_output_port(),
+                           carrier.GetOutputPort("spatial_forces"), period=1.0 / s.mocap.rate)
+        taker = people["taker"]
+        if hand_seen:
+            builder.Connect(people["hand_markers"].GetOutputPort("measured"), frame.GetInputPort("hand_position_measured"))
     builder.ExportOutput(box_state, "box_state")
     builder.ExportOutput(paddles.GetOutputPort("paddle_positions"), "paddle_positions")
     builder.ExportOutput(mocap.GetOutputPort("marker_positions_measured"), "markers_measured")
@@ -141,6 +157,10 @@ def build_station(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig | N
         builder.ExportOutput(monitor.GetOutputPort(name), name)
     builder.ExportOutput(carrier.GetOutputPort("released"), "carrier_released")
     builder.ExportOutput(latency.get_output_port(), "command_latency")
+    if taker is not None:
+        for name in ("gripping", "pulling", "hand_position", "hand_target"):
+            builder.ExportOutput(taker.GetOutputPort(name), name)
+        builder.ExportOutput(monitor.GetOutputPort("paddle_force_on_box"), "paddle_force_on_box")
     diagram = builder.Build()
     diagram.set_name("station")
     return StationDiagram(diagram, start)
