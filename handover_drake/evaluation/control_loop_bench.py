@@ -45,6 +45,7 @@ def record_session(scenario: HandoverScenario, config: LcmBoundaryConfig | None 
                    show_progress: bool = False, path=None) -> RecordedSession:
     """Run the LCM loopback of ``scenario`` and keep every message on the bus, stamped with the
     simulated time at which it was delivered (:class:`SessionRecorder`; ``path``: also an LCM log)."""
+    from handover_drake.handover.builder import advance_in_steps
     from handover_drake.hardware.loopback import build_loopback
 
     config = config or LcmBoundaryConfig()
@@ -52,15 +53,7 @@ def record_session(scenario: HandoverScenario, config: LcmBoundaryConfig | None 
     parent, _, _, _ = build_loopback(scenario, config, lcm=lcm)
     simulator = Simulator(parent)
     recorder = SessionRecorder(lcm, lambda: simulator.get_context().get_time(), config, path)
-    # In 0.1 s steps to exactly the duration (a sum of 0.1 s steps falls short of it by an ulp,
-    # and the last tick's messages with it).
-    bar = Progress(total=scenario.duration, label="record session", unit="s", quiet=not show_progress)
-    simulator.Initialize()
-    steps = int(math.ceil(scenario.duration / 0.1 - 1e-9))
-    for k in range(1, steps + 1):
-        simulator.AdvanceTo(min(k * 0.1, scenario.duration))
-        bar.update(simulator.get_context().get_time())
-    bar.close()
+    advance_in_steps(simulator, scenario.duration, "record session", show_progress)
     lcm.HandleSubscriptions(0)  # what the last step sent
     session = recorder.close()
     session.duration = float(scenario.duration)

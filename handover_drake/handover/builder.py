@@ -534,11 +534,13 @@ def advance_in_steps(simulator, duration: float, label: str, show_progress: bool
     bar = Progress(total=duration, label=label, unit="s", quiet=not show_progress)
     wall_start = time.perf_counter()
     simulator.Initialize()
-    t = 0.0
-    while t < duration - 1e-9:
+    # Step k ends at min(k * step, duration): a running sum of steps would end an ulp short of
+    # the duration, and the last tick's outputs with it.
+    steps = int(math.ceil(duration / step - 1e-9))
+    for k in range(1, steps + 1):
         if before_step is not None:
             before_step(simulator)
-        t = min(t + step, duration)
+        t = min(k * step, duration)
         simulator.AdvanceTo(t)
         bar.update(t)
     bar.close()
