@@ -109,7 +109,8 @@ def test_controller_torque_decomposes_per_eq_25(solver):
     eq. (27) with the safety factor, the friction cone being active (minimal squeeze)."""
     scene_config = _zone_scene_config()
     q_grasp = grasp_configuration(scene_config, 0.0015)
-    config = ContactControllerConfig(solver=solver)
+    # Unbounded: each state is a jump the 1 kHz bound would answer ticks later ("pending").
+    config = ContactControllerConfig(solver=solver, solver_steps_per_tick=0)
     controller = ProjectedInverseDynamicsController(config, scene_config)
     box = pose_to_vector(scene_config.box_pose.to_rigid_transform())
     rng = np.random.default_rng(11)
@@ -388,8 +389,10 @@ def test_ports_path_matches_the_terms(estimate_external_wrench):
     is held to Drake's AngleAxis in ``test_rotations``.)"""
     scene_config = _zone_scene_config()
     q_grasp = grasp_configuration(scene_config, 0.0015)
+    # Unbounded solver: the 20 states are jumps, which the 1 kHz bound answers ticks later.
     controller = ProjectedInverseDynamicsController(
-        ContactControllerConfig(estimate_external_wrench=estimate_external_wrench), scene_config)
+        ContactControllerConfig(estimate_external_wrench=estimate_external_wrench, solver_steps_per_tick=0),
+        scene_config)
     context = controller.CreateDefaultContext()
     box = pose_to_vector(scene_config.box_pose.to_rigid_transform())
     rng = np.random.default_rng(5)

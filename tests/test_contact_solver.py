@@ -309,3 +309,65 @@ def test_fast_path_kernel_certifies_only_the_optimum_and_refuses_other_structure
                                    exact.xi[3:], 1.0, 1.0)[0]
     assert own_set_cases >= 30 and own_set_certified >= 0.9 * own_set_cases, (own_set_certified, own_set_cases)
     assert certified >= own_set_certified
+
+
+def test_bounded_solver_keeps_each_tick_within_its_steps_and_answers_late_with_the_optimum():
+    """``steps_per_tick`` bounds a solve's general Newton and interior-point work.  On jumps
+    between random grasp states (each jump needs the search), no tick takes more than the bound;
+    while the search runs the tick keeps the last certified wrench ("pending", not ok); the
+    search's answer, taken at a later tick ("late"), is the optimum of the program it started
+    on (the unbounded solver's, to rounding); and the search state survives the Context round
+    trip: a fresh solver restored from the memory at every tick gives the same ticks."""
+    rng = np.random.default_rng(5)
+    states = []
+    while len(states) < 12:
+        A, w0, _ = random_grasp_state(rng)
+        exact = solve_internal_wrench(Q_INTERNAL, ZEROS, A, w0, LIMITS)
+        if exact.ok and exact.method == "barrier+newton":
+            states.append((A, w0, exact.xi))
+    bound = 6
+    solver = DedicatedContactSolver(LIMITS, steps_per_tick=bound)
+    solver.set_cost(Q_INTERNAL, ZEROS)
+    methods, memory, late = [], solver.memory().copy(), 0
+    for A, w0, optimum in states:
+        started, previous = len(methods), solver.xi.copy()
+        for _ in range(200):  # the same program, tick after tick, until it is answered
+            twin = DedicatedContactSolver(LIMITS, steps_per_tick=bound)
+            twin.set_cost(Q_INTERNAL, ZEROS)
+            twin.restore_memory(memory)
+            ok = solver.solve(None, None, A, w0)
+            assert twin.solve(None, None, A, w0) == ok and np.array_equal(twin.xi, solver.xi)
+            memory = solver.memory().copy()
+            methods.append(solver.last_method)
+            assert solver.last_steps <= bound
+            if solver.last_method == "pending":
+                assert not ok and np.array_equal(solver.xi, previous)
+                continue
+            break
+        assert methods[-1] in ("late", "warm", "recent", "fast"), methods[started:]
+        late += methods[-1] == "late"
+        np.testing.assert_allclose(solver.xi, optimum, rtol=0, atol=1e-9 * (1.0 + LIMITS.f_max))
+    assert late >= 6 and "pending" in methods, methods
+    with pytest.raises(ValueError, match="steps_per_tick must be an integer >= 0, got -1"):
+        DedicatedContactSolver(LIMITS, steps_per_tick=-1)
+
+
+def test_bounded_search_gives_the_unbounded_answer_when_its_polish_fits():
+    """With a bound that holds a whole polish (15 Newton steps), the search spread over ticks
+    walks the same path as the one run in a single tick: the same optimum, bit for bit."""
+    rng = np.random.default_rng(9)
+    searched = 0
+    for _ in range(60):
+        A, w0, _ = random_grasp_state(rng)
+        exact = solve_internal_wrench(Q_INTERNAL, ZEROS, A, w0, LIMITS)
+        if not exact.ok or exact.method != "barrier+newton" or not exact.active_rows:
+            continue  # (an optimum without active rows is found at once on the fast path, "cold")
+        solver = DedicatedContactSolver(LIMITS, steps_per_tick=15)
+        solver.set_cost(Q_INTERNAL, ZEROS)
+        while not solver.solve(None, None, A, w0) and solver.last_method == "pending":
+            pass
+        # A search that started and ended in one tick is "barrier+newton" and ok; later, "late".
+        assert solver.last_method in ("barrier+newton", "late")
+        assert np.array_equal(solver.xi, exact.xi)
+        searched += solver.last_method == "late"
+    assert searched >= 5, searched

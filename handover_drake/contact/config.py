@@ -68,6 +68,11 @@ class ContactControllerConfig:
     (``contact/internal_wrench_solver.py``; the same second-order-cone program as "clarabel",
     ~10x faster); "clarabel": Drake's ClarabelSolver on the SOCP; "osqp": an inscribed friction
     pyramid (a QP) for OSQP."""
+    solver_steps_per_tick: int = 8
+    """The dedicated solver's work bound per 1 kHz tick: Newton and interior-point steps
+    (~0.1 ms each) beyond the compiled fast path.  When a tick's program does not certify within
+    them, the tick keeps the last certified internal wrench and the search goes on in the next
+    ticks (``DedicatedContactSolver``).  0: unbounded (the whole search in one tick, 2-10 ms)."""
     pyramid_facets: int = 8
     """Facets of the inscribed friction pyramid used with "osqp" (>= 3)."""
     cost: str = "internal_wrench"
@@ -90,7 +95,7 @@ class ContactControllerConfig:
             "null_space_damping", "disturbance_reserve", "min_normal_force", "torsional_coefficient")},
         "mu": sf.above(0), "friction_safety_factor": sf.at_least(1), "max_normal_force": sf.above(0),
         "cop_half_sizes": sf.vector(2, sf.at_least(0)), "solver": sf.one_of(*SOLVERS),
-        "pyramid_facets": sf.integer_at_least(3), "cost": sf.one_of(*COSTS), "box_mass": sf.above(0),
+        "pyramid_facets": sf.integer_at_least(3), "solver_steps_per_tick": sf.integer_at_least(0), "cost": sf.one_of(*COSTS), "box_mass": sf.above(0),
         "box_inertia": sf.vector(3, sf.above(0)),
     }
     """What each field accepts (checked by :meth:`validate`)."""

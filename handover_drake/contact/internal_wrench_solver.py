@@ -168,9 +168,14 @@ def _program(Q, b, A, w0, S_blk, s0_blk, cone_scale, reserve) -> _Program:
 # Newton on one active set's KKT system, and its certificate
 
 
-def _newton(p: _Program, rows, cones, x, mult, max_steps=15):
+NEWTON_MAX_STEPS = 15
+"""Newton steps one active set gets before it is given up."""
+
+
+def _newton(p: _Program, rows, cones, x, mult, max_steps=NEWTON_MAX_STEPS, budget=None):
     """Root of the KKT system of the active set (rows, cones) from (x, mult).  Returns
-    (x, mult) or None if Newton fails (singular system, cone axis, no convergence)."""
+    (x, mult) or None if Newton fails (singular system, cone axis, no convergence, or the
+    step ``budget`` -- a one-element list of steps left, shared by a tick's work -- runs out)."""
     n_rows = len(rows)
     bd = [k for k in (0, 1) if cones[k] == BOUNDARY]
     ap = [k for k in (0, 1) if cones[k] == APEX]
@@ -179,6 +184,10 @@ def _newton(p: _Program, rows, cones, x, mult, max_steps=15):
     C_act = p.C[list(rows)] if n_rows else None
     tol = 1e-13 * p.scale
     for _ in range(max_steps):
+        if budget is not None:
+            if budget[0] <= 0:
+                return None
+            budget[0] -= 1
         E = np.empty((m, 6))
         e = np.empty(m)
         L = p.Q.copy()
@@ -304,95 +313,172 @@ def _barrier_value(Q, b, t, x, terms):
     return t * f - np.log(s).sum() - math.log(q[0]) - math.log(q[1])
 
 
-def _center(Q, b, C, d, U, v, t, x, stop=None, max_steps=60):
-    """Minimise t f(x) - sum log(slacks) - sum log(cone determinants) by damped Newton from a
-    strictly feasible x.  ``stop(x)`` may end it early.  Returns x (strictly feasible)."""
+CENTER_MAX_STEPS = 60
+"""Damped Newton steps one centering gets."""
+
+
+def _center_step(Q, b, C, d, U, v, t, x):
+    """One damped Newton step on t f(x) - sum log(slacks) - sum log(cone determinants) from a
+    strictly feasible x.  Returns (x, finished): finished when no step improves (the centre)."""
     n = len(x)
     Jsign = np.array([1.0, -1.0, -1.0, 1.0, -1.0, -1.0])
     terms = _barrier_terms(C, d, U, v, x)
     value = _barrier_value(Q, b, t, x, terms)
-    for _ in range(max_steps):
-        s, u, q = terms
-        inv_s = 1.0 / s
-        grad = t * (Q @ x + b if Q is not None else b) - C.T @ inv_s
-        H = (C.T * inv_s**2) @ C
-        if Q is not None:
-            H += t * Q
-        # Cones: -log(u^T J u) has gradient -2 U^T J u / q, Hessian U^T (4 Ju Ju^T / q^2 -
-        # 2 J / q) U; both cones at once (g_u rows are U_k^T J u_k).
-        inv_q = np.array([1.0 / q[0], 1.0 / q[0], 1.0 / q[0], 1.0 / q[1], 1.0 / q[1], 1.0 / q[1]])
-        Ju = Jsign * u
-        g_u = np.stack((Ju[:3] @ U[:3], Ju[3:] @ U[3:]))
-        grad -= 2.0 * (inv_q[::3] @ g_u)
-        H += 4.0 * (g_u.T * inv_q[::3] ** 2) @ g_u - 2.0 * (U.T * (Jsign * inv_q)) @ U
-        H.flat[:: n + 1] += 1e-14 * H.trace() / n
-        try:
-            dx = -_spd_solve(H, grad)
-        except np.linalg.LinAlgError:
-            break
-        decrement = -grad @ dx
-        if decrement < 1e-10:
-            break
-        step = min(1.0, 0.99 * _max_step(C, U, dx, terms))
-        while True:  # backtracking: stay strictly inside, Armijo decrease
-            x_new = x + step * dx
-            new_terms = _barrier_terms(C, d, U, v, x_new)
-            if new_terms is not None:
-                new_value = _barrier_value(Q, b, t, x_new, new_terms)
-                if new_value <= value - 0.25 * step * decrement:
-                    break
-            step *= 0.5
-            if step < 1e-12:
-                return x
-        x, terms, value = x_new, new_terms, new_value
-        if stop is not None and stop(x):
-            return x
-    return x
+    s, u, q = terms
+    inv_s = 1.0 / s
+    grad = t * (Q @ x + b if Q is not None else b) - C.T @ inv_s
+    H = (C.T * inv_s**2) @ C
+    if Q is not None:
+        H += t * Q
+    # Cones: -log(u^T J u) has gradient -2 U^T J u / q, Hessian U^T (4 Ju Ju^T / q^2 -
+    # 2 J / q) U; both cones at once (g_u rows are U_k^T J u_k).
+    inv_q = np.array([1.0 / q[0], 1.0 / q[0], 1.0 / q[0], 1.0 / q[1], 1.0 / q[1], 1.0 / q[1]])
+    Ju = Jsign * u
+    g_u = np.stack((Ju[:3] @ U[:3], Ju[3:] @ U[3:]))
+    grad -= 2.0 * (inv_q[::3] @ g_u)
+    H += 4.0 * (g_u.T * inv_q[::3] ** 2) @ g_u - 2.0 * (U.T * (Jsign * inv_q)) @ U
+    H.flat[:: n + 1] += 1e-14 * H.trace() / n
+    try:
+        dx = -_spd_solve(H, grad)
+    except np.linalg.LinAlgError:
+        return x, True
+    decrement = -grad @ dx
+    if decrement < 1e-10:
+        return x, True
+    step = min(1.0, 0.99 * _max_step(C, U, dx, terms))
+    while True:  # backtracking: stay strictly inside, Armijo decrease
+        x_new = x + step * dx
+        new_terms = _barrier_terms(C, d, U, v, x_new)
+        if new_terms is not None and _barrier_value(Q, b, t, x_new, new_terms) <= value - 0.25 * step * decrement:
+            return x_new, False
+        step *= 0.5
+        if step < 1e-12:
+            return x, True
 
 
-def _phase_one(p: _Program, x0):
-    """A strictly feasible xi, or None when the program is infeasible (certified: the least
-    uniform violation sigma* is > 0).  Variables (xi, sigma): rows C xi - d + sigma >= 0,
-    cones (u_0 + sigma, u_1, u_2) in L^3; minimise sigma."""
-    C = np.hstack((p.C, np.ones((NUM_ROWS, 1))))
-    U = np.hstack((p.U, np.array([[1.0], [0], [0], [1.0], [0], [0]])))
-    b = np.zeros(7)
-    b[6] = 1.0
-    s = p.C @ x0 - p.d
-    u = p.U @ x0 + p.v
-    worst = max(-s.min(), math.hypot(u[1], u[2]) - u[0], math.hypot(u[4], u[5]) - u[3])
-    y = np.append(x0, worst + p.scale)
-    margin = 1e-7 * p.scale
-    t = 1.0 / p.scale
-    while True:
-        y = _center(None, b, C, p.d, U, p.v, t, y, stop=lambda y: y[6] < -margin)
-        if y[6] < -margin:
-            return y[:6]
-        if y[6] - (_DEGREE + 1) / t > 0.0:  # sigma* >= sigma(t) - degree / t > 0
+IDLE, PHASE_ONE, PHASE_TWO = 0, 1, 2
+"""Stages of the interior-point search."""
+PROGRAM_SIZE = 36 + 6 + NUM_ROWS * 6 + NUM_ROWS + 36 + 6 + 1
+"""Length of a packed _Program: Q, b, C, d, U, v, scale."""
+SEARCH_SIZE = 4 + 7 + PROGRAM_SIZE
+"""Length of a packed search: stage, polish due, t, centering steps, iterate (7), program."""
+
+
+class _Search:
+    """The interior-point search (module docstring) as a resumable computation.  Phase I
+    minimises the uniform constraint violation sigma over (xi, sigma) until a strictly feasible
+    xi is found (or sigma* > 0 certifies infeasibility); phase II follows the barrier path,
+    reading the active set and polishing it by Newton once the gap is small.  Everything it
+    carries between steps is a few numbers and the program it solves (:meth:`pack`), so a
+    controller can keep it in its Context and run it a bounded number of steps per tick."""
+
+    __slots__ = ("p", "stage", "polish", "t", "steps", "y", "_phase_one_data")
+
+    def __init__(self, p: _Program, stage, polish, t, steps, y):
+        self.p, self.stage, self.polish, self.t, self.steps, self.y = p, stage, polish, t, steps, y
+        self._phase_one_data = None
+
+    @classmethod
+    def start(cls, p: _Program, x0) -> "_Search":
+        """Phase I from x0 with sigma above the worst violation (strictly feasible in (xi, sigma))."""
+        s = p.C @ x0 - p.d
+        u = p.U @ x0 + p.v
+        worst = max(-s.min(), math.hypot(u[1], u[2]) - u[0], math.hypot(u[4], u[5]) - u[3])
+        return cls(p, PHASE_ONE, False, 1.0 / p.scale, 0, np.append(x0, worst + p.scale))
+
+    def pack(self, out) -> None:
+        """Write the search into ``out`` (SEARCH_SIZE)."""
+        out[:4] = (self.stage, float(self.polish), self.t, self.steps)
+        out[4:11] = self.y
+        offset = 11
+        for array in self.p[:6]:
+            out[offset : offset + array.size] = array.ravel()
+            offset += array.size
+        out[offset] = self.p.scale
+
+    @classmethod
+    def unpack(cls, packed) -> "_Search | None":
+        """The search packed by :meth:`pack`, or None if ``packed`` holds none (stage IDLE)."""
+        if packed[0] == IDLE:
             return None
-        if (_DEGREE + 1) / t < 1e-12 * p.scale:
-            return y[:6] if y[6] < 0.0 else None
-        t *= 50.0
+        arrays, offset = [], 11
+        for shape in ((6, 6), (6,), (NUM_ROWS, 6), (NUM_ROWS,), (6, 6), (6,)):
+            size = int(np.prod(shape))
+            arrays.append(packed[offset : offset + size].reshape(shape).copy())
+            offset += size
+        p = _Program(*arrays, float(packed[offset]))
+        return cls(p, int(packed[0]), bool(packed[1]), float(packed[2]), int(packed[3]), packed[4:11].copy())
 
+    def _phase_one_program(self):
+        """Phase I's rows and cones over (xi, sigma), and its cost (sigma)."""
+        if self._phase_one_data is None:
+            p = self.p
+            b = np.zeros(7)
+            b[6] = 1.0
+            self._phase_one_data = (b, np.hstack((p.C, np.ones((NUM_ROWS, 1)))),
+                                    np.hstack((p.U, np.array([[1.0], [0], [0], [1.0], [0], [0]]))))
+        return self._phase_one_data
 
-def _phase_two(p: _Program, x):
-    """Follow the barrier path from a strictly feasible x; after each centering (once the gap
-    is below 0.1 (1 + |f|)) read the active set and try to polish and certify it by Newton.
-    Returns (x, rows, cones, mult, certified)."""
-    f = abs(0.5 * x @ p.Q @ x + p.b @ x)
-    t = _DEGREE / (1.0 + f)
-    while True:
-        x = _center(p.Q, p.b, p.C, p.d, p.U, p.v, t, x)
-        f = abs(0.5 * x @ p.Q @ x + p.b @ x)
-        gap = _DEGREE / t
-        if gap < 1e-1 * (1.0 + f):
-            rows, cones, mult = _active_set_from_barrier(p, x, t)
-            out = _newton(p, rows, cones, x, mult)
-            if out is not None and _certified(p, rows, cones, *out):
-                return out[0], rows, cones, out[1], True
-            if gap < 1e-10 * (1.0 + f):
-                return x, rows, cones, mult, False
-        t *= 100.0
+    def _to_phase_two(self, x) -> None:
+        f = abs(0.5 * x @ self.p.Q @ x + self.p.b @ x)
+        self.stage, self.t, self.steps = PHASE_TWO, _DEGREE / (1.0 + f), 0
+        self.y = np.append(x, 0.0)
+
+    def run(self, budget=None, polish_steps=NEWTON_MAX_STEPS):
+        """Advance until the search ends, or until ``budget`` (a one-element list of steps left,
+        decremented by each centering and Newton step) is spent.  A polish gets
+        ``polish_steps`` Newton steps and waits for a budget that holds them (a polish that
+        does not certify in them is a failed one: the path goes on, as it does after any
+        failed polish).  Returns None while unfinished, else (ok, x, rows, cones, mult,
+        method) as :func:`_solve`."""
+        p = self.p
+        while True:
+            if budget is not None and budget[0] <= 0:
+                return None
+            if self.polish:  # read the active set off the barrier point and certify it by Newton
+                if budget is not None and budget[0] < polish_steps:
+                    return None  # next tick, with the whole budget
+                x = self.y[:6]
+                rows, cones, mult = _active_set_from_barrier(p, x, self.t)
+                out = _newton(p, rows, cones, x, mult, max_steps=polish_steps, budget=budget)
+                self.polish = False
+                if out is not None and _certified(p, rows, cones, *out):
+                    self.stage = IDLE
+                    return True, out[0], rows, cones, out[1], "barrier+newton"
+                if _DEGREE / self.t < 1e-10 * (1.0 + abs(0.5 * x @ p.Q @ x + p.b @ x)):
+                    self.stage = IDLE
+                    return True, x, rows, cones, mult, "barrier"
+                self.t *= 100.0
+                continue
+            if budget is not None:
+                budget[0] -= 1
+            self.steps += 1
+            if self.stage == PHASE_ONE:
+                margin = 1e-7 * p.scale
+                b, C, U = self._phase_one_program()
+                self.y, finished = _center_step(None, b, C, p.d, U, p.v, self.t, self.y)
+                if not (finished or self.steps >= CENTER_MAX_STEPS or self.y[6] < -margin):
+                    continue
+                self.steps = 0
+                sigma, gap = self.y[6], (_DEGREE + 1) / self.t
+                if sigma < -margin or (gap < 1e-12 * p.scale and sigma < 0.0):
+                    self._to_phase_two(self.y[:6])
+                elif sigma - gap > 0.0 or gap < 1e-12 * p.scale:  # sigma* >= sigma(t) - gap > 0
+                    self.stage = IDLE
+                    return False, None, (), (INACTIVE, INACTIVE), None, "infeasible"
+                else:
+                    self.t *= 50.0
+            else:
+                x, finished = _center_step(p.Q, p.b, p.C, p.d, p.U, p.v, self.t, self.y[:6])
+                self.y[:6] = x
+                if not (finished or self.steps >= CENTER_MAX_STEPS):
+                    continue
+                self.steps = 0
+                f = abs(0.5 * x @ p.Q @ x + p.b @ x)
+                if _DEGREE / self.t < 1e-1 * (1.0 + f):
+                    self.polish = True
+                else:
+                    self.t *= 100.0
 
 
 def _active_set_from_barrier(p: _Program, x, t):
@@ -435,12 +521,8 @@ def _solve(p: _Program, warm, candidates=()):
         out = _newton(p, rows, cones, x, mult)
         if out is not None and _certified(p, rows, cones, *out):
             return True, out[0], rows, cones, out[1], "recent"
-    x0 = warm[2] if warm is not None else np.zeros(6)
-    x = _phase_one(p, x0)
-    if x is None:
-        return False, None, (), (INACTIVE, INACTIVE), None, "infeasible"
-    x, rows, cones, mult, certified = _phase_two(p, x)
-    return True, x, rows, cones, mult, "barrier+newton" if certified else "barrier"
+    return _Search.start(p, warm[2] if warm is not None else np.zeros(6)).run()
+
 
 def solve_internal_wrench(Q, b, A, w0, limits: ContactLimits, warm=None) -> InternalWrenchSolution:
     """Solve the program of the module docstring for one grasp state.
@@ -473,8 +555,11 @@ SET_SIZE = 1 + NUM_ROWS + 2 + 6 + MAX_MULTIPLIERS
 """Length of one packed active set: present flag, rows mask, cone states, xi, multipliers."""
 RECENT_SETS = 6
 """How many distinct certified active sets the dedicated solver remembers."""
-MEMORY_SIZE = 6 + (1 + RECENT_SETS) * SET_SIZE
-"""Length of the dedicated solver's memory: xi, the warm set, the remembered sets."""
+MEMORY_SIZE = 6 + (1 + RECENT_SETS) * SET_SIZE + SEARCH_SIZE
+"""Length of the dedicated solver's memory: xi, the warm set, the remembered sets, the search
+in progress."""
+SEARCH_OFFSET = 6 + (1 + RECENT_SETS) * SET_SIZE
+"""Where the search in progress starts in the memory."""
 
 
 def _pack_set(active_set, out) -> None:
@@ -504,6 +589,12 @@ def _unpack_set(packed):
     return rows, cones, x, mult
 
 
+_COLD_SETS = tuple(((), cones, np.zeros(6), np.zeros(sum(cones))) for cones in
+                   ((INACTIVE, INACTIVE), (BOUNDARY, BOUNDARY), (INACTIVE, BOUNDARY), (BOUNDARY, INACTIVE)))
+"""A first solve's candidates (nothing remembered yet): the fast path's four active sets from
+xi = 0, tried before the search (a box just grasped is usually in one of them)."""
+
+
 class DedicatedContactSolver:
     """The per-tick interface the controller uses: the limits fixed, the last solution kept as
     the next tick's warm start.  What one solve leaves for the next (xi, the warm and the
@@ -518,13 +609,31 @@ class DedicatedContactSolver:
     "recent"): a held box flickers between a few of them (cones binding, torsion binding), and
     Newton on a remembered set costs 0.02-0.1 ms where the interior-point search that would
     otherwise find it again costs 2-10 ms, in one tick of a 1 kHz loop.  Only then does the
-    interior-point search run (module docstring).  Any certified point is the optimum (a
-    strictly convex program), so which set is tried first changes the cost, not the answer."""
+    interior-point search run (module docstring).  A first solve, with nothing remembered,
+    tries the fast path's four active sets from xi = 0 (``last_method`` "cold").  Any certified
+    point is the optimum (a strictly convex program), so which set is tried first changes the
+    cost, not the answer.
+
+    With ``steps_per_tick`` > 0 a solve's work is bounded: the general Newton and the search
+    share that many steps (a Newton step or a centering step, ~0.1 ms each; the compiled fast
+    path is not counted).  When they run out before a point certifies, the tick keeps the last
+    certified wrench (:attr:`xi`, ``last_method`` "pending", solve returns False) and the
+    search goes on in the next ticks, on the program of the tick it started in; while it runs
+    the general Newton is skipped (the fast path still runs, and a certified fast path ends the
+    search).  Its answer, the optimum of that older program, is taken at the tick it finishes
+    (``last_method`` "late", solve returns False: not this tick's optimum) and its active set
+    is the next tick's warm start.  0: unbounded, the search finishes in the tick."""
 
     RECENT = RECENT_SETS
     """How many distinct certified active sets are remembered."""
 
-    def __init__(self, limits: ContactLimits):
+    def __init__(self, limits: ContactLimits, steps_per_tick: int = 0):
+        if isinstance(steps_per_tick, bool) or not (isinstance(steps_per_tick, int) and steps_per_tick >= 0):
+            raise ValueError(f"steps_per_tick must be an integer >= 0, got {steps_per_tick!r}")
+        self._steps_per_tick = steps_per_tick
+        self._search = None  # the interior-point search in progress (bounded solves only)
+        self.last_steps = 0
+        """Newton and centering steps the last solve took (bounded solves only)."""
         self._limits = limits
         S, s_0 = linear_rows(limits)
         self._S_blk = np.zeros((NUM_ROWS, 12))
@@ -573,6 +682,7 @@ class DedicatedContactSolver:
         self._warm = _unpack_set(memory[6 : 6 + SET_SIZE])
         recent = (_unpack_set(memory[6 + (k + 1) * SET_SIZE : 6 + (k + 2) * SET_SIZE]) for k in range(self.RECENT))
         self._recent = [r for r in recent if r is not None]
+        self._search = _Search.unpack(memory[SEARCH_OFFSET:])
 
     def set_cost(self, Q, b) -> None:
         """Set a constant cost once (then pass ``Q=None`` to :meth:`solve`)."""
@@ -613,7 +723,8 @@ class DedicatedContactSolver:
 
     def solve(self, Q, b, A, w0) -> bool:
         """Solve for this tick's data (the constant cost of :meth:`set_cost` if ``Q`` is None);
-        returns ok."""
+        returns ok (this tick's optimum is in :attr:`xi`)."""
+        self.last_steps = 0
         if Q is None:
             Q, b, reduction = self._Q, self._b, self._reduction
         else:
@@ -626,17 +737,48 @@ class DedicatedContactSolver:
             if found is not None:
                 return self._accept(found, "fast")
         key = warm[:2] if warm is not None else None
-        others = [r for r in self._recent if r[:2] != key]
+        others = [r for r in self._recent if r[:2] != key] if self._recent else list(_COLD_SETS)
         general = []  # remembered sets for the general Newton (rows active, or not on the fast path)
         for candidate in others:
             found = self._fast(A, w0, reduction, candidate) if reduction is not None else None
             if found is not None:
-                return self._accept(found, "recent")
+                return self._accept(found, "recent" if self._recent else "cold")
             if candidate[0] or APEX in candidate[1] or reduction is None:
                 general.append(candidate)
         p = _program(Q, b, A, w0, self._S_blk, self._s0_blk, self._cone_scale,
                      self._limits.reserve)
-        ok, x, rows, cones, mult, method = _solve(p, warm, general)
+        if not self._steps_per_tick:
+            return self._take(*_solve(p, warm, general))
+        budget = [self._steps_per_tick]
+        try:
+            return self._bounded(p, warm, general, budget)
+        finally:
+            self.last_steps = self._steps_per_tick - budget[0]
+
+    def _bounded(self, p: _Program, warm, general, budget) -> bool:
+        """The general Newton and the search within ``budget`` steps (class docstring)."""
+        late = self._search is not None
+        if not late:
+            for rows, cones, x, mult in ([warm] if warm is not None else []) + general:
+                out = _newton(p, rows, cones, x, mult, budget=budget)
+                if out is not None and _certified(p, rows, cones, *out):
+                    method = "warm" if warm is not None and (rows, cones) == warm[:2] else "recent"
+                    return self._accept((rows, cones, out[0], out[1]), method)
+            self._search = _Search.start(p, warm[2] if warm is not None else np.zeros(6))
+        outcome = self._search.run(budget, min(NEWTON_MAX_STEPS, self._steps_per_tick))
+        if outcome is None:  # unfinished: keep the last certified wrench, go on next tick
+            self._search.pack(self._memory[SEARCH_OFFSET:])
+            self.last_method = "pending"
+            return False
+        self._search = None
+        self._memory[SEARCH_OFFSET:] = 0.0
+        ok = self._take(*outcome)
+        if late and ok:
+            self.last_method = "late"
+        return ok and not late
+
+    def _take(self, ok, x, rows, cones, mult, method) -> bool:
+        """Take an outcome of the search (or of :func:`_solve`); returns ok."""
         if not ok:
             self.last_method = method
             return False
@@ -649,7 +791,11 @@ class DedicatedContactSolver:
 
     def _accept(self, solution, method: str) -> bool:
         """Take a certified (rows, cones, xi, mult): the answer, the next warm start, and the
-        front of the remembered active sets."""
+        front of the remembered active sets.  A search in progress is dropped (this tick is
+        solved)."""
+        if self._search is not None:
+            self._search = None
+            self._memory[SEARCH_OFFSET:] = 0.0
         self.xi = solution[2]
         self._warm = solution
         self.last_method = method

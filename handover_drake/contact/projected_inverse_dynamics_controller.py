@@ -309,7 +309,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
             d_x=d_x, d_y=d_y,
         )
         if c.solver == "dedicated":
-            self._program_solver = DedicatedContactSolver(limits)
+            self._program_solver = DedicatedContactSolver(limits, c.solver_steps_per_tick)
         else:
             self._program_solver = MathematicalProgramContactSolver(limits, c.solver,
                                                                     c.pyramid_facets)
