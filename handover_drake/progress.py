@@ -58,6 +58,11 @@ class Progress:
         if self.enabled and step:
             self._bar.update(step)
 
+    def note(self, text: str) -> None:
+        """Show ``text`` after the bar (e.g. live figures)."""
+        if self.enabled:
+            self._bar.set_postfix_str(text, refresh=False)
+
     def advance(self, step: float = 1) -> None:
         """Add ``step`` to the progress."""
         self.update(self.value + step)

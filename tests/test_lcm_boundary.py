@@ -486,15 +486,21 @@ def test_run_lcm_loopback_prints_the_transport_and_latency(tmp_path):
 
 @pytest.mark.parametrize("side", ["control", "station"])
 def test_each_side_runs_alone_on_a_bus(side, tmp_path):
-    # Alone on an in-process bus nobody else hears: the controller holds (no status), the
-    # station's arms stay in gravity compensation.  A real bus is the same call with its URL.
+    # Alone on an in-process bus nobody else hears: the controller, paced by the arms' status,
+    # never ticks and stops after its idle timeout; the station's arms stay in gravity
+    # compensation.  A real bus is the same call with its URL.
+    pacing = ["--idle-timeout", "0.2"] if side == "control" else ["--realtime-rate", "0"]
     out = subprocess.run([sys.executable, "-m", "handover_drake.cli", side, "--lcm", "memq://", "--duration", "0.05",
-                          "--realtime-rate", "0", "--quiet"], capture_output=True, text=True, env=ENV, cwd=tmp_path)
+                          *pacing, "--quiet"], capture_output=True, text=True, env=ENV, cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     import json
 
     report = json.loads(out.stdout.strip().splitlines()[-1])
-    assert report["side"] == side and report["sim_time_s"] == 0.05
+    assert report["side"] == side
+    if side == "control":
+        assert report["ticks"] == 0 and report["controller_time_s"] == 0.0 and "no arm status" in out.stderr
+    else:
+        assert report["sim_time_s"] == 0.05
 
 
 def test_a_bad_boundary_setting_is_a_one_line_error(tmp_path):

@@ -55,12 +55,41 @@ def register_side(subparsers, side: str, what: str, build) -> None:
     parser.add_argument("--lcm", required=True, metavar="URL", help="LCM URL of the bus")
     parser.add_argument("--lcm-config", metavar="FILE", help="LCM boundary settings (YAML of LcmBoundaryConfig)")
     parser.add_argument("--duration", type=float, metavar="S", help="how long to run [s] (default: the scenario's)")
-    parser.add_argument("--realtime-rate", type=float, default=1.0, metavar="R",
-                        help="pace at R x real time (default %(default)s; 0: as fast as possible)")
+    if side == "control":
+        parser.add_argument("--idle-timeout", type=float, default=5.0, metavar="S",
+                            help="stop when no arm status has come for S s (default %(default)s); the "
+                            "controller ticks once per status")
+    else:
+        parser.add_argument("--realtime-rate", type=float, default=1.0, metavar="R",
+                            help="pace at R x real time (default %(default)s; 0: as fast as possible)")
     parser.add_argument("--lcm-log", metavar="FILE", help="write the session's LCM log (status, frames, "
                         "commands) for handover-drake replay-log")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(func=lambda args: _run_side(args, side, build))
+
+
+def run_paced_by_status(diagram, lcm, config: LcmBoundaryConfig, duration: float, quiet: bool,
+                        lcm_log=None, idle_timeout: float = 5.0) -> dict:
+    """Run the controller ``diagram`` one tick per arm status (:class:`StatusPacedLoop`) until its
+    time reaches ``duration`` or no status comes for ``idle_timeout`` s; returns the loop's
+    summary with ``wall_time_s``."""
+    import time
+
+    from handover_drake.hardware.session_log import SessionRecorder
+    from handover_drake.hardware.status_paced_loop import StatusPacedLoop
+    from handover_drake.progress import Progress
+
+    loop = StatusPacedLoop(diagram, lcm, config)
+    recorder = None if lcm_log is None else SessionRecorder(lcm, lambda: loop.time, config, lcm_log)
+    bar = Progress(total=float(duration), label="control (paced by status)", unit="s", quiet=quiet)
+    start = time.perf_counter()
+    summary = loop.run(duration, idle_timeout=idle_timeout, progress=bar)
+    bar.close()
+    summary["wall_time_s"] = time.perf_counter() - start
+    if recorder is not None:
+        lcm.HandleSubscriptions(0)
+        recorder.close()
+    return summary
 
 
 def _run_side(args, side: str, build) -> int:
@@ -72,6 +101,13 @@ def _run_side(args, side: str, build) -> int:
         raise InputError(f"--duration must be > 0, got {duration!r}")
     lcm, config = make_lcm(args.lcm), load_boundary_config(args.lcm_config)
     built = build(scenario, lcm, config)
+    if side == "control":  # paced by the arms' status, as on real robots
+        summary = {"side": side, "lcm": args.lcm, **run_paced_by_status(
+            built.diagram, lcm, config, duration, args.quiet, lcm_log=args.lcm_log, idle_timeout=args.idle_timeout)}
+        if args.lcm_log:
+            summary["lcm_log"] = args.lcm_log
+        print(json.dumps(summary))
+        return 0
     wall = run_alone(built.diagram, duration, args.realtime_rate, side, args.quiet, lcm=lcm, lcm_log=args.lcm_log,
                      config=config)
     summary = {"side": side, "lcm": args.lcm, "sim_time_s": duration, "wall_time_s": wall}

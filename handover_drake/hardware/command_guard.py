@@ -20,6 +20,8 @@ class CommandGuard(LeafSystem):
     guard *holds*, and logs it once per episode:
 
     - in contact mode it keeps sending the last good command, i.e. the last squeeze and pose;
+      when the status is late (not lost: it still shows the arms moving) the free-space
+      position hold below is added, braking the arms where they were while the squeeze stays;
     - in free space it holds the arms where they were when the hold began, by joint impedance
       ``M(q) (k (q_hold - q) - 2 sqrt(k) v)`` on the last accepted status (eq. 18's form, gravity
       left to the robot; scaling by the mass matrix keeps the light wrist joints as stable as the
@@ -38,6 +40,9 @@ class CommandGuard(LeafSystem):
         ``status_ok`` (2): per arm, 1 while its status is fresh.
         ``mocap_ok`` (1): 1 while the box's motion capture is fresh.
         ``arm_state`` (28): [q_left, q_right, v_left, v_right] of the last accepted status.
+        ``status_late`` (1, optional): 1 while the status arrives too late to act on
+            (:class:`~handover_drake.hardware.status_paced_loop.StatusPacedLoop` sets it); a
+            hold as for a lost status.  Unconnected: never late.
     Output ports:
         ``tau`` (14): the command to send [N m].
         ``holding`` (1): 1 while holding.
@@ -57,6 +62,7 @@ class CommandGuard(LeafSystem):
         self._status_ok = self.DeclareVectorInputPort("status_ok", 2)
         self._mocap_ok = self.DeclareVectorInputPort("mocap_ok", 1)
         self._arm_state = self.DeclareVectorInputPort("arm_state", 28)
+        self._status_late = self.DeclareVectorInputPort("status_late", 1)
         # [holding, last good command (14), hold position (14), hold episodes]
         self._state = self.DeclareDiscreteState(np.zeros(30))
         self.DeclareVectorOutputPort("tau", 14, self._calc_tau)
@@ -72,6 +78,9 @@ class CommandGuard(LeafSystem):
         mass = self._plant.CalcMassMatrix(self._plant_context)
         return mass @ (self._k * (np.asarray(q_hold) - q) - self._d * np.nan_to_num(v))
 
+    def _late(self, context) -> bool:
+        return self._status_late.HasValue(context) and self._status_late.Eval(context)[0] >= 0.5
+
     def _fresh(self, context):
         """(everything fresh, the command if finite else None, why not fresh)."""
         tau = self._tau.Eval(context)
@@ -79,6 +88,8 @@ class CommandGuard(LeafSystem):
         reasons = []
         if not np.all(status >= 0.5):
             reasons.append("status lost")
+        elif self._late(context):
+            reasons.append("status late")
         if self._mocap_ok.Eval(context)[0] < 0.5:
             reasons.append("motion capture lost")
         finite = bool(np.all(np.isfinite(tau)))
@@ -108,6 +119,9 @@ class CommandGuard(LeafSystem):
             return
         if self._mode.Eval(context)[0] >= 0.5:
             held = s[1:15]  # the last squeeze and pose
+            if self._late(context):  # a late status still shows the arms moving: brake them
+                x = self._arm_state.Eval(context)
+                held = held + self.hold_torque(s[15:29] if s[0] else x[:14], x[:14], x[14:])
         else:
             # Hold where the arms were; before the periodic update records that, where they are.
             x = self._arm_state.Eval(context)

@@ -38,6 +38,11 @@ class LcmBoundaryConfig:
     """The controller holds when no valid status has arrived for this long [s]."""
     mocap_timeout: float = 0.05
     """The controller holds when no valid box frame has arrived for this long [s]."""
+    max_status_latency: float = 0.01
+    """Paced by status (``control``), the controller holds while a status arrives more than this
+    later than the session's quickest one (its one-way delay against the least seen) [s]: a
+    command computed on a state 20 ms old drives the stiff grasp unstable, while a 5 ms stall is
+    best ridden out by the controller itself (a hold at the first touch made a false contact)."""
     position_margin: float = 0.1
     """A status more than this beyond a joint's position limit is rejected [rad]."""
     velocity_factor: float = 1.5
@@ -53,6 +58,7 @@ class LcmBoundaryConfig:
 
     LIMITS: ClassVar[dict] = {
         **{name: sf.above(0) for name in ("command_period", "status_period", "status_timeout", "mocap_timeout",
+                                          "max_status_latency",
                                           "velocity_factor", "torque_factor", "hold_stiffness")},
         "position_margin": sf.at_least(0),
         "station_status_blackouts": sf.time_windows(), "station_status_nan_windows": sf.time_windows(),

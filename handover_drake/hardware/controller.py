@@ -80,6 +80,7 @@ def build_controller(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig 
 
     With ``add_lcm_interface`` it holds its own ``LcmInterfaceSystem`` (run alone); without, the
     caller adds one for a shared ``lcm`` (the loopback, where both sides share one bus).
+    Exported input: ``status_late`` (1, optional: the guard's, set by a status-paced loop).
     Exported outputs: ``mode``, ``phase``, ``holding``, ``contact_probability``,
     ``separation_probability``, ``distance_measured``, ``distance_mean``, ``tau_command`` (14),
     ``status_rejected`` (2: statuses rejected so far, per arm); with ``task.finish: present``
@@ -187,6 +188,7 @@ def build_controller(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig 
     builder.Connect(status_ok.get_output_port(), guard.GetInputPort("status_ok"))
     builder.Connect(mocap.GetOutputPort("mocap_ok"), guard.GetInputPort("mocap_ok"))
     builder.Connect(arm_state, guard.GetInputPort("arm_state"))
+    builder.ExportInput(guard.GetInputPort("status_late"), "status_late")
     split = builder.AddNamedSystem("command_split", Demultiplexer([7, 7]))
     builder.Connect(guard.GetOutputPort("tau"), split.get_input_port())
     for index, (side, suffix) in enumerate((("left", left_suffix), ("right", right_suffix))):
