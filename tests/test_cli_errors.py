@@ -91,6 +91,12 @@ def test_run_command_line_values(capsys):
     assert "duration must be > 0, got -1.0" in _error_line(capsys, "run", "--duration", "-1", "--quiet")
     assert "seed must be an integer >= 0, got -3" in _error_line(capsys, "run", "--seed", "-3", "--quiet")
     assert "argument --duration: invalid float value: 'soon'" in _error_line(capsys, "run", "--duration", "soon")
+    for flag in (["--paced-by-status"], ["--realtime-rate", "1"], ["--lcm-log", "x.lcmlog"]):
+        assert f"{flag[0]} needs --lcm-loopback" in _error_line(capsys, "run", *flag, "--quiet")
+    assert "--realtime-rate must be >= 0, got -1.0" in _error_line(capsys, "run", "--lcm-loopback", "--realtime-rate",
+                                                                   "-1", "--quiet")
+    assert "--lcm-log is not available with --paced-by-status" in _error_line(
+        capsys, "run", "--lcm-loopback", "--paced-by-status", "--lcm-log", "x.lcmlog", "--quiet")
 
 
 # ---- the other commands ----------------------------------------------------------------------

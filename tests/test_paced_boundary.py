@@ -5,9 +5,11 @@ duplicated or out of order, motion-capture frames late (``hardware/paced_loopbac
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import pytest
 
+from handover_drake import cli
 from handover_drake.errors import InputError
 from handover_drake.handover.scenario import load_handover
 from handover_drake.hardware.faulty_link import LinkFault
@@ -75,3 +77,14 @@ def test_twenty_ms_late_status_while_carrying_keeps_the_commands_bounded():
 def test_a_bad_link_fault_is_a_one_line_error():
     with pytest.raises(InputError, match=r"LinkFault on IIWA_STATUS: end must be > start, got \[2.0, 1.0\]"):
         LinkFault("IIWA_STATUS", 2.0, 1.0)
+
+
+def test_run_lcm_loopback_paced_by_status_reports_the_loop(capsys):
+    """``run --lcm-loopback --paced-by-status --json``: the controller's loop summary (ticks,
+    deadline misses, tick times) beside the hand-over's metrics, one tick per status."""
+    assert cli.main(["run", "--lcm-loopback", "--paced-by-status", "--duration", "0.3", "--json", "--quiet"]) == 0
+    metrics = json.loads(capsys.readouterr().out)
+    assert metrics["ticks"] == 300 and metrics["stale_status"] == 0
+    assert 0 <= metrics["missed_deadlines"] <= metrics["ticks"]
+    assert 0 < metrics["tick_us_p50"] <= metrics["tick_us_p99"] <= metrics["tick_us_max"]
+    assert metrics["realtime_factor"] > 0

@@ -28,6 +28,12 @@ def register(subparsers):
     parser.add_argument("--lcm-config", metavar="FILE", help="LCM boundary settings (YAML of LcmBoundaryConfig)")
     parser.add_argument("--lcm-log", metavar="FILE", help="with --lcm-loopback: write the session's LCM log "
                         "(status, frames, commands) for handover-drake replay-log")
+    parser.add_argument("--paced-by-status", action="store_true",
+                        help="with --lcm-loopback: the station and the controller as two Simulators, the "
+                        "controller ticking once per arm status as on real arms (reports its deadline misses)")
+    parser.add_argument("--realtime-rate", type=float, default=0.0, metavar="R",
+                        help="with --lcm-loopback: pace the station at R x real time (default 0: as fast as "
+                        "possible)")
     parser.set_defaults(func=run)
 
 
@@ -41,8 +47,10 @@ def run(args) -> int:
     scenario = dataclasses.replace(scenario, **changes)
     if args.lcm_loopback:
         return _run_lcm_loopback(args, scenario)
-    if args.lcm_log:
-        raise InputError("--lcm-log needs --lcm-loopback")
+    for flag, given in (("--lcm-log", args.lcm_log), ("--paced-by-status", args.paced_by_status),
+                        ("--realtime-rate", args.realtime_rate)):
+        if given:
+            raise InputError(f"{flag} needs --lcm-loopback")
     meshcat = None
     if args.meshcat or args.record:
         from pydrake.geometry import Meshcat
@@ -70,9 +78,19 @@ def _run_lcm_loopback(args, scenario) -> int:
         raise InputError("--meshcat and --record are not available with --lcm-loopback")
     from handover_drake.hardware.cli_support import load_boundary_config
     from handover_drake.hardware.loopback import simulate_lcm_loopback
+    from handover_drake.hardware.paced_loopback import simulate_paced_loopback
 
-    result = simulate_lcm_loopback(scenario, load_boundary_config(args.lcm_config), show_progress=not args.quiet,
-                                   lcm_log=args.lcm_log)
+    if not args.realtime_rate >= 0:
+        raise InputError(f"--realtime-rate must be >= 0, got {args.realtime_rate!r}")
+    config = load_boundary_config(args.lcm_config)
+    if args.paced_by_status:
+        if args.lcm_log:
+            raise InputError("--lcm-log is not available with --paced-by-status")
+        result = simulate_paced_loopback(scenario, config, realtime_rate=args.realtime_rate,
+                                         show_progress=not args.quiet)
+    else:
+        result = simulate_lcm_loopback(scenario, config, show_progress=not args.quiet, lcm_log=args.lcm_log,
+                                       realtime_rate=args.realtime_rate)
     metrics = dict(result.metrics, scenario=args.scenario, seed=scenario.seed)
     if args.lcm_log:
         metrics["lcm_log"] = args.lcm_log

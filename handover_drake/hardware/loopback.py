@@ -74,13 +74,16 @@ def build_loopback(scenario: HandoverScenario, config: Optional[LcmBoundaryConfi
 
 
 def simulate_lcm_loopback(scenario: HandoverScenario, config: Optional[LcmBoundaryConfig] = None,
-                          show_progress: bool = True, lcm_log=None) -> LoopbackResult:
+                          show_progress: bool = True, lcm_log=None, realtime_rate: float = 0.0) -> LoopbackResult:
     """Run the hand-over for ``scenario.duration`` with every signal crossing LCM; ``lcm_log``:
     write the session's status, frames and commands to this LCM log file
-    (:class:`~handover_drake.hardware.session_log.SessionRecorder`, for ``replay-log``)."""
+    (:class:`~handover_drake.hardware.session_log.SessionRecorder`, for ``replay-log``);
+    ``realtime_rate`` > 0: paced at that rate (``realtime_factor`` in the metrics says what was
+    achieved)."""
     lcm = DrakeLcm("memq://")
     parent, loggers, _, _ = build_loopback(scenario, config, lcm=lcm)
     simulator = Simulator(parent)
+    simulator.set_target_realtime_rate(realtime_rate)
     recorder = None
     if lcm_log is not None:
         recorder = SessionRecorder(lcm, lambda: simulator.get_context().get_time(), config, lcm_log)
@@ -100,6 +103,7 @@ def simulate_lcm_loopback(scenario: HandoverScenario, config: Optional[LcmBounda
         status_rejected=int(logs["status_rejected"][:, -1].sum()),
         sim_time_s=float(scenario.duration),
         wall_time_s=float(wall),
+        realtime_factor=float(scenario.duration / wall) if wall > 0 else None,
     )
     return LoopbackResult(times, logs, metrics, scenario)
 
