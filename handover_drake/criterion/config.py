@@ -45,6 +45,113 @@ class _Entry:
 
 
 @dataclasses.dataclass
+class PointToPointDistance(_Entry):
+    """The paper's measurement: r = ||x - x^e||, the robot's grasp points against the object's
+    markers, stacked (a norm of a noisy difference: the "normal", "chi" and "exact" readings)."""
+
+    PATH: ClassVar[str] = "estimator.measurement"
+    noise_model: ClassVar[str] = "norm"
+
+    def build(self, num_points: int, *, default_size=None):
+        return None  # the estimator measures it itself, from its two position inputs
+
+
+@dataclasses.dataclass
+class PointToPlaneDistance(_Entry):
+    """The signed distance from the robot's points to a plane (paper Fig. 1: a surface), builds a
+    :class:`~handover_drake.criterion.point_to_geometry_distance.PointToGeometryDistance` of a
+    half-space.  Known: the plane through ``point`` with outward ``normal``; ``measured``: the
+    plane of a tracked body (its z = 0 plane, normal its z axis), where the scenario has one."""
+
+    normal: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 1.0])
+    """The plane's outward normal in world (any length > 0), known pose."""
+    point: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    """A point of the plane in world [m], known pose."""
+    measured: bool = False
+    """Read the plane's pose from the motion capture instead."""
+    reduce: str = "any"
+    """With several points: "any" (the nearest touches) or "all" (every point touches)."""
+    offset: float = 0.0
+    """Subtracted from the distance [m]: a marker's height above its face, a plane believed off."""
+
+    PATH: ClassVar[str] = "estimator.measurement"
+    noise_model: ClassVar[str] = "signed"
+    LIMITS: ClassVar[dict] = {
+        "normal": sf.vector(3, sf.finite()), "point": sf.vector(3, sf.finite()),
+        "reduce": sf.one_of("any", "all"), "offset": sf.finite(),
+    }
+
+    def _check_relations(self, prefix: str) -> None:
+        if not any(float(v) != 0.0 for v in self.normal):
+            raise InputError(f"{prefix}normal must not be zero, got {list(self.normal)!r}")
+
+    def build(self, num_points: int, *, default_size=None):
+        from pydrake.math import RigidTransform, RotationMatrix
+
+        from handover_drake.criterion.point_to_geometry_distance import PointToGeometryDistance, Shape
+
+        pose = None
+        if not self.measured:
+            pose = RigidTransform(RotationMatrix.MakeFromOneVector(self.normal, 2), self.point)
+        return PointToGeometryDistance(Shape("half_space"), num_points, pose, self.reduce, self.offset)
+
+
+@dataclasses.dataclass
+class PointToGeometryDistance(_Entry):
+    """The signed distance from the robot's points to a shape (box, cylinder, sphere,
+    half-space), builds a :class:`~handover_drake.criterion.point_to_geometry_distance.
+    PointToGeometryDistance`.  In the hand-over: the paddles' contact points against the box,
+    posed by the motion capture (``contact_distance`` is then the pad-to-face gap, not the
+    markers' offset)."""
+
+    shape: str = "box"
+    """"box", "cylinder", "sphere" or "half_space"."""
+    size: Optional[list[float]] = None
+    """The box's [a, b, c], the cylinder's [radius, length], the sphere's [radius] [m]; None:
+    the scenario's object (the box)."""
+    pose: Optional[list[float]] = None
+    """The shape's known pose in world, [qw, qx, qy, qz, x, y, z]; None: measured by the motion
+    capture (the object's rigid body)."""
+    reduce: str = "all"
+    """With several points: "all" (every point touches: a grasp) or "any" (the nearest touches)."""
+    offset: float = 0.0
+    """Subtracted from the distance [m]."""
+
+    PATH: ClassVar[str] = "estimator.measurement"
+    noise_model: ClassVar[str] = "signed"
+    LIMITS: ClassVar[dict] = {
+        "shape": sf.one_of("box", "cylinder", "sphere", "half_space"), "size": sf.each(sf.above(0)),
+        "pose": sf.vector(7, sf.finite()), "reduce": sf.one_of("all", "any"), "offset": sf.finite(),
+    }
+
+    def _check_relations(self, prefix: str) -> None:
+        from handover_drake.criterion.point_to_geometry_distance import Shape
+
+        if self.size is not None:
+            expected = Shape.SIZES[self.shape]
+            if len(self.size) != expected:
+                raise InputError(f"{prefix}size of a {self.shape} must be {expected} values, got {list(self.size)!r}")
+        if self.pose is not None and not any(float(v) != 0.0 for v in self.pose[:4]):
+            raise InputError(f"{prefix}pose's quaternion must not be zero, got {list(self.pose[:4])!r}")
+
+    def build(self, num_points: int, *, default_size=None):
+        from handover_drake.criterion.point_to_geometry_distance import PointToGeometryDistance as System
+        from handover_drake.criterion.point_to_geometry_distance import Shape, pose_from_vector
+
+        size = self.size
+        if size is None:
+            size = () if self.shape == "half_space" else default_size
+            if size is None:
+                raise InputError(f"{self.PATH}.size is needed: this scenario has no object whose size it could take")
+        pose = None if self.pose is None else pose_from_vector(self.pose)
+        return System(Shape(self.shape, tuple(size)), num_points, pose, self.reduce, self.offset)
+
+
+DistanceMeasurement = Union[PointToPointDistance, PointToPlaneDistance, PointToGeometryDistance]
+"""Where the estimator's distances come from; the YAML tag picks one."""
+
+
+@dataclasses.dataclass
 class ContactProbabilityEstimator(_Entry):
     """Builds a :class:`~handover_drake.criterion.contact_probability_estimator.ContactProbabilityEstimator`."""
 
@@ -60,6 +167,9 @@ class ContactProbabilityEstimator(_Entry):
     """sigma~ [m], per-axis noise of the difference; None: derived from the scenario's sensors."""
     min_valid: int = 2
     """Fewest valid samples in the window for any evidence."""
+    measurement: DistanceMeasurement = dataclasses.field(default_factory=PointToPointDistance)
+    """Where the distances come from (YAML tag): the paper's point-to-point norm (default), a
+    point-to-plane or a point-to-geometry signed distance (no "chi" reading for those)."""
 
     PATH: ClassVar[str] = "estimator"
     LIMITS: ClassVar[dict] = {
@@ -77,12 +187,19 @@ class ContactProbabilityEstimator(_Entry):
                              f"got {self.min_valid!r}")
         if self.mode == "exact" and self.noise_std == 0:
             raise InputError(f"{prefix}noise_std must be > 0 with mode 'exact', got 0")
+        if self.measurement.noise_model == "signed" and self.mode == "chi":
+            raise InputError(f"{prefix}mode 'chi' does not apply to a signed distance "
+                             f"({type(self.measurement).__name__}): use 'normal' or 'exact'")
+        self.measurement.validate(f"{prefix}measurement")
 
     def parameters(self, dimension: int, default_noise_std: float) -> stats.CriterionParameters:
-        """The criterion, with ``default_noise_std`` standing in for an unset ``noise_std``."""
+        """The criterion, with ``default_noise_std`` standing in for an unset ``noise_std``;
+        ``dimension`` is that of the stacked positions (1 for a signed distance)."""
         sigma = default_noise_std if self.noise_std is None else self.noise_std
+        signed = self.measurement.noise_model == "signed"
         return stats.CriterionParameters(
-            dimension=dimension,
+            noise_model=self.measurement.noise_model,
+            dimension=1 if signed else dimension,
             window_size=self.window_size,
             contact_distance=self.contact_distance,
             noise_std=sigma,

@@ -19,9 +19,13 @@ class ContactProbabilityEstimator(LeafSystem):
     are held between ticks.  A NaN in either input (a lost marker) is a missing sample; see
     :mod:`handover_drake.criterion.stats` for what the window does with it and for the three modes.
 
-    Input ports:
+    Input ports (``inputs="positions"``, the paper's):
         ``system_position`` (size d): the robot's grasp points x (stacked).
         ``agent_position`` (size d): the object's grasp points x^e, as measured.
+    Input port (``inputs="distance"``: a distance measurement of its own, e.g.
+    :class:`~handover_drake.criterion.point_to_geometry_distance.PointToGeometryDistance`):
+        ``distance`` (1): the measured distance r (NaN: a missing sample); the parameters'
+        ``noise_model`` says how its noise enters (a norm or a signed distance).
     Output ports:
         ``contact_probability`` (1): P(D <= delta), upper-bound model (for making contact).
         ``separation_probability`` (1): P(D > delta), lower-bound model (for breaking contact).
@@ -41,14 +45,23 @@ class ContactProbabilityEstimator(LeafSystem):
     The outputs are state, so a sample taken at tick k is seen downstream at tick k + 1.
     """
 
-    def __init__(self, parameters: CriterionParameters, period: float):
+    INPUTS = ("positions", "distance")
+    """What the estimator reads: two stacked positions, or a measured distance."""
+
+    def __init__(self, parameters: CriterionParameters, period: float, inputs: str = "positions"):
         super().__init__()
         if not period > 0:
             raise ValueError(f"ContactProbabilityEstimator: period must be > 0, got {period!r}")
+        if inputs not in self.INPUTS:
+            raise ValueError(f"ContactProbabilityEstimator: inputs must be one of {self.INPUTS}, got {inputs!r}")
         self._params = parameters
         d = parameters.dimension
-        self._system = self.DeclareVectorInputPort("system_position", d)
-        self._agent = self.DeclareVectorInputPort("agent_position", d)
+        self._distance = None
+        if inputs == "distance":
+            self._distance = self.DeclareVectorInputPort("distance", 1)
+        else:
+            self._system = self.DeclareVectorInputPort("system_position", d)
+            self._agent = self.DeclareVectorInputPort("agent_position", d)
         # One state group: the window, then the outputs, so a tick touches the state once.
         window_state = RunningWindow.initial_state(parameters.window_size)
         self._first_output = window_state.size
@@ -88,8 +101,12 @@ class ContactProbabilityEstimator(LeafSystem):
     def _tick(self, context, discrete_state):
         state = discrete_state.get_mutable_value(self._state)
         if self._kernel_params is not None:
-            if estimator_kernel.estimator_tick(self._system.Eval(context), self._agent.Eval(context), state,
-                                               self._kernel_params) == estimator_kernel.DONE:
+            if self._distance is not None:
+                done = estimator_kernel.distance_tick(self._distance.Eval(context)[0], state, self._kernel_params)
+            else:
+                done = estimator_kernel.estimator_tick(self._system.Eval(context), self._agent.Eval(context), state,
+                                                       self._kernel_params)
+            if done == estimator_kernel.DONE:
                 return
             # The window's exact refresh (rare): the sample is in, the outputs still to write.
             r = state[self._first_output + 2]
@@ -103,13 +120,17 @@ class ContactProbabilityEstimator(LeafSystem):
     def _tick_in_python(self, context, state) -> None:
         """The tick as the statistics module states it (the exact mode's path; the compiled
         tick does the same arithmetic)."""
-        # NaN propagates: a missing sample.  (math on lists beats numpy on 6-vectors here.)  A
-        # plain sum of squares in order, as the compiled tick sums (math.dist rounds otherwise).
-        total = 0.0
-        for a, b in zip(self._system.Eval(context).tolist(), self._agent.Eval(context).tolist()):
-            diff = a - b
-            total += diff * diff
-        r = math.sqrt(total)
+        if self._distance is not None:
+            r = float(self._distance.Eval(context)[0])
+        else:
+            # NaN propagates: a missing sample.  (math on lists beats numpy on 6-vectors here.)
+            # A plain sum of squares in order, as the compiled tick sums (math.dist rounds
+            # otherwise).
+            total = 0.0
+            for a, b in zip(self._system.Eval(context).tolist(), self._agent.Eval(context).tolist()):
+                diff = a - b
+                total += diff * diff
+            r = math.sqrt(total)
         window = self._window
         window.state = state
         self._write_outputs(state, r, *window.push(r))

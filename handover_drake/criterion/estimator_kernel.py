@@ -41,13 +41,14 @@ _HALF_GAMMA = math.gamma(1.5)
 
 
 def pack_parameters(p: CriterionParameters, refresh_every: int) -> np.ndarray:
-    """The kernel's ``params``: [min_valid, sigma, noise_var, standard_error (0/1), delta, m_d,
-    s_d, d, mode code, window size, refresh_every, the chi law's caps on x and on y = x^2 / 2
-    (:data:`~handover_drake.criterion.stats.CHI_X_CAP`, ``CHI_Y_CAP``)]."""
+    """The kernel's ``params``: [min_valid, sigma, noise_var, standard_error (0/1), delta, the
+    bias of r per sigma (m_d for a norm, 0 for a signed distance; the chi law's mean in the chi
+    mode, which only a norm has), s_d, d, mode code, window size, refresh_every, the chi law's
+    caps on x and on y = x^2 / 2 (:data:`~handover_drake.criterion.stats.CHI_X_CAP`, ``CHI_Y_CAP``)]."""
     if p.mode not in MODE_CODES:
         raise ValueError(f"the compiled tick handles modes {tuple(MODE_CODES)}, not {p.mode!r}")
     return np.array([p.min_valid, p.noise_std, p._noise_var, 1.0 if p.spread == "standard_error" else 0.0,
-                     p.contact_distance, p._chi_mean, p._chi_std, p.dimension, MODE_CODES[p.mode],
+                     p.contact_distance, p._bias, p._chi_std, p.dimension, MODE_CODES[p.mode],
                      p.window_size, refresh_every, CHI_X_CAP, CHI_Y_CAP], dtype=float)
 
 
@@ -75,15 +76,20 @@ def _chi_sf(x, d, x_cap, y_cap):
 
 @kernel
 def estimator_tick(system, agent, state, params) -> int:
-    """One tick: r = ||system - agent|| (NaN if either holds a NaN), pushed into the window at
-    ``state[:HEADER + T_k]``; then the outputs [contact, separation, r, mean, spread] at
-    ``state[HEADER + T_k:HEADER + T_k + 5]``.  Returns ``DONE``, or ``NEEDS_REFRESH`` with only r
-    written of the outputs (then refresh the window and compute the others in Python)."""
+    """One tick: r = ||system - agent|| (NaN if either holds a NaN), then :func:`distance_tick`."""
     total = 0.0
     for i in range(system.size):
         diff = system[i] - agent[i]
         total += diff * diff
-    r = math.sqrt(total)
+    return distance_tick(math.sqrt(total), state, params)
+
+
+@kernel
+def distance_tick(r, state, params) -> int:
+    """One tick on a measured distance r (NaN: missing), pushed into the window at
+    ``state[:HEADER + T_k]``; then the outputs [contact, separation, r, mean, spread] at
+    ``state[HEADER + T_k:HEADER + T_k + 5]``.  Returns ``DONE``, or ``NEEDS_REFRESH`` with only r
+    written of the outputs (then refresh the window and compute the others in Python)."""
     size = int(params[9])
     first = 6 + size
     state[first + 2] = r

@@ -47,6 +47,24 @@ Breaking contact (paper footnote 1) uses the lower-bound model D = r - ||eps~||:
 selector leaves contact only when it is confident the object has gone.  In ``exact`` mode the
 separation probability is F(S; ...) itself.
 
+Signed distances (``noise_model="signed"``, beyond the paper)
+    The readings above are for a *norm*, r = ||x - x^e + eps~||, whose noise biases r upwards
+    by sigma~*m_d.  A signed distance from a point to a surface (a plane, a convex shape: the
+    measurements of :mod:`handover_drake.criterion.point_to_geometry_distance`) is not a norm:
+    near the surface it is the projection of the point's offset on the surface normal, so a
+    Gaussian noise of per-axis sigma~ on the point gives r = D + n, n ~ N(0, sigma~^2), with no
+    bias (to first order in sigma~ over the surface's radius of curvature; exactly for a plane).
+    Two readings fit it:
+
+    - ``normal``: P = Phi((delta - mu)/s) with s as above but Sigma~ floored at sigma~^2 (the
+      variance of one sample, not sigma~^2 (d - m_d^2)); the separation probability uses the
+      same location (no bias to remove): P(D > delta) = 1 - P(D <= delta).
+    - ``exact``: the one-sided z-test of "D >= delta" with known sigma~: if D is constant over
+      the window, mu ~ N(D, sigma~^2/n) exactly, so P = Phi((delta - mu) sqrt(n)/sigma~) is one
+      minus the test's p-value (a confidence, as the norm's ``exact``), and the separation
+      probability is that p-value.
+    - ``chi`` does not apply (no chi law behind a signed distance) and is refused.
+
 Missing samples: a NaN distance (marker lost, invalid flag) *skips* that tick: it occupies its
 slot of the window, which therefore always spans the last T_k ticks in time, but it does not
 enter the statistics; n counts the valid samples.  While n < ``min_valid`` there is no evidence
@@ -65,6 +83,9 @@ from scipy import special
 
 MODES = ("normal", "chi", "exact")
 SPREADS = ("standard_error", "per_sample")
+NOISE_MODELS = ("norm", "signed")
+"""How the measurement noise enters the distance (module docstring): a norm of a noisy
+difference (the paper's r = ||x - x^e||) or a signed distance with additive normal noise."""
 
 
 def chi_moments(d: int) -> tuple[float, float]:
@@ -92,6 +113,9 @@ class CriterionParameters:
         mode: "normal", "chi" or "exact" (see the module docstring).
         spread: "standard_error" (default) or "per_sample"; used by "normal" and "chi".
         min_valid: fewest valid samples in the window for any evidence (2 <= min_valid <= T_k).
+        noise_model: "norm" (default: r = ||x - x^e||, the paper's) or "signed" (a signed
+            distance to a surface, r = D + N(0, sigma~^2)); "signed" admits the "normal" and
+            "exact" modes only.
     """
 
     dimension: int
@@ -101,6 +125,7 @@ class CriterionParameters:
     mode: str = "normal"
     spread: str = "standard_error"
     min_valid: int = 2
+    noise_model: str = "norm"
 
     def __post_init__(self):
         if not isinstance(self.dimension, (int, np.integer)) or self.dimension < 1:
@@ -119,16 +144,25 @@ class CriterionParameters:
             raise ValueError(f"spread must be one of {SPREADS}, got {self.spread!r}")
         if self.mode == "exact" and self.noise_std == 0:
             raise ValueError("mode 'exact' needs noise_std > 0 (the test is scaled by sigma)")
+        if self.noise_model not in NOISE_MODELS:
+            raise ValueError(f"noise_model must be one of {NOISE_MODELS}, got {self.noise_model!r}")
+        if self.noise_model == "signed" and self.mode == "chi":
+            raise ValueError("mode 'chi' does not apply to a signed distance (its noise is normal, not a norm's): "
+                             "use 'normal' or 'exact'")
         if not (2 <= self.min_valid <= self.window_size):
             raise ValueError(
                 f"min_valid must be in [2, window_size={self.window_size}], got {self.min_valid!r}"
             )
         # Derived constants of the per-tick path (the dataclass is frozen, hence object.__setattr__).
         m_d, v_d = chi_moments(int(self.dimension))
+        signed = self.noise_model == "signed"
         derived = dict(
             _chi_mean=m_d,
             _chi_std=math.sqrt(v_d),
-            _noise_var=self.noise_std**2 * v_d,
+            # The bias of r per sigma~ (the separation location's shift) and the variance floor
+            # of one sample: m_d and sigma~^2 (d - m_d^2) for a norm, 0 and sigma~^2 signed.
+            _bias=0.0 if signed else m_d,
+            _noise_var=self.noise_std**2 * (1.0 if signed else v_d),
             _sigma2=self.noise_std**2,
             _delta2_over_sigma2=(self.contact_distance / self.noise_std) ** 2 if self.noise_std > 0 else math.inf,
         )
@@ -157,6 +191,9 @@ def probabilities(n: float, mean: float, var: float, sum_sq: float, p: Criterion
         return 0.0, 0.0
     sigma = p.noise_std
     if p.mode == "exact":
+        if p.noise_model == "signed":  # the z-test: mean ~ N(D, sigma^2 / n)
+            z = (mean - p.contact_distance) * math.sqrt(n) / sigma
+            return 0.5 * math.erfc(z * _SQRT1_2), 0.5 * math.erfc(-z * _SQRT1_2)
         cdf = float(special.chndtr(sum_sq / p._sigma2, n * p.dimension, n * p._delta2_over_sigma2))
         return 1.0 - cdf, cdf
     s2 = var if var > p._noise_var else p._noise_var  # also replaces a NaN variance
@@ -164,7 +201,7 @@ def probabilities(n: float, mean: float, var: float, sum_sq: float, p: Criterion
         s2 /= n
     s = math.sqrt(s2) if s2 > 0.0 else 1e-300
     z_contact = (mean - p.contact_distance) / s
-    z_separation = z_contact - sigma * p._chi_mean / s
+    z_separation = z_contact - sigma * p._bias / s
     if p.mode == "normal":
         return 0.5 * math.erfc(z_contact * _SQRT1_2), 0.5 * math.erfc(-z_separation * _SQRT1_2)
     d, m_d, s_d = p.dimension, p._chi_mean, p._chi_std
@@ -176,7 +213,10 @@ def probabilities_batch(n, mean, var, sum_sq, p: CriterionParameters):
     n = np.asarray(n, dtype=float)
     enough = n >= p.min_valid
     n_safe = np.where(enough, n, p.min_valid)
-    if p.mode == "exact":
+    if p.mode == "exact" and p.noise_model == "signed":
+        z = (np.asarray(mean, dtype=float) - p.contact_distance) * np.sqrt(n_safe) / p.noise_std
+        contact, separation = special.ndtr(-z), special.ndtr(z)
+    elif p.mode == "exact":
         cdf = special.chndtr(np.asarray(sum_sq) / p._sigma2, n_safe * p.dimension, n_safe * p._delta2_over_sigma2)
         contact, separation = 1.0 - cdf, cdf
     else:
@@ -185,7 +225,7 @@ def probabilities_batch(n, mean, var, sum_sq, p: CriterionParameters):
             s2 = s2 / n_safe
         s = np.where(s2 > 0.0, np.sqrt(s2), 1e-300)
         z_contact = (np.asarray(mean, dtype=float) - p.contact_distance) / s
-        z_separation = z_contact - p.noise_std * p._chi_mean / s
+        z_separation = z_contact - p.noise_std * p._bias / s
         if p.mode == "normal":
             contact, separation = special.ndtr(-z_contact), special.ndtr(z_separation)
         else:

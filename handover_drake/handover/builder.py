@@ -206,7 +206,7 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     estimator, selector = add_criterion(
         builder, s.estimator, s.selector, dimension=6, default_noise_std=s.mocap.noise_std, period=period,
         system_position=paddle_positions, agent_position=mocap.GetOutputPort("marker_positions_measured"),
-        replace=replace)
+        replace=replace, object_pose=mocap.GetOutputPort("box_pose_measured"), object_size=scene.box_size)
     mode = selector.GetOutputPort("mode")
     # The person and the supervisor watch the mode (and the supervisor the held pose) at the
     # motion capture's rate, at which both change.

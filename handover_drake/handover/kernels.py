@@ -48,4 +48,9 @@ def load_compiled_kernels() -> float:
     for port in ("system_position", "agent_position"):
         estimator.GetInputPort(port).FixValue(context, np.zeros(6))
     Simulator(estimator, context).AdvanceTo(0.0)  # one tick (at t = 0): its compiled path
+    signed = CriterionParameters(1, 15, 0.004, 0.001, noise_model="signed")
+    estimator = ContactProbabilityEstimator(signed, 1.0 / 240.0, inputs="distance")  # a distance measurement's
+    context = estimator.CreateDefaultContext()
+    estimator.GetInputPort("distance").FixValue(context, [0.0])
+    Simulator(estimator, context).AdvanceTo(0.0)
     return time.perf_counter() - start

@@ -151,7 +151,8 @@ def build_controller(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig 
     estimator, selector = add_criterion(
         builder, s.estimator, s.selector, dimension=6, default_noise_std=s.mocap.noise_std, period=period,
         system_position=paddles.GetOutputPort("paddle_positions"),
-        agent_position=mocap.GetOutputPort("marker_positions_measured"))
+        agent_position=mocap.GetOutputPort("marker_positions_measured"),
+        object_pose=mocap.GetOutputPort("box_pose_measured"), object_size=scene.box_size)
     mode = selector.GetOutputPort("mode")
     c, t = s.carrier, s.task
     release = builder.AddNamedSystem("assumed_release", AssumedRelease(c.release_delay, c.release_duration))

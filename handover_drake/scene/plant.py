@@ -116,6 +116,17 @@ class Scene:
         """(left_paddle_contact, right_paddle_contact)."""
         return (self.left_paddle_contact, self.right_paddle_contact)
 
+    @property
+    def box_size(self) -> tuple[float, float, float]:
+        """The box's sizes along its x, y, z [m], read off its collision geometry named "box"."""
+        inspector = self.scene_graph.model_inspector()
+        body = self.plant.GetBodyByName("box", self.box)
+        for geometry in self.plant.GetCollisionGeometriesForBody(body):
+            if inspector.GetName(geometry).endswith("box"):
+                shape = inspector.GetShape(geometry)
+                return (shape.width(), shape.depth(), shape.height())
+        raise RuntimeError("the box model has no collision geometry named 'box'")
+
 
 def make_parser(plant: MultibodyPlant) -> Parser:
     """A Parser for ``plant`` that knows only the local ``drake`` and ``handover_drake_models``
