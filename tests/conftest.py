@@ -12,10 +12,10 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 def contact_truth(plant, plant_context, box_index, paddle_indices) -> list:
     """Brute force from the plant's contact results: [touching (2), normal force on the box (2)
-    [N], support (1: the box touches something that is not a paddle), the paddles' net force on
-    the box (3) [N]]."""
+    [N], support (1: the box touches something that is not a paddle), the supports' normal force
+    on the box (1) [N], the paddles' net force on the box (3) [N]]."""
     results = plant.get_contact_results_output_port().Eval(plant_context)
-    summary = [0.0] * 8
+    summary = [0.0] * 9
     for i in range(results.num_point_pair_contacts()):
         info = results.point_pair_contact_info(i)
         bodies = {info.bodyA_index(), info.bodyB_index()}
@@ -26,10 +26,11 @@ def contact_truth(plant, plant_context, box_index, paddle_indices) -> list:
                 summary[k] = 1.0
                 summary[2 + k] += abs(info.contact_force() @ info.point_pair().nhat_BA_W)
                 on_box = info.contact_force() if info.bodyB_index() == box_index else -info.contact_force()
-                summary[5:8] = (np.array(summary[5:8]) + on_box).tolist()
+                summary[6:9] = (np.array(summary[6:9]) + on_box).tolist()
                 break
         else:
             summary[4] = 1.0
+            summary[5] += abs(info.contact_force() @ info.point_pair().nhat_BA_W)
     return summary
 
 

@@ -171,14 +171,14 @@ def test_contact_monitor_peak_sees_every_plant_step_and_holds_the_logged_steps()
         truth.append(contact_truth(plant, plant_context, box, paddles))
         held.append(monitor.GetOutputPort("contact_summary").Eval(context).copy())
         net.append(monitor.GetOutputPort("paddle_force_on_box").Eval(context).copy())
-        # The one-port summary the hand-over logs is the three outputs stacked.
+        # The one-port summary the hand-over logs is the four outputs stacked.
         np.testing.assert_array_equal(held[-1], np.concatenate(
             [monitor.GetOutputPort(name).Eval(context) for name in ("paddle_in_contact", "paddle_normal_force",
-                                                                    "box_on_support")]))
+                                                                    "box_on_support", "support_normal_force")]))
         peak.append(monitor.GetOutputPort("paddle_normal_force_peak").Eval(context).copy())
         contact_mode.append(selector.GetOutputPort("mode").Eval(selector.GetMyContextFromRoot(root))[0] >= 0.5)
     truth, held, net, peak, contact_mode = (np.array(a) for a in (truth, held, net, peak, contact_mode))
-    truth, truth_net = truth[:, :5], truth[:, 5:]
+    truth, truth_net = truth[:, :6], truth[:, 6:]
     assert np.abs(truth_net).max() > 1.0  # the paddles push the box: a net force to hold to
     force = truth[:, 2:4]
     assert force[~contact_mode].max() > 10.0  # the window holds the touch before the switch
@@ -205,7 +205,7 @@ def test_contact_monitor_peak_sees_every_plant_step_and_holds_the_logged_steps()
     # Drake publishes there before that step's updates).
     context_root = simulator.get_context()
     logged = {name: built.loggers[name].FindLog(context_root) for name in
-              ("paddle_in_contact", "paddle_normal_force", "box_on_support")}
+              ("paddle_in_contact", "paddle_normal_force", "box_on_support", "support_normal_force")}
     times = logged["paddle_in_contact"].sample_times()
     recorded = np.vstack([log.data() for log in logged.values()])
     checked = on_a_step = 0

@@ -21,7 +21,7 @@ DOCS = REPO / "docs"
 # Lower layers never import higher ones (docs/design.md, 'Dependency direction').  The top-level helpers
 # (slots, paths, ...) are layer 0 and import no subpackage.
 LAYERS = {"criterion": 1, "sensing": 2, "scene": 3, "free_space": 4, "contact": 4, "handover": 5,
-          "example_1d": 5, "evaluation": 6, "hardware": 6, "cli": 7}
+          "example_1d": 5, "surface": 5, "evaluation": 6, "hardware": 6, "cli": 7}
 
 
 def _module_name(path: Path) -> str:

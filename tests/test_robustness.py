@@ -343,7 +343,9 @@ def test_tiny_robustness_run_on_dask_equals_serial(tmp_path, capsys, cluster):
         assert set(summary) == {"name", "runs", "success_rate", "detection_delay_p50_s", "detection_delay_p95_s",
                                 "release_delay_p95_s", "peak_free_space_force_n", "false_contact_runs",
                                 "dropped_runs", "gave_up_runs", "clean_give_up_runs", "box_speed_at_touch_p95_mps",
-                                "slip_events"}
+                                "slip_events", "touchdown_delay_p95_s", "peak_table_force_n",
+                                "touchdown_detected_runs"}
+        assert summary["touchdown_detected_runs"] == 0 and summary["touchdown_delay_p95_s"] is None  # 4 s: no LOWER
         assert summary["runs"] == 2
         assert summary["detection_delay_p50_s"] is not None  # the runs did reach the switch
         assert summary["peak_free_space_force_n"] > 0.0

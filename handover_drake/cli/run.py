@@ -38,6 +38,10 @@ def register(subparsers):
 
 
 def run(args) -> int:
+    from handover_drake.surface.config import is_surface_file
+
+    if is_surface_file(args.scenario):
+        return _run_surface(args)
     scenario = handover.load_handover(args.scenario)
     changes = {}
     if args.seed is not None:
@@ -99,5 +103,39 @@ def _run_lcm_loopback(args, scenario) -> int:
 
         plot_handover(result, args.plot)
         metrics["plot"] = args.plot
+    print_metrics(metrics, args.json)
+    return 0
+
+
+def _run_surface(args) -> int:
+    """A surface-contact scenario (paper Fig. 1): metrics, plot and replay as for the hand-over."""
+    for flag, given in (("--lcm-loopback", args.lcm_loopback), ("--lcm-log", args.lcm_log),
+                        ("--paced-by-status", args.paced_by_status), ("--realtime-rate", args.realtime_rate)):
+        if given:
+            raise InputError(f"{flag} is not available for a surface-contact scenario")
+    from handover_drake.surface.builder import build_surface_contact
+    from handover_drake.surface.config import load_surface
+
+    scenario = load_surface(args.scenario)
+    changes = {key: value for key, value in (("seed", args.seed), ("duration", args.duration)) if value is not None}
+    scenario = dataclasses.replace(scenario, **changes)
+    scenario.validate()
+    meshcat = None
+    if args.meshcat or args.record:
+        from pydrake.geometry import Meshcat
+
+        meshcat = Meshcat()
+        if args.meshcat:
+            print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    result = build_surface_contact(scenario, meshcat=meshcat).run(
+        record=args.record, realtime=args.meshcat, show_progress=not args.quiet)
+    metrics = dict(result.metrics, scenario=args.scenario, seed=scenario.seed)
+    if args.plot:
+        from handover_drake.evaluation.plotting import plot_surface
+
+        plot_surface(result, args.plot)
+        metrics["plot"] = args.plot
+    if args.record:
+        metrics["record"] = args.record
     print_metrics(metrics, args.json)
     return 0

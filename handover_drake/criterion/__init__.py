@@ -4,7 +4,8 @@ rules that switch u2 -> u1 on it.
 Exports the statistics (``stats``: pure numpy/scipy, no Drake), the ``ContactProbabilityEstimator``,
 the selectors (the paper's ``ConfidenceSelector`` and ``ThresholdSelector``, and the baselines
 ``HysteresisSelector``, ``DebounceSelector``, ``DwellSelector``, ``CusumSelector``), ``ModeSwitch``,
-the batch criteria (``batch``) and the scenario entries that build them (``config``).
+the signed-distance measurement ``PointToGeometryDistance`` (and its ``Shape``), the batch
+criteria (``batch``) and the scenario entries that build them (``config``).
 """
 
 from handover_drake._exports import lazy_exports
@@ -22,6 +23,8 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "DwellSelector": "dwell_selector",
     "CusumSelector": "cusum_selector",
     "ModeSwitch": "mode_switch",
+    "PointToGeometryDistance": "point_to_geometry_distance",
+    "Shape": "point_to_geometry_distance",
     "Criterion": "batch",
     "add_criterion": "builder",
 })

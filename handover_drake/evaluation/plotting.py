@@ -131,3 +131,56 @@ def plot_handover(result, path: str | Path) -> Path:
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
+
+
+def plot_surface(result, path: str | Path) -> Path:
+    """The surface-contact run (paper Fig. 1) in four panels: the pad's height over the table
+    and its desired one; the measured signed distance against delta; the probabilities with the
+    mode and the phase; Drake's true contact and the normal force against the commanded one."""
+    plt = _pyplot()
+    t, logs, m = result.t, result.logs, result.metrics
+    fig, axes = plt.subplots(4, 1, figsize=(10, 10), sharex=True)
+    table_z = result.scenario.scene.table_pose.xyz[2]
+    ax = axes[0]
+    ax.plot(t, 1000 * (logs["pad_position"][2] - table_z), label="pad face (true)")
+    ax.plot(t, 1000 * (logs["pose_desired"][6] - table_z), "--", lw=0.8, label="desired")
+    ax.set_ylabel("height over table [mm]")
+    ax.set_ylim(-20, 100)
+    ax.legend(loc="upper right", fontsize=8)
+    ax = axes[1]
+    delta = result.scenario.estimator.contact_distance
+    ax.plot(t, 1000 * logs["distance_measured"][0], ".", ms=1, color="0.5", label="signed distance measured")
+    ax.axhline(1000 * delta, color="k", ls="--", lw=0.8, label="δ")
+    ax.set_ylim(-10, 40)
+    ax.set_ylabel("distance [mm]")
+    ax.legend(loc="upper right", fontsize=8)
+    ax = axes[2]
+    ax.plot(t, logs["contact_probability"][0], color="tab:green", label="P(D ≤ δ)")
+    ax.plot(t, logs["separation_probability"][0], color="tab:orange", lw=0.8, label="P(D > δ)")
+    ax.step(t, logs["mode"][0], where="post", color="k", label="mode (1 = contact)")
+    ax.step(t, logs["phase"][0] / 6.0, where="post", color="tab:purple", lw=0.8, alpha=0.7, label="phase / 6")
+    ax.set_ylim(-0.05, 1.1)
+    ax.set_ylabel("probability / mode")
+    ax.legend(loc="center right", fontsize=8)
+    ax = axes[3]
+    ax.fill_between(t, 0, 1, where=logs["contact"][0] > 0.5, color="tab:blue", alpha=0.15,
+                    label="pad touches the table (Drake)", transform=ax.get_xaxis_transform())
+    ax.plot(t, logs["contact"][1], lw=0.8, label="normal force")
+    ax.plot(t, logs["normal_force_command"][0], "--", lw=0.8, color="k", label="commanded (u1)")
+    ax.set_ylabel("force [N]")
+    ax.set_xlabel("t [s]")
+    ax.legend(loc="upper right", fontsize=8)
+
+    def ms(value):
+        return "none" if value is None else f"{1000 * value:.0f} ms"
+
+    peak = m["peak_impact_force_n"]
+    peak = "no touch" if peak is None else f"peak impact {peak:.1f} N"
+    fig.suptitle(f"surface contact: make {ms(m['make_delay_s'])}, break {ms(m['break_delay_s'])} after the true "
+                 f"event, {peak}, {m['switches']} switches")
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -33,7 +33,8 @@ to contact and once back, and there was no false contact.  A run in which the ro
 rate, detection-delay median and p95 (first switch to contact after both pads touch),
 release-delay p95, the peak free-space pad force (Drake's contact results, free mode, before the
 release), the p95 of the box's speed when both pads touched, the runs with a false contact, a
-drop or a give-up, and the slip events.
+drop or a give-up, and the slip events; placing conditions add the touchdown's delay p95, the
+peak table force and the runs whose touchdown was detected, presenting ones the take's figures.
 """
 
 from __future__ import annotations
@@ -373,6 +374,8 @@ def failure_reasons(metrics: dict) -> list[str]:
         reasons.append("switch count")
     if metrics["false_contact_s"] > 0.0:
         reasons.append("false contact")
+    if metrics.get("false_touchdown"):
+        reasons.append("false touchdown")
     return reasons
 
 
@@ -488,6 +491,14 @@ def summarize(rows) -> list[dict]:
             "box_speed_at_touch_p95_mps": _percentile(touch, 95),
             "slip_events": sum(int(r.get("slip_events") or 0) for r in mine),
         })
+        if any("touchdown_delay_s" in r for r in mine):  # a placing condition: how the box came down
+            touchdown = [r["touchdown_delay_s"] for r in mine if r.get("touchdown_delay_s") is not None]
+            table = [r["peak_table_force_n"] for r in mine if r.get("peak_table_force_n") is not None]
+            out[-1].update({
+                "touchdown_delay_p95_s": _percentile(touchdown, 95),
+                "peak_table_force_n": max(table, default=None),
+                "touchdown_detected_runs": sum(bool(r.get("touchdown_detected")) for r in mine),
+            })
         if any("taken" in r for r in mine):  # a presenting condition: the take's figures too
             delays = [r["take_release_delay_s"] for r in mine if r.get("take_release_delay_s") is not None]
             resistance = [r["peak_resistance_n"] for r in mine if r.get("peak_resistance_n") is not None]

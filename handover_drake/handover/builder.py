@@ -44,8 +44,10 @@ from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, MatrixGai
 
 from handover_drake.contact.builder import add_contact_branch
 from handover_drake.criterion.builder import add_criterion
+from handover_drake.criterion.confidence_selector import ConfidenceSelector
 from handover_drake.criterion.contact_probability_estimator import ContactProbabilityEstimator
 from handover_drake.criterion.mode_switch import ModeSwitch
+from handover_drake.criterion.point_to_geometry_distance import PointToGeometryDistance, Shape
 from handover_drake.free_space.builder import add_free_space_branch
 from handover_drake.handover.grasp_monitor import GraspMonitor
 from handover_drake.handover.grasp_release_planner import GraspReleasePlanner
@@ -65,6 +67,7 @@ from handover_drake.scene.controller_plant import make_arms_plant
 from handover_drake.scene.paddle_contact_monitor import PaddleContactMonitor
 from handover_drake.scene.paddle_positions import PaddlePositions
 from handover_drake.scene.plant import PoseConfig, arm_actuation_matrix, arm_state_selector, build_scene
+from handover_drake.sensing.body_points import BodyPoints
 from handover_drake.sensing.builder import add_motion_capture
 from handover_drake.slots import check_slot_names, pick, ports, require_ports
 from handover_drake.handover.kernels import load_compiled_kernels
@@ -222,6 +225,10 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
     if s.taker is not None:
         take = add_take_away(builder, scene, s, box_state, mocap.GetOutputPort("box_pose_measured"), supervisor,
                              carrier.GetOutputPort("spatial_forces"), period=period)
+    touchdown = None
+    if s.touchdown.detect and s.task.finish == "place":
+        touchdown = add_touchdown_detection(builder, s, scene, mocap.GetOutputPort("box_pose_measured"), supervisor,
+                                            period=period)
 
     release_planner = make_release_planner(scene, s.task, s.free_space.ik_period)
     free = add_free_space_branch(builder, scene, arms, s.free_space, release_planner, plant_state,
@@ -241,8 +248,10 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
                "box_pose_held": held_pose, "grasp_monitor": grasp_monitor}
     if take is not None:
         systems.update(take)
-    # The monitor's three ground-truth signals from its one summary port, split in C++.
-    summary = builder.AddNamedSystem("contact_summary_split", Demultiplexer([2, 2, 1]))
+    if touchdown is not None:
+        systems.update(touchdown)
+    # The monitor's four ground-truth signals from its one summary port, split in C++.
+    summary = builder.AddNamedSystem("contact_summary_split", Demultiplexer([2, 2, 1, 1]))
     builder.Connect(monitor.GetOutputPort("contact_summary"), summary.get_input_port())
     signals = {
         "box_state": box_state,
@@ -254,11 +263,15 @@ def build_handover(scenario: HandoverScenario, replace: Optional[dict] = None, m
         "paddle_normal_force": summary.get_output_port(1),
         "paddle_normal_force_peak": monitor.GetOutputPort("paddle_normal_force_peak"),
         "box_on_support": summary.get_output_port(2),
+        "support_normal_force": summary.get_output_port(3),
         "carrier_released": carrier.GetOutputPort("released"),
         "grasp_slip": grasp_monitor.GetOutputPort("slip"),
         "grasp_stable": grasp_monitor.GetOutputPort("grasp_stable"),
         "grasp_measures": grasp_monitor.GetOutputPort("grasp_measures"),
     }
+    if touchdown is not None:
+        signals["touchdown_mode"] = touchdown["touchdown_selector"].GetOutputPort("mode")
+        signals["touchdown_probability"] = touchdown["touchdown_estimator"].GetOutputPort("contact_probability")
     if take is not None:
         signals.update({
             "gripping": take["taker"].GetOutputPort("gripping"), "pulling": take["taker"].GetOutputPort("pulling"),
@@ -422,6 +435,32 @@ def add_take_detection(builder, s: HandoverScenario, box_pose_measured, supervis
         builder.Connect(hand_position_measured, detector.GetInputPort("hand_position_measured"))
     builder.Connect(detector.GetOutputPort("take"), supervisor.GetInputPort("take"))
     return estimator, detector
+
+
+def add_touchdown_detection(builder, s: HandoverScenario, scene, box_pose_measured, supervisor, *, period: float):
+    """The box put down, detected (``s.touchdown``): the signed distance of the measured box's
+    bottom-face centre to the table's top plane (:class:`BodyPoints`, a half-space
+    :class:`PointToGeometryDistance`), the criterion on it (``noise_model="signed"``) and a
+    :class:`ConfidenceSelector` with release, whose mode is the supervisor's ``touchdown``: it
+    turns 0 when the box is lifted off the table and 1 when it is down again.  Returns the
+    systems by name."""
+    t = s.touchdown
+    plane = s.scene.table_pose.to_rigid_transform()  # its z = 0 plane is the table top
+    bottom = builder.AddNamedSystem("touchdown_points", BodyPoints([[0.0, 0.0, -0.5 * scene.box_size[2]]]))
+    builder.Connect(box_pose_measured, bottom.GetInputPort("pose"))
+    distance = builder.AddNamedSystem("touchdown_distance", PointToGeometryDistance(Shape("half_space"), 1, plane))
+    builder.Connect(bottom.GetOutputPort("points"), distance.GetInputPort("points"))
+    noise = s.mocap.noise_std / math.sqrt(2.0) if t.noise_std is None else t.noise_std
+    criterion = CriterionParameters(dimension=1, window_size=t.window_size, contact_distance=t.contact_distance,
+                                    noise_std=noise, mode=t.mode, noise_model="signed")
+    estimator = builder.AddNamedSystem("touchdown_estimator",
+                                       ContactProbabilityEstimator(criterion, period, inputs="distance"))
+    builder.Connect(distance.GetOutputPort("distance"), estimator.GetInputPort("distance"))
+    selector = builder.AddNamedSystem("touchdown_selector", ConfidenceSelector(t.confidence, period, release=True))
+    for name in ("contact_probability", "separation_probability"):
+        builder.Connect(estimator.GetOutputPort(name), selector.GetInputPort(name))
+    builder.Connect(selector.GetOutputPort("mode"), supervisor.GetInputPort("touchdown"))
+    return {"touchdown_estimator": estimator, "touchdown_selector": selector}
 
 
 def add_supervisor(builder, t: TaskConfig, mode, carrier_released, box_pose_held, replace=None, *, period: float,

@@ -268,6 +268,48 @@ class TakeConfig:
 
 
 @dataclass
+class TouchdownConfig:
+    """How the robots know the box is down on the table (the scenario's ``touchdown:`` entry).
+
+    With ``detect`` (the default), LOWER ends when the criterion says the box's bottom is on
+    the table: the signed distance of the measured box's bottom-face centre (from its
+    motion-capture pose) to the table's top plane, over ``window_size`` samples, read as a
+    signed distance (:mod:`handover_drake.criterion.stats`, ``noise_model="signed"``),
+    P(D <= ``contact_distance``) past ``confidence``; SETTLE starts then.  If it never comes,
+    LOWER still ends at ``task.lower_duration``.  ``detect: false`` is the timed version: LOWER
+    always runs its duration (figures of both in docs/design.md, "Putting the box down").
+    """
+
+    detect: bool = True
+    """End LOWER on the detected touchdown (false: by the clock)."""
+    window_size: int = 8
+    """T_k of the touchdown's window (33 ms at 240 Hz)."""
+    contact_distance: float = 0.002
+    """delta: the bottom within this of the table top is down [m]."""
+    confidence: float = 0.99
+    """delta_p: the touchdown once P(D <= delta) exceeds it."""
+    noise_std: Optional[float] = None
+    """Noise of the measured bottom point's height [m]; None: the motion capture's marker noise
+    over sqrt(2) (the box's position is the mean of two markers; its orientation noise hardly
+    moves a point straight below its centre)."""
+    mode: str = "exact"
+    """The reading of the window: "normal" or "exact" (the one-sided z-test)."""
+
+    LIMITS: ClassVar[dict] = {
+        "window_size (T_k)": sf.integer_at_least(2), "contact_distance (delta)": sf.above(0),
+        "confidence (delta_p)": sf.between(0, 1, low_open=True, high_open=True), "noise_std": sf.above(0),
+        "mode": sf.one_of("normal", "exact"),
+    }
+    """What each field accepts (checked by :meth:`validate`)."""
+
+    def validate(self, path: str = "touchdown") -> None:
+        """Raise :class:`~handover_drake.errors.InputError` at the first bad field, named by ``path``."""
+        sf.check_limits(self, self.LIMITS, prefix=f"{path}.")
+        if not isinstance(self.detect, bool):
+            raise InputError(f"{path}.detect must be true or false, got {self.detect!r}")
+
+
+@dataclass
 class TaskConfig:
     """What happens after the take-over (see :class:`~handover_drake.handover.handover_supervisor.HandoverSupervisor`)."""
 

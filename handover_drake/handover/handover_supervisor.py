@@ -77,6 +77,8 @@ class HandoverSupervisor(LeafSystem):
         ``box_pose_measured`` (7): [qw qx qy qz x y z], finite (hold the last valid sample).
         ``take`` (1), optional: >= 0.5 once a person takes the presented box (unconnected: never).
         ``grasp_stable`` (1): 1 when the grasp may be carried.  Optional: unconnected = 1.
+        ``touchdown`` (1), optional: >= 0.5 when the box is detected down on the table; it
+            ends LOWER early (unconnected: LOWER runs its duration).
     Output ports:
         ``box_pose_desired`` (7): [qw qx qy qz x y z].
         ``box_velocity_desired`` (6): [omega; v] in world.
@@ -124,6 +126,7 @@ class HandoverSupervisor(LeafSystem):
         self._pose = self.DeclareVectorInputPort("box_pose_measured", 7)
         self._take = self.DeclareVectorInputPort("take", 1)
         self._stable = self.DeclareVectorInputPort("grasp_stable", 1)
+        self._touchdown = self.DeclareVectorInputPort("touchdown", 1)
         # [phase, phase start time, time the person let go (NaN), segment start pose (7), segment
         #  end pose (7), time the box first came within reach (NaN)]
         self._state = self.DeclareDiscreteState(np.concatenate([[0.0, 0.0, np.nan], np.zeros(14), [np.nan]]))
@@ -237,6 +240,9 @@ class HandoverSupervisor(LeafSystem):
                     and (not self._stable.HasValue(context) or self._stable.Eval(context)[0] >= 0.5)):
                 s[0], s[1] = float(Phase.CARRY), t
                 s[10:17] = np.concatenate([_upright(s[3:7]), self._above if self._finish == "place" else self._present])
+        elif phase == Phase.LOWER and self._touchdown.HasValue(context) and self._touchdown.Eval(context)[0] >= 0.5:
+            s[0], s[1] = float(Phase.SETTLE), t  # the box is down (detected): let the table take it
+            s[3:10] = s[10:17]
         elif phase in self._durations:
             if t - start >= self._durations[phase]:
                 following = Phase.PRESENT if phase == Phase.CARRY and self._finish == "present" else Phase(phase + 1)

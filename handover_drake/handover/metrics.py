@@ -94,14 +94,71 @@ def handover_metrics(t, logs, scenario) -> dict:
 
 
 def run_metrics(t, logs, scenario) -> dict:
-    """A run's metrics: :func:`handover_metrics`, and with a taker :func:`take_metrics` too
-    (``dropped`` then counts a drop after the take's release as well) and ``taker_action``."""
+    """A run's metrics: :func:`handover_metrics`; when it places the box,
+    :func:`touchdown_metrics`; with a taker :func:`take_metrics` too (``dropped`` then counts a
+    drop after the take's release as well) and ``taker_action``."""
     metrics = handover_metrics(t, logs, scenario)
+    if scenario.task.finish == "place" and "support_normal_force" in logs:
+        metrics.update(touchdown_metrics(t, logs, scenario))
     if scenario.taker is not None:
         take = take_metrics(t, logs, scenario.taker.pull_direction, scenario.taker.grip_point)
         metrics["dropped"] = metrics["dropped"] or take.pop("dropped")
         metrics.update(take, taker_action=scenario.taker.action)
     return metrics
+
+
+def touchdown_metrics(t, logs, scenario) -> dict:
+    """How the box was put down, from the phase, Drake's contact results (the monitor's
+    ``box_on_support`` and ``support_normal_force``) and the box's true state:
+
+    - ``touchdown_delay_s``: from the box's first contact with the table in LOWER to the end
+      of LOWER (the detected touchdown, or the clock: ``touchdown.detect``); None if either
+      does not happen.
+    - ``touchdown_detected``: LOWER ended before its duration (by the detection).
+    - ``touchdown_gap_m``: the true height of the box's bottom face (its lowest corner) over
+      the table top at the end of LOWER [m]: above ``touchdown.contact_distance`` the
+      detection was false.
+    - ``false_touchdown``: detected with that gap above ``touchdown.contact_distance``.
+    - ``peak_table_force_n``: the largest normal force of the table (any support but the
+      paddles) on the box from LOWER's start to RETREAT's, at the log's samples [N].
+    """
+    phase = logs["phase"][0] if "phase" in logs else np.zeros_like(t)
+    lowering = np.flatnonzero(phase == Phase.LOWER)
+    figures = {"touchdown_delay_s": None, "touchdown_detected": False, "touchdown_gap_m": None,
+               "false_touchdown": False, "peak_table_force_n": None}
+    if not lowering.size:
+        return figures
+    start = lowering[0]
+    after = np.flatnonzero(phase[start:] > Phase.LOWER)
+    retreat = np.flatnonzero(phase[start:] >= Phase.RETREAT)
+    stop = start + (retreat[0] if retreat.size else len(t) - start)
+    figures["peak_table_force_n"] = float(logs["support_normal_force"][0, start:stop].max(initial=0.0))
+    touch = np.flatnonzero(logs["box_on_support"][0, start:] > 0.5)
+    if not after.size:
+        return figures
+    end = start + after[0]
+    lower_time = float(t[end] - t[start])
+    figures["touchdown_detected"] = bool(lower_time < scenario.task.lower_duration - 0.5 * float(np.median(np.diff(t))))
+    figures["touchdown_gap_m"] = gap = _bottom_gap(logs["box_state"][:7, end], scenario)
+    figures["false_touchdown"] = bool(figures["touchdown_detected"] and gap > scenario.touchdown.contact_distance)
+    if touch.size:
+        figures["touchdown_delay_s"] = float(t[end] - t[start + touch[0]])
+    return figures
+
+
+def _bottom_gap(pose, scenario) -> float:
+    """Height of the box's lowest corner over the table's top plane [m], for a box pose
+    [qw qx qy qz x y z]."""
+
+    from handover_drake.rotations import quaternion_to_rotation
+    from handover_drake.scene.plant import box_size
+
+    rotation = np.reshape(quaternion_to_rotation(pose[:4]), (3, 3))
+    half = 0.5 * np.asarray(box_size())
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+    table = scenario.scene.table_pose.to_rigid_transform().inverse()
+    heights = [table.multiply(rotation @ c + pose[4:7])[2] for c in corners]
+    return float(min(heights))
 
 
 def slip_events(box_position, paddle_positions, held, distance: float = SLIP_DISTANCE_M) -> int:

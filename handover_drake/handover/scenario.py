@@ -18,7 +18,7 @@ from handover_drake.criterion import config as sc
 from handover_drake.errors import InputError
 from handover_drake.free_space.config import FreeSpaceConfig
 from handover_drake.free_space.normal_approach import NormalApproachParameters
-from handover_drake.handover.config import CarrierConfig, HoldConfig, TakeConfig, TakerConfig, TaskConfig
+from handover_drake.handover.config import CarrierConfig, HoldConfig, TakeConfig, TakerConfig, TaskConfig, TouchdownConfig
 from handover_drake.handover.recorded_path import resolve_path_file
 from handover_drake.paths import DIAGRAMS_DIR
 from handover_drake import scenario_file as sf
@@ -86,6 +86,8 @@ class HandoverScenario:
     """The person who takes the presented box (``task.finish: present``); None: nobody comes."""
     take: TakeConfig = field(default_factory=TakeConfig)
     """How the robots tell that the taker has the box (used only with a ``taker``)."""
+    touchdown: TouchdownConfig = field(default_factory=TouchdownConfig)
+    """How the robots know the box is down when placing it: by the clock or detected."""
 
     LIMITS: ClassVar[dict] = {"duration": sf.above(0), "seed": sf.integer_at_least(0)}
     """What the scenario's own fields accept; each entry checks its own (see :meth:`validate`)."""
@@ -101,7 +103,7 @@ class HandoverScenario:
 
 
 ENTRIES = ("scene", "mocap", "carrier", "estimator", "selector", "free_space", "contact", "task", "hold", "taker",
-           "take")
+           "take", "touchdown")
 """The scenario's entries, each a config with its own ``validate(path)``, in the order checked."""
 
 

@@ -48,7 +48,8 @@ from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 from handover_drake.contact.builder import add_contact_branch
 from handover_drake.criterion.builder import add_criterion
 from handover_drake.free_space.builder import add_free_space_branch
-from handover_drake.handover.builder import add_mode_switches, add_supervisor, add_take_detection, make_release_planner
+from handover_drake.handover.builder import (add_mode_switches, add_supervisor, add_take_detection,
+                                             add_touchdown_detection, make_release_planner)
 from handover_drake.handover.scenario import HandoverScenario
 from handover_drake.hardware.assumed_release import AssumedRelease
 from handover_drake.hardware.command_guard import CommandGuard
@@ -166,6 +167,9 @@ def build_controller(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig 
     contact = add_contact_branch(builder, scene, arms, s.contact, plant_state, held_pose.GetOutputPort("held"),
                                  supervisor)
     switch, _ = add_mode_switches(builder, free, contact, supervisor, mode)
+    if s.touchdown.detect and t.finish == "place":  # the box put down, detected from its frames
+        add_touchdown_detection(builder, s, scene, mocap.GetOutputPort("box_pose_measured"), supervisor,
+                                period=period)
     take = None
     if t.finish == "present":  # the take-away: tell the taker, watch the box (and the hand's markers)
         hand = None

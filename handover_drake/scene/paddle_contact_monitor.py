@@ -32,8 +32,10 @@ class PaddleContactMonitor(LeafSystem):
             (sum over its contact points).
         ``box_on_support`` (1): 1 when the box touches something that is not a paddle (the
             table, an arm link).
-        ``contact_summary`` (5): the three above in one vector [in contact (2), normal force
-            (2), on support (1)].
+        ``support_normal_force`` (1): the magnitude of the normal force of those contacts on
+            the box, summed [N] (the table's, when the box is put down).
+        ``contact_summary`` (6): the four above in one vector [in contact (2), normal force
+            (2), on support (1), support normal force (1)].
         ``paddle_force_on_box`` (3): the paddles' net contact force on the box (both summed,
             so an even squeeze cancels), world [N]: what resists a person pulling the box away;
             read when the contact outputs are (held with ``time_step``, as they are).
@@ -82,13 +84,13 @@ class PaddleContactMonitor(LeafSystem):
             # port [touching (2), force (2), support (1)] (Drake caches its value): a logger of all
             # three reads one call back into Python per sample (the hand-over splits it in C++),
             # and the three outputs of those names read slices of it.
-            self._summary_port = self.DeclareVectorOutputPort("contact_summary", 5, self._calc_summary,
+            self._summary_port = self.DeclareVectorOutputPort("contact_summary", 6, self._calc_summary,
                                                               {self._results.ticket()})
             self.DeclareVectorOutputPort("paddle_force_on_box", 3, lambda c, o: o.SetFromVector(self._evaluate(c)[3]),
                                          {self._results.ticket()})
         else:
             # Held: written by the per-step update below (served without a call into Python).
-            self._summary_state = self.DeclareDiscreteState(5)
+            self._summary_state = self.DeclareDiscreteState(6)
             self._summary_port = self.DeclareStateOutputPort("contact_summary", self._summary_state)
             self._net_state = self.DeclareDiscreteState(3)
             self.DeclareStateOutputPort("paddle_force_on_box", self._net_state)
@@ -96,6 +98,7 @@ class PaddleContactMonitor(LeafSystem):
         self.DeclareVectorOutputPort("paddle_in_contact", 2, lambda c, o: o.SetFromVector(self._summary(c)[0:2]), deps)
         self.DeclareVectorOutputPort("paddle_normal_force", 2, lambda c, o: o.SetFromVector(self._summary(c)[2:4]), deps)
         self.DeclareVectorOutputPort("box_on_support", 1, lambda c, o: o.SetAtIndex(0, self._summary(c)[4]), deps)
+        self.DeclareVectorOutputPort("support_normal_force", 1, lambda c, o: o.SetAtIndex(0, self._summary(c)[5]), deps)
         if time_step is not None:
             if not time_step > 0.0 or not peak_window >= time_step:
                 raise ValueError(f"need 0 < time_step <= peak_window, got {time_step} and {peak_window}")
@@ -148,9 +151,9 @@ class PaddleContactMonitor(LeafSystem):
         ring[n + slot] = force[1]
 
     def _record_summary(self, context, discrete_state) -> list:
-        """Hold the contact outputs of ``context``'s contact results; returns the summary (5)."""
-        touching, force, support, net = self._evaluate(context)
-        summary = [touching[0], touching[1], force[0], force[1], support]
+        """Hold the contact outputs of ``context``'s contact results; returns the summary (6)."""
+        touching, force, support, net, support_force = self._evaluate(context)
+        summary = [touching[0], touching[1], force[0], force[1], support, support_force]
         discrete_state.get_mutable_vector(self._summary_state).SetFromVector(summary)
         discrete_state.get_mutable_vector(self._net_state).SetFromVector(net)
         return summary
@@ -167,18 +170,18 @@ class PaddleContactMonitor(LeafSystem):
         output.SetFromVector(self._evaluate_summary(context))
 
     def _evaluate_summary(self, context) -> list:
-        """[touching (2), normal force (2), support] from the contact results, as floats."""
-        touching, force, support, _ = self._evaluate(context)
-        return [touching[0], touching[1], force[0], force[1], support]
+        """[touching (2), normal force (2), support, support force] from the contact results, as floats."""
+        touching, force, support, _, support_force = self._evaluate(context)
+        return [touching[0], touching[1], force[0], force[1], support, support_force]
 
     def _evaluate(self, context):
-        """(touching (2), normal force (2), support, the paddles' net force on the box (3)) from
-        the contact results."""
+        """(touching (2), normal force (2), support, the paddles' net force on the box (3), the
+        supports' normal force) from the contact results."""
         results = self._results.Eval(context)
         box, paddles = self._box_int, self._paddle_ints
         touching = [0.0, 0.0]
         force = [0.0, 0.0]
-        support = 0.0
+        support = support_force = 0.0
         net = [0.0, 0.0, 0.0]
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
@@ -189,18 +192,19 @@ class PaddleContactMonitor(LeafSystem):
                 other, sign = a, 1.0
             else:
                 continue
+            fx, fy, fz = info.contact_force().tolist()
+            nx, ny, nz = info.point_pair().nhat_BA_W.tolist()
             if other in paddles:
                 k = paddles.index(other)
                 touching[k] = 1.0
-                fx, fy, fz = info.contact_force().tolist()
-                nx, ny, nz = info.point_pair().nhat_BA_W.tolist()
                 force[k] += abs(fx * nx + fy * ny + fz * nz)
                 net[0] += sign * fx
                 net[1] += sign * fy
                 net[2] += sign * fz
             else:
                 support = 1.0
-        return np.array(touching), np.array(force), support, net
+                support_force += abs(fx * nx + fy * ny + fz * nz)
+        return np.array(touching), np.array(force), support, net, support_force
 
 
 def _max_or_nan(values: list) -> float:

@@ -25,6 +25,7 @@ joints 1..7, the same order as :mod:`handover_drake.scene.controller_plant`'s ar
 ``plant.GetPositions(context, instance)``.
 """
 
+import functools
 import os
 from dataclasses import dataclass
 
@@ -118,14 +119,24 @@ class Scene:
 
     @property
     def box_size(self) -> tuple[float, float, float]:
-        """The box's sizes along its x, y, z [m], read off its collision geometry named "box"."""
-        inspector = self.scene_graph.model_inspector()
-        body = self.plant.GetBodyByName("box", self.box)
-        for geometry in self.plant.GetCollisionGeometriesForBody(body):
-            if inspector.GetName(geometry).endswith("box"):
-                shape = inspector.GetShape(geometry)
-                return (shape.width(), shape.depth(), shape.height())
-        raise RuntimeError("the box model has no collision geometry named 'box'")
+        """The box's sizes along its x, y, z [m] (:func:`box_size`)."""
+        return box_size()
+
+
+@functools.cache
+def box_size() -> tuple[float, float, float]:
+    """The box model's sizes along its x, y, z [m], read off its collision geometry named "box"
+    (``models/box.sdf``; parsed once per process)."""
+    plant = MultibodyPlant(0.0)
+    scene_graph = SceneGraph()
+    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    (box,) = make_parser(plant).AddModels(url=BOX_URL)
+    inspector = scene_graph.model_inspector()
+    for geometry in plant.GetCollisionGeometriesForBody(plant.GetBodyByName("box", box)):
+        if inspector.GetName(geometry).endswith("box"):
+            shape = inspector.GetShape(geometry)
+            return (shape.width(), shape.depth(), shape.height())
+    raise RuntimeError("the box model has no collision geometry named 'box'")
 
 
 def make_parser(plant: MultibodyPlant) -> Parser:

@@ -2,7 +2,7 @@
 the box's markers, and recorded motion capture.
 
 Exports ``NoisySensor``, ``MocapSensor`` (and ``MocapConfig``, ``add_motion_capture``, its wiring),
-``HoldLastValid``, the recording readers (``load_pose_csv``, ``load_wrench_csv``) and
+``HoldLastValid``, ``BodyPoints``, the recording readers (``load_pose_csv``, ``load_wrench_csv``) and
 ``RecordingSource``.
 """
 
@@ -13,6 +13,7 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "NoisySensor": "noisy_sensor",
     "MocapSensor": "mocap_sensor",
     "HoldLastValid": "hold_last_valid",
+    "BodyPoints": "body_points",
     "MocapConfig": "config",
     "add_motion_capture": "builder",
     "PoseRecording": "recording",
