@@ -4,7 +4,6 @@ in the statistics (``noise_model="signed"``) held to scipy."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np

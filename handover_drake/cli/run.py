@@ -55,26 +55,13 @@ def run(args) -> int:
                         ("--realtime-rate", args.realtime_rate)):
         if given:
             raise InputError(f"{flag} needs --lcm-loopback")
-    meshcat = None
-    if args.meshcat or args.record:
-        from pydrake.geometry import Meshcat
-
-        meshcat = Meshcat()
-        if args.meshcat:
-            print(f"Meshcat: {meshcat.web_url()} (buttons: push the box, pause / resume)", flush=True)
+    meshcat = _meshcat(args, " (buttons: push the box, pause / resume)")
     result = handover.simulate_handover(
         scenario, meshcat=meshcat, record=args.record, realtime=args.meshcat, show_progress=not args.quiet
     )
-    metrics = dict(result.metrics, scenario=args.scenario, seed=scenario.seed)
-    if args.plot:
-        from handover_drake.evaluation.plotting import plot_handover
+    from handover_drake.evaluation.plotting import plot_handover
 
-        plot_handover(result, args.plot)
-        metrics["plot"] = args.plot
-    if args.record:
-        metrics["record"] = args.record
-    print_metrics(metrics, args.json)
-    return 0
+    return _report(args, result, scenario, plot_handover)
 
 
 def _run_lcm_loopback(args, scenario) -> int:
@@ -120,22 +107,34 @@ def _run_surface(args) -> int:
     changes = {key: value for key, value in (("seed", args.seed), ("duration", args.duration)) if value is not None}
     scenario = dataclasses.replace(scenario, **changes)
     scenario.validate()
-    meshcat = None
-    if args.meshcat or args.record:
-        from pydrake.geometry import Meshcat
-
-        meshcat = Meshcat()
-        if args.meshcat:
-            print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    meshcat = _meshcat(args)
     result = build_surface_contact(scenario, meshcat=meshcat).run(
         record=args.record, realtime=args.meshcat, show_progress=not args.quiet)
+    from handover_drake.evaluation.plotting import plot_surface
+
+    return _report(args, result, scenario, plot_surface)
+
+
+def _report(args, result, scenario, plot) -> int:
+    """Print a run's metrics (with its scenario file, seed, plot and replay), the plot drawn by
+    ``plot(result, path)`` when asked for."""
     metrics = dict(result.metrics, scenario=args.scenario, seed=scenario.seed)
     if args.plot:
-        from handover_drake.evaluation.plotting import plot_surface
-
-        plot_surface(result, args.plot)
+        plot(result, args.plot)
         metrics["plot"] = args.plot
     if args.record:
         metrics["record"] = args.record
     print_metrics(metrics, args.json)
     return 0
+
+
+def _meshcat(args, buttons: str = ""):
+    """A Meshcat for ``--meshcat`` (its URL printed) or ``--record``; None without either."""
+    if not (args.meshcat or args.record):
+        return None
+    from pydrake.geometry import Meshcat
+
+    meshcat = Meshcat()
+    if args.meshcat:
+        print(f"Meshcat: {meshcat.web_url()}{buttons}", flush=True)
+    return meshcat

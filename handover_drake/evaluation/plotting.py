@@ -13,6 +13,16 @@ def _pyplot():
     return plt
 
 
+def save_figure(fig, path: str | Path, dpi: int = 110) -> Path:
+    """Lay ``fig`` out, write it to ``path`` (its folder made if needed) and close it."""
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    _pyplot().close(fig)
+    return path
+
+
 def plot_example_1d(results: dict, path: str | Path, title: str = "") -> Path:
     """One column per run: x and x^e, the control u, the distances, the mode and P.
 
@@ -54,12 +64,7 @@ def plot_example_1d(results: dict, path: str | Path, title: str = "") -> Path:
         ax.legend(loc="center right", fontsize=7)
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)
 
 
 def plot_handover(result, path: str | Path) -> Path:
@@ -125,12 +130,7 @@ def plot_handover(result, path: str | Path) -> Path:
     else:
         outcome = f"placed error {100 * m['placed_error_m']:.1f} cm, tilt {m['tilt_deg']:.1f}°"
     fig.suptitle(f"hand-over: {m['switches']} switches, detection delay {delay}, {outcome}")
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=100)
 
 
 def plot_surface(result, path: str | Path) -> Path:
@@ -178,9 +178,4 @@ def plot_surface(result, path: str | Path) -> Path:
     peak = "no touch" if peak is None else f"peak impact {peak:.1f} N"
     fig.suptitle(f"surface contact: make {ms(m['make_delay_s'])}, break {ms(m['break_delay_s'])} after the true "
                  f"event, {peak}, {m['switches']} switches")
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)

@@ -644,12 +644,9 @@ def plot_matrix(rows, summary, path, title: str = "") -> Path:
     right.legend(fontsize=8, loc="lower right")
     if title:
         fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    from handover_drake.evaluation.plotting import save_figure
+
+    return save_figure(fig, path, dpi=100)
 
 
 def run_and_write(conditions, out, seeds: int = DEFAULT_SEEDS, first_seed: int = 0, executor=None,

@@ -152,15 +152,10 @@ class HandoverDiagram:
         if record and not recording:
             raise ValueError("record needs a diagram built with a Meshcat (build_handover(..., meshcat=...))")
         if recording:
-            # Keep drawing live while recording only when someone watches (realtime).
-            self.visualizer.DeleteRecording()
-            self.visualizer.StartRecording(set_transforms_while_recording=realtime)
+            start_recording(self.visualizer, realtime)
         wall = advance_in_steps(simulator, self.scenario.duration, "handover", show_progress, before_step=before_step)
         if recording:
-            self.visualizer.StopRecording()
-            self.visualizer.PublishRecording()
-            Path(record).parent.mkdir(parents=True, exist_ok=True)
-            Path(record).write_text(self.meshcat.StaticHtml())
+            save_recording(self.visualizer, self.meshcat, record)
         times, logs = read_logs(self.loggers, simulator.get_context())
         scenario = self.scenario if seed == self.scenario.seed else dataclasses.replace(self.scenario, seed=int(seed))
         metrics = run_metrics(times, logs, scenario)
@@ -584,6 +579,20 @@ def advance_in_steps(simulator, duration: float, label: str, show_progress: bool
         bar.update(t)
     bar.close()
     return time.perf_counter() - wall_start
+
+
+def start_recording(visualizer, realtime: bool) -> None:
+    """Start a fresh Meshcat recording (drawing live too only when someone watches: realtime)."""
+    visualizer.DeleteRecording()
+    visualizer.StartRecording(set_transforms_while_recording=realtime)
+
+
+def save_recording(visualizer, meshcat, path) -> None:
+    """Stop the recording and save it as a self-contained HTML replay at ``path``."""
+    visualizer.StopRecording()
+    visualizer.PublishRecording()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(path).write_text(meshcat.StaticHtml())
 
 
 def read_logs(loggers: dict, context) -> tuple:

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Optional
 
 import numpy as np
@@ -31,7 +30,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Ma
 from handover_drake.criterion.builder import add_criterion
 from handover_drake.criterion.mode_switch import ModeSwitch
 from handover_drake.errors import InputError
-from handover_drake.handover.builder import advance_in_steps, read_logs
+from handover_drake.handover.builder import advance_in_steps, read_logs, save_recording, start_recording
 from handover_drake.handover.kernels import load_compiled_kernels
 from handover_drake.scene.body_contact_monitor import BodyContactMonitor
 from handover_drake.scene.controller_plant import make_arms_plant
@@ -89,14 +88,10 @@ class SurfaceDiagram:
         if record and self.visualizer is None:
             raise ValueError("record needs a diagram built with a Meshcat (build_surface_contact(..., meshcat=...))")
         if record:
-            self.visualizer.DeleteRecording()
-            self.visualizer.StartRecording(set_transforms_while_recording=realtime)
+            start_recording(self.visualizer, realtime)
         wall = advance_in_steps(simulator, self.scenario.duration, "surface contact", show_progress)
         if record:
-            self.visualizer.StopRecording()
-            self.visualizer.PublishRecording()
-            Path(record).parent.mkdir(parents=True, exist_ok=True)
-            Path(record).write_text(self.meshcat.StaticHtml())
+            save_recording(self.visualizer, self.meshcat, record)
         t, logs = read_logs(self.loggers, simulator.get_context())
         scenario = self.scenario if seed == self.scenario.seed else dataclasses.replace(self.scenario, seed=int(seed))
         metrics = surface_metrics(t, logs, scenario)
