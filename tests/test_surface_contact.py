@@ -112,3 +112,21 @@ def test_bad_surface_scenarios_are_one_line_errors(tmp_path, text, expected):
     with pytest.raises(InputError) as error:
         build_surface_contact(load_surface(path))
     assert expected in str(error.value)
+
+
+def test_the_surface_matrix_runs_through_robustness(capsys, tmp_path):
+    """``handover-drake robustness diagrams/surface_robustness.yaml --json``: a surface matrix's
+    summary has its own columns; the threshold rule (eq. 2) beside the criterion switches on
+    the noise and falsely, the criterion once each way."""
+    from handover_drake.paths import DIAGRAMS_DIR
+
+    assert cli.main(["robustness", str(DIAGRAMS_DIR / "surface_robustness.yaml"), "--seeds", "1", "--workers", "1",
+                     "--condition", "nominal", "--condition", "threshold_rule", "--out", str(tmp_path), "--json",
+                     "--quiet"]) == 0
+    conditions = {c["name"]: c for c in json.loads(capsys.readouterr().out)["conditions"]}
+    nominal, threshold = conditions["nominal"], conditions["threshold_rule"]
+    assert set(nominal) == {"name", "runs", "success_rate", "make_delay_p50_s", "make_delay_p95_s",
+                            "break_delay_p95_s", "peak_impact_force_n", "impact_ratio_max", "false_contact_runs"}
+    assert nominal["success_rate"] == 1.0 and nominal["false_contact_runs"] == 0
+    assert threshold["success_rate"] == 0.0 and threshold["false_contact_runs"] == 1
+    assert (tmp_path / "robustness.png").stat().st_size > 10_000

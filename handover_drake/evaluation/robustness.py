@@ -163,6 +163,8 @@ class Condition:
     """What it changes in the base scenario (plain YAML data; ``start`` already folded in)."""
     scenario_yaml: str
     """The merged scenario file's text: what a worker loads."""
+    kind: str = "handover"
+    """What the scenario is: "handover" or "surface" (a surface-contact scenario, paper Fig. 1)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -173,6 +175,7 @@ class RunTask:
     scenario_yaml: str
     seeds: tuple
     """The seeds to run, each from a fresh Context of one built diagram."""
+    kind: str = "handover"
 
 
 def start_position(centre, distance: float, azimuth_deg: float, height: float) -> list[float]:
@@ -239,15 +242,14 @@ def _nest(path, value):
     return value if not path else {path[0]: _nest(path[1:], value)}
 
 
-def _first_bad_field(base, overrides) -> str | None:
-    """The dotted name of the first override that does not load on its own (Drake's type
-    errors do not name the field), or None."""
-    from handover_drake.handover.scenario import HandoverScenario
+def _first_bad_field(base, overrides, schema) -> str | None:
+    """The dotted name of the first override that does not load on its own into ``schema``
+    (Drake's type errors do not name the field), or None."""
     from handover_drake.scenario_file import load_scenario
 
     for path, value in _leaves(overrides):
         try:
-            load_scenario(HandoverScenario, data=_dump_yaml(merge(base, _nest(path, value)))).validate()
+            load_scenario(schema, data=_dump_yaml(merge(base, _nest(path, value)))).validate()
         except ValueError:
             return ".".join(map(str, path))
     return None
@@ -261,7 +263,7 @@ def load_matrix(path=DEFAULT_MATRIX, base_scenario=None, duration: float | None 
     run's simulated time (short smoke runs; a condition may still set its own).  Errors are one-line
     ValueErrors naming the file, the condition and the field.
     """
-    from handover_drake.handover.scenario import DEFAULT_SCENARIO, HandoverScenario
+    from handover_drake.handover.scenario import DEFAULT_SCENARIO
     from handover_drake.scenario_file import load_scenario
 
     path = Path(path)
@@ -277,6 +279,7 @@ def load_matrix(path=DEFAULT_MATRIX, base_scenario=None, duration: float | None 
         path.parent / spec["scenario"] if spec.get("scenario") else DEFAULT_SCENARIO)
     if not base_path.is_file():
         raise FileNotFoundError(f"{path}: base scenario not found: {base_path}")
+    kind, schema = _kind_of(base_path)
     bases = {}
 
     def base_of(file: Path) -> tuple[dict, list]:
@@ -285,7 +288,8 @@ def load_matrix(path=DEFAULT_MATRIX, base_scenario=None, duration: float | None 
             data = _load_yaml(file.read_text()) or {}
             if duration is not None:
                 data = merge(data, {"duration": float(duration)})
-            bases[file] = data, load_scenario(HandoverScenario, file).scene.handover_zone_centre
+            scenario = load_scenario(schema, file)
+            bases[file] = data, getattr(scenario.scene, "handover_zone_centre", None)
         return bases[file]
 
     base_of(base_path)
@@ -311,6 +315,8 @@ def load_matrix(path=DEFAULT_MATRIX, base_scenario=None, duration: float | None 
         overrides = entry.get("overrides") or {}
         if not isinstance(overrides, dict):
             raise InputError(f"{where}: 'overrides' must be a mapping")
+        if "start" in entry and kind != "handover":
+            raise InputError(f"{where}: 'start' places the person of a hand-over; this matrix is of {kind} scenarios")
         if "start" in entry:
             start = entry["start"] or {}
             bad = [key for key in start if key not in START_KEYS] if isinstance(start, dict) else ["start"]
@@ -323,19 +329,27 @@ def load_matrix(path=DEFAULT_MATRIX, base_scenario=None, duration: float | None 
                 raise InputError(f"{where}: {error}") from None
             overrides = merge(overrides, {"carrier": {"start_position": position}})
         try:
-            check_fields(HandoverScenario, overrides)
+            check_fields(schema, overrides)
         except ValueError as error:
             raise InputError(f"{where}: {error}") from None
         text = _dump_yaml(merge(base, overrides))
         try:
-            load_scenario(HandoverScenario, data=text).validate()
+            load_scenario(schema, data=text).validate()
         except ValueError as error:
             message = str(error).replace("<string>: ", "")
-            field = _first_bad_field(base, overrides)
+            field = _first_bad_field(base, overrides, schema)
             named = field is None or field in message  # the loader may name it already
             raise InputError(f"{where}: {'' if named else f'field {field!r}: '}{message}") from None
-        conditions.append(Condition(name, overrides, text))
+        conditions.append(Condition(name, overrides, text, kind))
     return conditions
+
+
+def _kind_of(scenario_file: Path) -> tuple:
+    """("handover", HandoverScenario) or ("surface", SurfaceScenario), by the file's content."""
+    from handover_drake.handover.scenario import HandoverScenario
+    from handover_drake.surface.config import SurfaceScenario, is_surface_file
+
+    return ("surface", SurfaceScenario) if is_surface_file(scenario_file) else ("handover", HandoverScenario)
 
 
 def scenario_text(path=None, overrides: dict | None = None) -> str:
@@ -379,6 +393,37 @@ def failure_reasons(metrics: dict) -> list[str]:
     return reasons
 
 
+def surface_failure_reasons(metrics: dict) -> list[str]:
+    """Why a surface-contact run is not a success (:func:`~handover_drake.surface.metrics.surface_metrics`)."""
+    reasons = []
+    if metrics["make_delay_s"] is None:
+        reasons.append("no make")
+    if metrics["switches"] != 2:
+        reasons.append("switch count")
+    if metrics["false_contact_s"] > 0.0:
+        reasons.append("false contact")
+    if not metrics["lifted"]:
+        reasons.append("not lifted")
+    if not metrics["success"] and not reasons:
+        reasons.append("wipe short")
+    return reasons
+
+
+def _surface_summary(name, mine) -> dict:
+    make = [r["make_delay_s"] for r in mine if r.get("make_delay_s") is not None]
+    breaks = [r["break_delay_s"] for r in mine if r.get("break_delay_s") is not None]
+    impacts = [r["peak_impact_force_n"] for r in mine if r.get("peak_impact_force_n") is not None]
+    ratios = [r["impact_ratio"] for r in mine if r.get("impact_ratio") is not None]
+    return {
+        "name": name, "runs": len(mine),
+        "success_rate": sum(bool(r["success"]) for r in mine) / len(mine),
+        "make_delay_p50_s": _percentile(make, 50), "make_delay_p95_s": _percentile(make, 95),
+        "break_delay_p95_s": _percentile(breaks, 95),
+        "peak_impact_force_n": max(impacts, default=None), "impact_ratio_max": max(ratios, default=None),
+        "false_contact_runs": sum(r["false_contact_s"] > 0.0 for r in mine),
+    }
+
+
 def _take_failure_reasons(metrics: dict) -> list[str]:
     """A run that ends by presenting (paper Fig. 4 h): brought and held as a hand-over, then a
     taker who takes must end with the box (``taken``), and one who only grips and lets go, or
@@ -410,17 +455,24 @@ def run_seeds(task: RunTask) -> list[dict]:
     :func:`~handover_drake.handover.metrics.handover_metrics`, and the wall time of the run
     (kept out of the CSV, which must not depend on the machine).
     """
-    from handover_drake.handover.builder import build_handover
-    from handover_drake.handover.scenario import HandoverScenario
     from handover_drake.scenario_file import load_scenario
 
-    built = build_handover(load_scenario(HandoverScenario, data=task.scenario_yaml))
+    if task.kind == "surface":
+        from handover_drake.surface.builder import build_surface_contact
+        from handover_drake.surface.config import SurfaceScenario
+
+        built = build_surface_contact(load_scenario(SurfaceScenario, data=task.scenario_yaml))
+    else:
+        from handover_drake.handover.builder import build_handover
+        from handover_drake.handover.scenario import HandoverScenario
+
+        built = build_handover(load_scenario(HandoverScenario, data=task.scenario_yaml))
     rows = []
     for seed in task.seeds:
         metrics = dict(built.run(int(seed)).metrics)
         wall = metrics.pop("wall_time_s")
         metrics.pop("sim_time_s", None)
-        reasons = failure_reasons(metrics)
+        reasons = surface_failure_reasons(metrics) if task.kind == "surface" else failure_reasons(metrics)
         row = {"condition": task.condition, "seed": int(seed), "success": not reasons,
                "failures": "; ".join(reasons)}
         row.update({key: _plain(value) for key, value in metrics.items()})
@@ -438,7 +490,7 @@ def condition_tasks(conditions, seeds, workers: int) -> list[RunTask]:
         for k in range(parts):
             chunk = tuple(seeds[k::parts])
             if chunk:
-                tasks.append(RunTask(condition.name, condition.scenario_yaml, chunk))
+                tasks.append(RunTask(condition.name, condition.scenario_yaml, chunk, condition.kind))
     return tasks
 
 
@@ -472,6 +524,9 @@ def summarize(rows) -> list[dict]:
     out = []
     for name in dict.fromkeys(r["condition"] for r in rows):
         mine = [r for r in rows if r["condition"] == name]
+        if "make_delay_s" in mine[0]:  # a surface-contact condition
+            out.append(_surface_summary(name, mine))
+            continue
         detection = [r["detection_delay_s"] for r in mine if r["detection_delay_s"] is not None]
         release = [r["release_delay_s"] for r in mine if r["release_delay_s"] is not None]
         touch = [r["box_speed_at_touch_mps"] for r in mine if r.get("box_speed_at_touch_mps") is not None]
@@ -579,6 +634,8 @@ def format_table(summary, rows=None) -> str:
     def num(value, scale=1.0, digits=2):
         return "–" if value is None else f"{scale * value:.{digits}f}"
 
+    if summary and "make_delay_p50_s" in summary[0]:
+        return _format_surface_table(summary, rows, num)
     head = ["condition", "runs", "success", "detection delay p50 / p95 [s]", "release delay p95 [s]",
             "peak free-space force [N]", "box speed at touch p95 [m/s]", "false contact", "dropped", "gave up",
             "slips"]
@@ -602,9 +659,29 @@ def format_table(summary, rows=None) -> str:
     return "\n".join(lines)
 
 
+def _format_surface_table(summary, rows, num) -> str:
+    head = ["condition", "runs", "success", "make delay p50 / p95 [ms]", "break delay p95 [ms]",
+            "peak impact [N]", "impact / commanded", "false contact"]
+    if rows is not None:
+        head.append("failures")
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for s in summary:
+        cells = [s["name"], str(s["runs"]), f"{100 * s['success_rate']:.0f}%",
+                 f"{num(s['make_delay_p50_s'], 1e3, 0)} / {num(s['make_delay_p95_s'], 1e3, 0)}",
+                 num(s["break_delay_p95_s"], 1e3, 0), num(s["peak_impact_force_n"], digits=1),
+                 num(s["impact_ratio_max"]), str(s["false_contact_runs"])]
+        if rows is not None:
+            counts = failure_counts(rows, s["name"])
+            cells.append(", ".join(f"{reason} ×{n}" for reason, n in counts.items()) or "–")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def plot_matrix(rows, summary, path, title: str = "") -> Path:
     """Success rate per condition (bars) and the detection delays of its runs (points, median
-    and p95 marks, the 0.3 s target line)."""
+    and p95 marks, the target line: 0.3 s for a hand-over's, 40 ms for a surface's make)."""
+    surface = bool(summary) and "make_delay_p50_s" in summary[0]
+    delay_key, target = ("make_delay", 0.04) if surface else ("detection_delay", 0.3)
     import matplotlib
 
     matplotlib.use("Agg")
@@ -624,7 +701,7 @@ def plot_matrix(rows, summary, path, title: str = "") -> Path:
     left.set_yticks(y, names, fontsize=8)
     left.invert_yaxis()
     for k, name in enumerate(names):
-        delays = [r["detection_delay_s"] for r in rows if r["condition"] == name and r["detection_delay_s"] is not None]
+        delays = [r[f"{delay_key}_s"] for r in rows if r["condition"] == name and r[f"{delay_key}_s"] is not None]
         if delays:
             right.plot(delays, np.full(len(delays), k) + np.linspace(-0.2, 0.2, len(delays)), ".", ms=4, color="tab:blue")
         s = summary[k]
@@ -632,14 +709,15 @@ def plot_matrix(rows, summary, path, title: str = "") -> Path:
             right.annotate(f"no switch: {s['runs'] - len(delays)}", (1.0, k), xycoords=("axes fraction", "data"),
                            xytext=(-4, 0), textcoords="offset points", ha="right", va="center", fontsize=7,
                            color="tab:red")
-        for key, marker in (("detection_delay_p50_s", "|"), ("detection_delay_p95_s", "x")):
+        for key, marker in ((f"{delay_key}_p50_s", "|"), (f"{delay_key}_p95_s", "x")):
             if s[key] is not None:
                 right.plot(s[key], k, marker, color="k", ms=9)
-    right.axvline(0.3, color="tab:red", lw=0.8, ls="--", label="0.3 s")
+    right.axvline(target, color="tab:red", lw=0.8, ls="--", label=f"{target:g} s")
     right.set_xscale("symlog", linthresh=0.1)
-    delays = [r["detection_delay_s"] for r in rows if r["detection_delay_s"] is not None]
+    delays = [r[f"{delay_key}_s"] for r in rows if r[f"{delay_key}_s"] is not None]
     right.set_xlim(min([0.0] + delays), max([1.0] + delays) * 1.3)
-    right.set_xlabel("detection delay after both pads touch [s] (| median, x p95)")
+    right.set_xlabel("make delay after the pad touches [s] (| median, x p95)" if surface
+                     else "detection delay after both pads touch [s] (| median, x p95)")
     right.grid(True, alpha=0.3)
     right.legend(fontsize=8, loc="lower right")
     if title:
@@ -659,8 +737,10 @@ def run_and_write(conditions, out, seeds: int = DEFAULT_SEEDS, first_seed: int =
     summary = summarize(rows)
     out = Path(out)
     csv_path = write_csv(rows, out / "robustness.csv")
+    kind = conditions[0].kind if conditions else "handover"
     figure = plot_matrix(rows, summary, out / "robustness.png",
-                         title=f"hand-over robustness: {seeds} seeds per condition")
+                         title=f"{'surface-contact' if kind == 'surface' else 'hand-over'} robustness: "
+                               f"{seeds} seeds per condition")
     return {"rows": rows, "summary": summary, "csv": str(csv_path), "figure": str(figure), "wall_time_s": wall}
 
 

@@ -27,10 +27,17 @@ class NoisySensor(SeededSystem):
         dropout_probability: chance that a sample is lost, in [0, 1).
         seed: default random seed, a parameter of the Context (:meth:`set_seed`); sample k's
             noise comes from a generator seeded with (seed, k) (see :class:`SeededSystem`).
+        forced_dropouts: time windows [start, end) [s] in which every sample is lost (a
+            blackout at a chosen moment); the random draws are made as without them.
     """
 
-    def __init__(self, size: int, period: float, noise_std=0.0, dropout_probability: float = 0.0, seed: int = 0):
+    def __init__(self, size: int, period: float, noise_std=0.0, dropout_probability: float = 0.0, seed: int = 0,
+                 forced_dropouts=()):
         super().__init__(seed)
+        self._windows = [(float(start), float(end)) for start, end in forced_dropouts]
+        if any(not end > start for start, end in self._windows):
+            raise ValueError(f"NoisySensor: each forced dropout must be [start, end] with end > start, got "
+                             f"{list(forced_dropouts)!r}")
         if size < 1:
             raise ValueError(f"NoisySensor: size must be >= 1, got {size!r}")
         if not period > 0:
@@ -53,6 +60,8 @@ class NoisySensor(SeededSystem):
     def _sample(self, context, discrete_state):
         rng = self.tick_rng(context, discrete_state)
         lost = self._dropout > 0.0 and rng.random() < self._dropout
+        t = context.get_time()
+        lost = lost or any(start <= t < end for start, end in self._windows)
         measured = discrete_state.get_mutable_value(self._measured)
         if lost:
             measured[:] = np.nan

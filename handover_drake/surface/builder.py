@@ -123,7 +123,7 @@ def build_surface_contact(scenario: SurfaceScenario, meshcat: Optional[Meshcat] 
                                                                   s.mocap.marker_offset))
     builder.Connect(arm_state, marker.GetInputPort("arm_state"))
     marker_sensor = builder.AddNamedSystem("marker_sensor", NoisySensor(
-        3, period, s.mocap.noise_std, s.mocap.dropout_probability, seed=s.seed))
+        3, period, s.mocap.noise_std, s.mocap.dropout_probability, seed=s.seed, forced_dropouts=s.mocap.forced_dropouts))
     builder.Connect(marker.GetOutputPort("marker_position"), marker_sensor.get_input_port())
     sensors = [marker_sensor]
     entry = s.estimator

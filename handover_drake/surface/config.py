@@ -122,10 +122,13 @@ class SurfaceSensingConfig:
     per sample)."""
     surface_error: float = 0.0
     """How far above the true table top the controller believes it, known pose [m]."""
+    forced_dropouts: list[list[float]] = field(default_factory=list)
+    """Time windows [start, end] in which every paddle marker sample is lost [s] (a burst)."""
 
     LIMITS: ClassVar[dict] = {
         "rate": sf.above(0), "noise_std": sf.at_least(0), "dropout_probability": sf.between(0, 1, high_open=True),
         "marker_offset": sf.at_least(0), "surface_pose": sf.one_of("known", "measured"), "surface_error": sf.finite(),
+        "forced_dropouts": sf.time_windows(),
     }
 
     def validate(self, path: str = "mocap") -> None:
