@@ -67,3 +67,45 @@ def test_a_logged_loopback_session_replays_to_the_same_commands(tmp_path):
     assert replay["ticks"] == 300 and replay["duration_s"] == pytest.approx(0.3)
     out = _cli("replay-log", str(tmp_path / "missing.lcmlog"), cwd=tmp_path)
     assert out.returncode == 2 and "LCM log not found" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
+def test_a_tick_only_handles_its_status_and_publishes_the_updates_run_between_ticks(short_session):
+    """After the first, each tick is the status's message (one unrestricted update) and the
+    command (one publish): every discrete update, the 1 kHz ones and each 240 Hz event
+    (including those that meet the 1 kHz clock, 25 ms apart), runs between ticks."""
+    from pydrake.lcm import DrakeLcm
+    from pydrake.systems.analysis import Simulator
+
+    from handover_drake.hardware.controller import build_controller
+    from handover_drake.hardware.status_paced_loop import advance_between_ticks
+
+    scenario, session = short_session
+    lcm = DrakeLcm("memq://")
+    simulator = Simulator(build_controller(scenario, lcm).diagram)
+    simulator.Initialize()
+    messages, index = session.station, 0
+    between = np.zeros(3, dtype=int)
+
+    def counts():
+        return np.array([simulator.get_num_discrete_updates(), simulator.get_num_unrestricted_updates(),
+                         simulator.get_num_publishes()])
+
+    for k in range(299):
+        t = (k + 1) * 1e-3
+        while index < len(messages) and messages[index][0] <= t - 1e-3 + 1e-9:
+            lcm.Publish(messages[index][1], messages[index][2])
+            index += 1
+        before = counts()
+        simulator.AdvanceTo(t)
+        after = counts()
+        if k > 0:  # the first also runs the updates pending from Initialize
+            assert tuple(after - before) == (0, 1, 1), f"tick {k}"
+        while index < len(messages) and messages[index][0] <= t - 1e-9:
+            lcm.Publish(messages[index][1], messages[index][2])
+            index += 1
+        advance_between_ticks(simulator, (k + 2) * 1e-3)
+        between += counts() - after
+    # One update per status period (299) and the 240 Hz events of [1 ms, 300 ms) (71); the 11 of
+    # them that fall on a tick's time merge with its update, unless rounding puts them an ulp off.
+    assert 299 + 71 - 11 <= between[0] <= 299 + 71
+    assert between[2] == 0  # no command is published between ticks

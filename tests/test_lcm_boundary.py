@@ -135,7 +135,7 @@ def test_the_takers_hand_is_a_second_rigid_body_and_a_lost_hand_is_missing():
 def test_gravity_compensation_is_drakes_inverse_dynamics_at_rest_and_the_two_sides_cancel():
     arms = make_arms_plant(SceneConfig())
     plant = arms.plant
-    remove, add = GravityTorques(plant, -1.0), GravityTorques(plant, +1.0)
+    remove, add = GravityTorques(arms, -1.0), GravityTorques(arms, +1.0)
     rng = np.random.default_rng(3)
     context = plant.CreateDefaultContext()
     for _ in range(20):

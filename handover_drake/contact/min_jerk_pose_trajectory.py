@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import LeafSystem
+
+from handover_drake.leaf_system import LeafSystem
 
 __all__ = ["MinimumJerkPoseTrajectory", "pose_to_vector"]
 

@@ -82,7 +82,7 @@ from typing import NamedTuple
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, EventStatus, ValueProducer
 
 from handover_drake.contact import grasp, projected_id_kernel
 from handover_drake.contact.config import BOX_INERTIA_DIAG, ContactControllerConfig
@@ -95,6 +95,7 @@ from handover_drake.rotations import quaternion_to_rotation, rotation_error
 from handover_drake.scene.controller_plant import ArmsPlant, make_arms_plant
 from handover_drake.scene.arms_dynamics_kernel import arms_dynamics_model, arms_terms
 from handover_drake.scene.plant import SceneConfig
+from handover_drake.leaf_system import LeafSystem
 
 __all__ = [
     "ContactControllerConfig",

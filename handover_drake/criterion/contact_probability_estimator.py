@@ -5,10 +5,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
 
 from handover_drake.criterion import estimator_kernel
 from handover_drake.criterion.stats import CriterionParameters, RunningWindow, probabilities
+from handover_drake.leaf_system import LeafSystem
 
 
 class ContactProbabilityEstimator(LeafSystem):

@@ -1,8 +1,10 @@
 """ModeSwitch: forwards the contact or the free controller's command according to ``mode``."""
 
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import Diagram, DiagramBuilder, InputPortIndex, LeafSystem
+from pydrake.systems.framework import Diagram, DiagramBuilder, InputPortIndex
 from pydrake.systems.primitives import PortSwitch
+
+from handover_drake.leaf_system import LeafSystem
 
 
 class ModeSwitch(Diagram):

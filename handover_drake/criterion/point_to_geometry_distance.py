@@ -45,7 +45,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import LeafSystem
+
+from handover_drake.leaf_system import LeafSystem
 
 SHAPES = ("half_space", "box", "cylinder", "sphere")
 REDUCTIONS = ("all", "any")

@@ -12,11 +12,12 @@ import time
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from handover_drake.criterion import stats
 from handover_drake.criterion.contact_probability_estimator import ContactProbabilityEstimator
+from handover_drake.leaf_system import LeafSystem
 
 PERIOD = 1.0 / 240.0  # the motion-capture rate of the paper's experiment
 

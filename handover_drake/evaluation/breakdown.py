@@ -34,6 +34,8 @@ from pydrake.systems.framework import Diagram, LeafSystem
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.geometry import SceneGraph
 
+from handover_drake.leaf_system import LeafSystem as CachedWitnessLeafSystem
+
 
 @dataclasses.dataclass
 class SystemCost:
@@ -102,7 +104,7 @@ def time_one_tick(system, context, tick: float) -> float:
     return time.perf_counter() - start
 
 
-class _Idle(LeafSystem):
+class _Idle(CachedWitnessLeafSystem):
     """A system with one periodic event that does nothing: the floor of every row."""
 
     def __init__(self, period: float):

@@ -3,18 +3,23 @@
 The controller diagram alone (:func:`~handover_drake.hardware.controller.build_controller`, as
 ``handover-drake control`` runs it) is fed a recorded session: every message the simulated
 station sent during an LCM-loopback hand-over (arm status at 1 kHz, OptiTrack frames at 240 Hz,
-in the order and at the simulated times they were sent), replayed at 1 kHz of wall time.  A
-tick is one status period: the messages of that millisecond are published on the controller's
-bus and its Simulator advances to the tick's time, which handles them, runs the controller's
-updates and publishes its command.  The tick's time is the wall time from the status message's
-publication to the return of that advance (the command is published inside it): what a robot
-waits for between sending its status and getting its command.  A tick that ends past its
-deadline delays the next (it is not skipped), as a real loop would.
+in the order and at the simulated times they were sent), replayed at 1 kHz of wall time, as
+:class:`~handover_drake.hardware.status_paced_loop.StatusPacedLoop` runs the controller.  A
+tick is one status period: the status (and whatever came with it) is published on the
+controller's bus and its Simulator advances to the tick's time, which handles it and publishes
+the command; then the frames sent before the next status are published and the work the next
+status cannot change runs (:func:`~handover_drake.hardware.status_paced_loop.advance_between_ticks`:
+the pending updates and the 240 Hz events), before the next status is due.  The tick's time is
+the wall time from the status's due time to the return of its advance (the command is published
+inside it): what a robot waits for between sending its status and getting its command.  A cycle
+(tick and work between ticks) longer than a period delays the next status's tick, and that wait
+counts in the next tick's time, as on a real loop.
 
 Figures (µs): ``tick_us_p50``, ``tick_us_p99``, ``tick_us_p999``, ``tick_us_max``, the counts
 ``ticks_over_1ms``, ``ticks_over_2ms`` and ``ticks``; the same with ``contact_`` for the ticks
-in which the controller's mode is contact (u1 holds the box), and with ``take_`` for the
-take-away (``diagrams/handover_take.yaml``).  The replayed commands are also compared with those
+in which the controller's mode is contact (u1 holds the box), with ``between_`` for the work
+between ticks and ``cycle_`` for the two together, and with ``take_`` for the take-away
+(``diagrams/handover_take.yaml``).  The replayed commands are also compared with those
 the controller sent in the recorded session (``command_max_difference``): the same inputs at
 the same times must give the same commands.  Python's garbage collections during the ticks are
 counted with their longest pause (``gc_collections``, ``gc_full_collections``,
@@ -34,12 +39,11 @@ from pydrake.systems.analysis import Simulator
 from handover_drake.handover.scenario import HandoverScenario, load_handover
 from handover_drake.hardware.config import LcmBoundaryConfig
 from handover_drake.hardware.session_log import RecordedSession, SessionRecorder
+from handover_drake.hardware.status_paced_loop import (DEADLINE_US, advance_between_ticks,  # noqa: F401
+                                                       freeze_startup_objects, release_startup_objects,
+                                                       tick_figures)
 from handover_drake.paths import DIAGRAMS_DIR
 from handover_drake.progress import Progress
-
-DEADLINE_US = 1000.0
-"""The iiwa FRI period: a command is due 1 ms after the status [µs]."""
-
 
 def record_session(scenario: HandoverScenario, config: LcmBoundaryConfig | None = None,
                    show_progress: bool = False, path=None) -> RecordedSession:
@@ -62,10 +66,13 @@ def record_session(scenario: HandoverScenario, config: LcmBoundaryConfig | None 
 
 def replay_ticks(scenario: HandoverScenario, session: RecordedSession, config: LcmBoundaryConfig | None = None,
                  paced: bool = True, show_progress: bool = False) -> dict:
-    """Feed ``session`` to a fresh controller, one status period per tick; returns the per-tick
-    wall times [µs] (``ticks``), whether each tick was in contact mode (``contact``) and the
-    replayed commands by channel (``commands``).  ``paced``: each tick starts no earlier than
-    its time after the first (1 kHz of wall time); else as fast as it runs."""
+    """Feed ``session`` to a fresh controller, one status period per tick, as
+    :class:`~handover_drake.hardware.status_paced_loop.StatusPacedLoop` runs it (a tick, then
+    the work between ticks); returns the per-tick wall times [µs] (``ticks``), those of the work
+    between ticks (``between``), whether each tick was in contact mode (``contact``) and the
+    replayed commands by channel (``commands``).  ``paced``: each status is due at its time
+    after the first (1 kHz of wall time) and its tick is timed from then, so a status that waits
+    for the previous cycle counts its wait; else as fast as it runs."""
     from handover_drake.hardware.controller import build_controller
 
     config = config or LcmBoundaryConfig()
@@ -79,9 +86,10 @@ def replay_ticks(scenario: HandoverScenario, session: RecordedSession, config: L
         lcm.Subscribe(channel, lambda data, c=channel: replayed[c].append(bytes(data)))
     period = config.status_period
     count = int(math.floor(session.duration / period + 1e-9))
-    ticks, contact = np.empty(count), np.zeros(count, dtype=bool)
+    ticks, between, contact = np.empty(count), np.empty(count), np.zeros(count, dtype=bool)
     messages, next_message = session.station, 0
     simulator.Initialize()
+    freeze_startup_objects()  # as StatusPacedLoop does
     bar = Progress(total=count, label="control loop", unit="ticks", quiet=not show_progress)
     collections = []  # (generation, wall time [µs]) of each garbage collection during the ticks
     began = {}
@@ -92,39 +100,40 @@ def replay_ticks(scenario: HandoverScenario, session: RecordedSession, config: L
         else:
             collections.append((info["generation"], (time.perf_counter() - began.pop("t")) * 1e6))
 
+    def deliver(index, until):
+        """Publish the session's messages from ``index`` on with times up to ``until``."""
+        while index < len(messages) and messages[index][0] <= until:
+            lcm.Publish(messages[index][1], messages[index][2])
+            index += 1
+        return index
+
     gc.callbacks.append(watch)
-    start = time.perf_counter()
-    for k in range(count):
-        t = (k + 1) * period
-        if paced:
-            while time.perf_counter() - start < k * period:
-                pass  # spin: a sleep's wake-up jitter is as large as the deadline
-        begin = time.perf_counter()
-        while next_message < len(messages) and messages[next_message][0] <= t - period + 1e-9:
-            lcm.Publish(messages[next_message][1], messages[next_message][2])
-            next_message += 1
-        simulator.AdvanceTo(t)
-        ticks[k] = (time.perf_counter() - begin) * 1e6
-        contact[k] = mode.Eval(context)[0] >= 0.5
-        if k % 100 == 99:
-            bar.update(k + 1)
-    gc.callbacks.remove(watch)
+    try:
+        start = time.perf_counter()
+        for k in range(count):
+            t = (k + 1) * period
+            arrival = start + k * period  # when the status is due (paced)
+            if paced:
+                while time.perf_counter() < arrival:
+                    pass  # spin: a sleep's wake-up jitter is as large as the deadline
+            begin = arrival if paced else time.perf_counter()  # a status that waited for the loop counts its wait
+            next_message = deliver(next_message, t - period + 1e-9)  # the status, and what came with it
+            simulator.AdvanceTo(t)
+            done = time.perf_counter()
+            ticks[k] = (done - begin) * 1e6
+            contact[k] = mode.Eval(context)[0] >= 0.5
+            next_message = deliver(next_message, t - 1e-9)  # frames sent between this status and the next
+            advance_between_ticks(simulator, (k + 2) * period)  # the next tick's time, computed as it will be
+            between[k] = (time.perf_counter() - done) * 1e6
+            if k % 100 == 99:
+                bar.update(k + 1)
+    finally:
+        gc.callbacks.remove(watch)
+        release_startup_objects()
     bar.close()
     lcm.HandleSubscriptions(0)  # the last tick's commands
-    return {"ticks": ticks, "contact": contact, "commands": replayed, "collections": collections}
-
-
-def tick_figures(ticks_us, prefix: str = "") -> dict:
-    """Percentiles and deadline counts of per-tick wall times [µs]."""
-    ticks_us = np.asarray(ticks_us, dtype=float)
-    if ticks_us.size == 0:
-        return {f"{prefix}ticks": 0}
-    p50, p99, p999 = np.percentile(ticks_us, [50, 99, 99.9])
-    return {f"{prefix}tick_us_p50": float(p50), f"{prefix}tick_us_p99": float(p99),
-            f"{prefix}tick_us_p999": float(p999), f"{prefix}tick_us_max": float(ticks_us.max()),
-            f"{prefix}ticks_over_1ms": int(np.count_nonzero(ticks_us > DEADLINE_US)),
-            f"{prefix}ticks_over_2ms": int(np.count_nonzero(ticks_us > 2 * DEADLINE_US)),
-            f"{prefix}ticks": int(ticks_us.size)}
+    return {"ticks": ticks, "between": between, "contact": contact, "commands": replayed,
+            "collections": collections}
 
 
 def channel_differences(recorded: dict, replayed: dict) -> dict:
@@ -155,6 +164,8 @@ def bench_scenario(scenario: HandoverScenario, prefix: str = "", paced: bool = T
     run = replay_ticks(scenario, session, paced=paced, show_progress=show_progress)
     figures = tick_figures(run["ticks"], prefix)
     figures.update(tick_figures(run["ticks"][run["contact"]], f"{prefix}contact_"))
+    figures.update(tick_figures(run["between"], f"{prefix}between_"))
+    figures.update(tick_figures(run["ticks"] + run["between"], f"{prefix}cycle_"))
     figures[f"{prefix}command_max_difference"] = command_difference(session.commands, run["commands"])
     pauses = [us for _, us in run["collections"]]
     figures[f"{prefix}gc_collections"] = len(pauses)

@@ -1,6 +1,8 @@
 """FirstOrderSystem: x' = a x + b u + c, the plant and agent of the paper's 1-D example."""
 
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector
+
+from handover_drake.leaf_system import LeafSystem
 
 
 class FirstOrderSystem(LeafSystem):

@@ -16,9 +16,9 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlant
 from pydrake.multibody.tree import RigidBody
-from pydrake.systems.framework import LeafSystem
 
 from handover_drake.rotations import quaternion_to_rotation, rotation_error
+from handover_drake.leaf_system import LeafSystem
 
 __all__ = ["ScriptedBoxPath", "BoxPathFollower"]
 

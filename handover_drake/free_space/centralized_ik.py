@@ -7,13 +7,13 @@ import math
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame
-from pydrake.systems.framework import LeafSystem
 from scipy.linalg import lapack as _lapack
 
 from handover_drake.free_space import ik_kernel
 from handover_drake.free_space.config import FreeSpaceConfig
 from handover_drake.rotations import quaternion_to_rotation, rotation_error
 from handover_drake.scene.arms_dynamics_kernel import arms_dynamics_model, paddle_kinematics
+from handover_drake.leaf_system import LeafSystem
 
 __all__ = ["CentralizedIK"]
 

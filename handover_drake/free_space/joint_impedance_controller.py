@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import MultibodyForces
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector
 
 from handover_drake.scene.arms_dynamics_kernel import joint_impedance_torque
+from handover_drake.leaf_system import LeafSystem
 
 
 class JointImpedanceController(LeafSystem):

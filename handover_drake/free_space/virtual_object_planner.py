@@ -12,7 +12,6 @@ from typing import Optional
 
 import numpy as np
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import LeafSystem
 
 from handover_drake.free_space.normal_approach import (
     CLOSE,
@@ -30,6 +29,7 @@ from handover_drake.rotations import (
     quaternion_to_rotation_vector,
     rotation_vector_to_quaternion,
 )
+from handover_drake.leaf_system import LeafSystem
 
 __all__ = [
     "AlphaBetaGammaFilter",

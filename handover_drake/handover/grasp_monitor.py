@@ -3,10 +3,10 @@
 import math
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
 
 from handover_drake.handover.config import GraspMonitorConfig
 from handover_drake.rotations import quaternion_to_rotation
+from handover_drake.leaf_system import LeafSystem
 
 __all__ = ["GraspMonitor"]
 

@@ -2,11 +2,12 @@
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, ValueProducer
 
 from handover_drake.handover.human_carrier import minimum_jerk
 from handover_drake.handover.config import TaskConfig
 from handover_drake.rotations import rotation_matrix
+from handover_drake.leaf_system import LeafSystem
 
 _TARGETS = (("grasp_position_desired", 6), ("grasp_orientation_desired", 8),
             ("grasp_velocity_desired", 12), ("grasp_acceleration_desired", 12))

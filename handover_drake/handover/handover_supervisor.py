@@ -4,7 +4,6 @@ import math
 from enum import IntEnum
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
 
 from handover_drake.handover.human_carrier import minimum_jerk
 from handover_drake.handover.config import HoldConfig, TaskConfig
@@ -14,6 +13,7 @@ from handover_drake.rotations import (
     quaternion_to_rotation_vector,
     rotation_vector_to_quaternion,
 )
+from handover_drake.leaf_system import LeafSystem
 
 
 class Phase(IntEnum):

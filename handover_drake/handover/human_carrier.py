@@ -6,10 +6,11 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.systems.framework import BasicVector, LeafSystem, NumericParameterIndex
+from pydrake.systems.framework import BasicVector, NumericParameterIndex
 
 from handover_drake.handover.recorded_path import RecordedPath
 from handover_drake.rotations import quaternion_to_rotation_vector
+from handover_drake.leaf_system import LeafSystem
 
 
 def advance_release_timers(timers, t: float, in_contact, release_delay: float) -> None:

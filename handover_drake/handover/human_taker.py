@@ -6,7 +6,6 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.systems.framework import LeafSystem
 
 from handover_drake.handover.config import TakerConfig
 from handover_drake.handover.human_carrier import check_hand_arguments, minimum_jerk
@@ -16,6 +15,7 @@ from handover_drake.rotations import (
     quaternion_to_rotation,
     quaternion_to_rotation_vector,
 )
+from handover_drake.leaf_system import LeafSystem
 
 _RECORDED_HEADING_WINDOW = 0.3
 """A recorded pull is turned so that its first this-many seconds head along pull_direction [s]."""

@@ -33,9 +33,10 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import Box, Cylinder, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.systems.framework import EventStatus
 
 from handover_drake.handover.human_carrier import minimum_jerk
+from handover_drake.leaf_system import LeafSystem
 
 FREE_COLOUR = Rgba(0.15, 0.35, 0.95, 1.0)
 """Pad colour in free mode (blue)."""

@@ -4,7 +4,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.systems.framework import LeafSystem
+
+from handover_drake.leaf_system import LeafSystem
 
 
 class MeshcatPushButton(LeafSystem):

@@ -3,9 +3,9 @@
 import math
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
 
 from handover_drake.handover.config import TakeDetectorConfig
+from handover_drake.leaf_system import LeafSystem
 
 # The state's layout: [take (0/1), time the box was first seen leaving along the take
 # direction (NaN), time the taker's hand was first seen at the box (NaN), hand near (0/1),

@@ -2,9 +2,9 @@
 a sensor on the person."""
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
 
 from handover_drake.handover.human_carrier import advance_release_timers
+from handover_drake.leaf_system import LeafSystem
 
 
 class AssumedRelease(LeafSystem):

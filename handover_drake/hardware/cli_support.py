@@ -79,12 +79,12 @@ def run_paced_by_status(diagram, lcm, config: LcmBoundaryConfig, duration: float
     from handover_drake.hardware.status_paced_loop import StatusPacedLoop
     from handover_drake.progress import Progress
 
-    loop = StatusPacedLoop(diagram, lcm, config)
-    recorder = None if lcm_log is None else SessionRecorder(lcm, lambda: loop.time, config, lcm_log)
-    bar = Progress(total=float(duration), label="control (paced by status)", unit="s", quiet=quiet)
-    start = time.perf_counter()
-    summary = loop.run(duration, idle_timeout=idle_timeout, progress=bar)
-    bar.close()
+    with StatusPacedLoop(diagram, lcm, config) as loop:
+        recorder = None if lcm_log is None else SessionRecorder(lcm, lambda: loop.time, config, lcm_log)
+        bar = Progress(total=float(duration), label="control (paced by status)", unit="s", quiet=quiet)
+        start = time.perf_counter()
+        summary = loop.run(duration, idle_timeout=idle_timeout, progress=bar)
+        bar.close()
     summary["wall_time_s"] = time.perf_counter() - start
     if recorder is not None:
         lcm.HandleSubscriptions(0)

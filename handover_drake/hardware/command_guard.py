@@ -3,10 +3,10 @@
 import logging
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
 
 from handover_drake.hardware.config import LcmBoundaryConfig
 from handover_drake.scene import iiwa_facts
+from handover_drake.leaf_system import LeafSystem
 
 LOG = logging.getLogger(__name__)
 
@@ -53,6 +53,7 @@ class CommandGuard(LeafSystem):
         config.validate()
         period = config.command_period
         self._limit = np.tile(np.asarray(iiwa_facts.effort_limits(), dtype=float), 2)
+        self._negative_limit = -self._limit
         self._plant = arms_plant
         self._plant_context = arms_plant.CreateDefaultContext()
         self._k = float(config.hold_stiffness)
@@ -85,17 +86,20 @@ class CommandGuard(LeafSystem):
         """(everything fresh, the command if finite else None, why not fresh)."""
         tau = self._tau.Eval(context)
         status = self._status_ok.Eval(context)
-        reasons = []
-        if not np.all(status >= 0.5):
-            reasons.append("status lost")
-        elif self._late(context):
-            reasons.append("status late")
-        if self._mocap_ok.Eval(context)[0] < 0.5:
-            reasons.append("motion capture lost")
-        finite = bool(np.all(np.isfinite(tau)))
-        if not finite:
-            reasons.append("non-finite command")
-        return not reasons, (tau if finite else None), ", ".join(reasons)
+        status_ok = status[0] >= 0.5 and status[1] >= 0.5
+        late = status_ok and self._late(context)
+        mocap_ok = self._mocap_ok.Eval(context)[0] >= 0.5
+        finite = bool(np.isfinite(tau).all())
+        if status_ok and not late and mocap_ok and finite:  # every tick but a fault's: no strings
+            return True, tau, ""
+        reasons = [why for why, bad in (("status lost", not status_ok), ("status late", late),
+                                        ("motion capture lost", not mocap_ok), ("non-finite command", not finite))
+                   if bad]
+        return False, (tau if finite else None), ", ".join(reasons)
+
+    def _clamp(self, tau) -> np.ndarray:
+        """``tau`` within the effort limits (np.clip costs twice as much on 14 numbers)."""
+        return np.minimum(np.maximum(tau, self._negative_limit), self._limit)
 
     def _update(self, context, discrete_state):
         s = discrete_state.get_mutable_value(self._state)
@@ -104,7 +108,7 @@ class CommandGuard(LeafSystem):
             if s[0]:
                 LOG.warning("boundary: hold ends at t = %.3f s", context.get_time())
             s[0] = 0.0
-            s[1:15] = np.clip(tau, -self._limit, self._limit)
+            s[1:15] = self._clamp(tau)
             return
         if not s[0]:
             s[0], s[29] = 1.0, s[29] + 1.0
@@ -115,7 +119,7 @@ class CommandGuard(LeafSystem):
         s = context.get_discrete_state(self._state).get_value()
         fresh, tau, _ = self._fresh(context)
         if fresh and not s[0]:
-            output.SetFromVector(np.clip(tau, -self._limit, self._limit))
+            output.SetFromVector(self._clamp(tau))
             return
         if self._mode.Eval(context)[0] >= 0.5:
             held = s[1:15]  # the last squeeze and pose
@@ -128,4 +132,4 @@ class CommandGuard(LeafSystem):
             q_hold = s[15:29] if s[0] else x[:14]
             status = np.repeat(self._status_ok.Eval(context) >= 0.5, 7)
             held = np.where(status, self.hold_torque(q_hold, x[:14], x[14:]), 0.0)
-        output.SetFromVector(np.clip(np.nan_to_num(held), -self._limit, self._limit))
+        output.SetFromVector(self._clamp(np.nan_to_num(held)))

@@ -184,7 +184,7 @@ def build_controller(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig 
                                     period)
 
     # --- commands: torque mode (gravity left to the robot), guarded, one sender per arm.
-    without_gravity = builder.AddNamedSystem("remove_gravity", GravityTorques(arms.plant, -1.0))
+    without_gravity = builder.AddNamedSystem("remove_gravity", GravityTorques(arms, -1.0))
     builder.Connect(switch.GetOutputPort("u"), without_gravity.GetInputPort("tau"))
     builder.Connect(arm_state, without_gravity.GetInputPort("arm_state"))
     guard = builder.AddNamedSystem("command_guard", CommandGuard(arms.plant, config))

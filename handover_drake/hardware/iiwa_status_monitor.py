@@ -4,10 +4,10 @@ import logging
 import math
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
 
 from handover_drake.hardware.config import LcmBoundaryConfig
 from handover_drake.scene import iiwa_facts
+from handover_drake.leaf_system import LeafSystem
 
 LOG = logging.getLogger(__name__)
 
@@ -56,18 +56,23 @@ class IiwaStatusMonitor(LeafSystem):
         self._q = self.DeclareVectorInputPort("position_measured", 7)
         self._v = self.DeclareVectorInputPort("velocity_estimated", 7)
         self._tau = self.DeclareVectorInputPort("torque_measured", 7)
-        # [q (7), v (7), last stamp seen, context time of the last accepted status (-inf), rejected]
-        initial = np.concatenate([np.asarray(initial_position, dtype=float), np.zeros(7)])
-        self._state = self.DeclareDiscreteState(np.concatenate([initial, [0.0, -math.inf, 0.0]]))
-        deps = {self.time_ticket(), self.discrete_state_ticket(self._state)}
-        self.DeclareVectorOutputPort("state", 14, lambda c, o: o.SetFromVector(self._s(c)[:14]), deps)
+        # Three groups, so that ``state`` and ``rejected`` are served from the state by Drake (no
+        # Python call per tick): [q (7), v (7)] of the last accepted status; the rejected count;
+        # [last stamp seen, context time of the last accepted status (-inf before the first)].
+        self._accepted = self.DeclareDiscreteState(
+            np.concatenate([np.asarray(initial_position, dtype=float), np.zeros(7)]))
+        self._rejected = self.DeclareDiscreteState(1)
+        self._seen = self.DeclareDiscreteState(np.array([0.0, -math.inf]))
+        self.DeclareStateOutputPort("state", self._accepted)
         self.DeclareVectorOutputPort(
-            "status_ok", 1, lambda c, o: o.SetAtIndex(0, float(c.get_time() - self._s(c)[15] <= self._timeout)), deps)
-        self.DeclareVectorOutputPort("rejected", 1, lambda c, o: o.SetAtIndex(0, self._s(c)[16]), deps)
+            "status_ok", 1,
+            lambda c, o: o.SetAtIndex(0, float(c.get_time() - self._last_seen(c)[1] <= self._timeout)),
+            {self.time_ticket(), self.discrete_state_ticket(self._seen)})  # the only one that ages
+        self.DeclareStateOutputPort("rejected", self._rejected)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 
-    def _s(self, context):
-        return context.get_discrete_state(self._state).get_value()
+    def _last_seen(self, context):
+        return context.get_discrete_state(self._seen).get_value()
 
     def problem(self, q, v, tau) -> str:
         """Why a status is rejected ('' when it is valid)."""
@@ -86,15 +91,17 @@ class IiwaStatusMonitor(LeafSystem):
         return ""
 
     def _update(self, context, discrete_state):
-        s = discrete_state.get_mutable_value(self._state)
+        seen = discrete_state.get_mutable_value(self._seen)
         stamp = self._stamp.Eval(context)[0]
-        if stamp == s[14] or stamp == 0.0:
+        if stamp == seen[0] or stamp == 0.0:
             return  # nothing new
-        s[14] = stamp
+        seen[0] = stamp
         q, v, tau = self._q.Eval(context), self._v.Eval(context), self._tau.Eval(context)
         problem = self.problem(q, v, tau)
         if problem:
-            s[16] += 1.0
+            discrete_state.get_mutable_value(self._rejected)[0] += 1.0
             LOG.warning("%s: status rejected at t = %.3f s (%s)", self._name, context.get_time(), problem)
             return
-        s[:7], s[7:14], s[15] = q, v, context.get_time()
+        accepted = discrete_state.get_mutable_value(self._accepted)
+        accepted[:7], accepted[7:] = q, v
+        seen[1] = context.get_time()

@@ -2,7 +2,8 @@
 
 import math
 
-from pydrake.systems.framework import LeafSystem
+from handover_drake.leaf_system import LeafSystem
+
 
 
 class MessageAge(LeafSystem):

@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
 
 from handover_drake.hardware.lcm_messages import optitrack
+from handover_drake.leaf_system import LeafSystem
 
 _NAN7 = [math.nan] * 7
 
@@ -39,11 +39,13 @@ class OptitrackBoxReceiver(LeafSystem):
         self._frame = self.DeclareAbstractInputPort("optitrack_frame", AbstractValue.Make(optitrack().optitrack_frame_t()))
         # [pose (7), markers (6), last utime seen, context time of the last valid sample]
         self._state = self.DeclareDiscreteState(np.concatenate([np.full(13, np.nan), [-1.0, -math.inf]]))
-        deps = {self.time_ticket(), self.discrete_state_ticket(self._state)}
-        self.DeclareVectorOutputPort("box_pose_measured", 7, lambda c, o: o.SetFromVector(self._s(c)[:7]), deps)
-        self.DeclareVectorOutputPort("marker_positions_measured", 6, lambda c, o: o.SetFromVector(self._s(c)[7:13]), deps)
+        # Only mocap_ok depends on the time: the samples' readers are not recomputed for a new time.
+        state = {self.discrete_state_ticket(self._state)}
+        self.DeclareVectorOutputPort("box_pose_measured", 7, lambda c, o: o.SetFromVector(self._s(c)[:7]), state)
+        self.DeclareVectorOutputPort("marker_positions_measured", 6, lambda c, o: o.SetFromVector(self._s(c)[7:13]), state)
         self.DeclareVectorOutputPort(
-            "mocap_ok", 1, lambda c, o: o.SetAtIndex(0, float(c.get_time() - self._s(c)[14] <= self._timeout)), deps)
+            "mocap_ok", 1, lambda c, o: o.SetAtIndex(0, float(c.get_time() - self._s(c)[14] <= self._timeout)),
+            state | {self.time_ticket()})
         self.DeclarePeriodicDiscreteUpdateEvent(1.0 / rate, 0.0, self._update)
 
     def _s(self, context):

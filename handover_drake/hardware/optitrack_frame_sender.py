@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
 
 from handover_drake.hardware.lcm_messages import optitrack
+from handover_drake.leaf_system import LeafSystem
 
 
 class OptitrackFrameSender(LeafSystem):

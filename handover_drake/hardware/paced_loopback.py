@@ -89,18 +89,19 @@ def simulate_paced_loopback(scenario: HandoverScenario, config: LcmBoundaryConfi
     steps = int(math.ceil(scenario.duration / resolution - 1e-9))
     bar = Progress(total=float(scenario.duration), label="handover (paced)", unit="s", quiet=not show_progress)
     wall_start = time.perf_counter()
-    for k in range(1, steps + 1):
-        t = min(k * resolution, scenario.duration)
-        if realtime_rate > 0:
-            while time.perf_counter() - wall_start < t / realtime_rate:
-                pass  # spin: a sleep's wake-up jitter is as large as a step
-        station_sim.AdvanceTo(t)
-        if link.deliver():
-            loop.poll(0)
-            link.return_commands()
-        if k % 100 == 0:
-            bar.update(t)
-            bar.note(loop.live())
+    with loop:
+        for k in range(1, steps + 1):
+            t = min(k * resolution, scenario.duration)
+            if realtime_rate > 0:
+                while time.perf_counter() - wall_start < t / realtime_rate:
+                    pass  # spin: a sleep's wake-up jitter is as large as a step
+            station_sim.AdvanceTo(t)
+            if link.deliver():
+                loop.poll(0)
+                link.return_commands()
+            if k % 100 == 0:
+                bar.update(t)
+                bar.note(loop.live())
     bar.close()
     wall = time.perf_counter() - wall_start
     station_times = station_logs["box_state"].FindLog(station_sim.get_context()).sample_times()

@@ -3,7 +3,8 @@
 import numpy as np
 from drake import lcmt_scope
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
+
+from handover_drake.leaf_system import LeafSystem
 
 
 class ScopeReceiver(LeafSystem):

@@ -110,7 +110,7 @@ def build_station(scenario: HandoverScenario, lcm, config: LcmBoundaryConfig | N
             f"IIWA_STATUS_{suffix}", lcmt_iiwa_status, lcm, publish_period=config.status_period,
             use_cpp_serializer=True))
         builder.Connect(sender.get_output_port(), publisher.get_input_port())
-    with_gravity = builder.AddNamedSystem("add_gravity", GravityTorques(arms.plant, +1.0))
+    with_gravity = builder.AddNamedSystem("add_gravity", GravityTorques(arms, +1.0))
     builder.Connect(commands.get_output_port(), with_gravity.GetInputPort("tau"))
     builder.Connect(arm_state, with_gravity.GetInputPort("arm_state"))
     actuation = builder.AddNamedSystem("actuation", MatrixGain(arm_actuation_matrix(plant, scene.arm_instances)))

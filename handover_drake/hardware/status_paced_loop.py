@@ -2,15 +2,20 @@
 paces a controller, with a clock as the watchdog.
 
 A real iiwa sends its status every millisecond and waits for the command; the controller's
-clock is the robot's: each status (its ``utime``) moves the controller's Simulator to the
-status's time plus one period, which handles that status, runs the controller's updates and
-publishes the command.  A status whose time is not past the controller's (a duplicate, or one
+clock is the robot's: each status (its ``utime``, rounded to the status period's grid) moves the
+controller's Simulator to the status's time plus one period, which handles that status and
+publishes the command; the work the next status cannot change follows at once
+(:func:`advance_between_ticks`).  A status of a period already ticked (a duplicate, or one
 overtaken by a later one) runs no tick and is counted as stale.
 
 What is watched:
 
 - ``tick_us_*``: wall time from the status's handling to the return of the tick (the command is
   published inside it), percentiles as ``bench control-loop`` reports them;
+- ``between_ticks_us_*``: the work done after the command and before the next status
+  (:func:`advance_between_ticks`: the pending updates and the 240 Hz events), and
+  ``cycle_us_*`` the two together: the loop keeps up while a cycle fits in a status period
+  (``cycles_over_1ms``);
 - ``missed_deadlines``: ticks longer than ``deadline`` (the command came late); each is logged,
   the first ``LOGGED`` of them in full;
 - ``late_status``: statuses that came more than ``late_after`` after the previous one (by the
@@ -25,7 +30,9 @@ What is watched:
 
 from __future__ import annotations
 
+import gc
 import logging
+import math
 import time
 
 import numpy as np
@@ -39,10 +46,65 @@ LOG = logging.getLogger(__name__)
 LOGGED = 10
 """Missed deadlines logged one by one (the rest are counted)."""
 
+DEADLINE_US = 1000.0
+"""The iiwa FRI period: a command is due 1 ms after the status [µs]."""
+
+
+def tick_figures(ticks_us, prefix: str = "") -> dict:
+    """Percentiles and deadline counts of per-tick wall times [µs]."""
+    ticks_us = np.asarray(ticks_us, dtype=float)
+    if ticks_us.size == 0:
+        return {f"{prefix}ticks": 0}
+    p50, p99, p999 = np.percentile(ticks_us, [50, 99, 99.9])
+    return {f"{prefix}tick_us_p50": float(p50), f"{prefix}tick_us_p99": float(p99),
+            f"{prefix}tick_us_p999": float(p999), f"{prefix}tick_us_max": float(ticks_us.max()),
+            f"{prefix}ticks_over_1ms": int(np.count_nonzero(ticks_us > DEADLINE_US)),
+            f"{prefix}ticks_over_2ms": int(np.count_nonzero(ticks_us > 2 * DEADLINE_US)),
+            f"{prefix}ticks": int(ticks_us.size)}
+
+
+def freeze_startup_objects() -> None:
+    """Collect once, then move every object alive (the diagram, its Context, pydrake, numpy,
+    the compiled kernels: hundreds of thousands) out of the garbage collector's reach
+    (``gc.freeze``), so that a collection during the loop scans only what the loop allocated:
+    its pause stays in microseconds.  Call it once the controller is built and initialised, and
+    :func:`release_startup_objects` when the loop ends (what was frozen is never collected)."""
+    gc.collect()
+    gc.freeze()
+
+
+def release_startup_objects() -> None:
+    """Undo :func:`freeze_startup_objects`: the frozen objects are the collector's again."""
+    gc.unfreeze()
+
+
+def advance_between_ticks(simulator, next_tick: float) -> None:
+    """Run, right after a tick has published its command, the controller's work that the next
+    status cannot change, so that it is off the path from a status to its command.
+
+    That work is the updates pending at the tick's time (Drake runs a step's discrete updates at
+    the start of the next ``AdvanceTo``, before it handles the messages that came meanwhile, so
+    they read the inputs as they were at the tick) and the timed events before ``next_tick``:
+    the 240 Hz ones (estimator, selector, supervisor, planner).  Those read the arms through the
+    status monitors' state, which only the next tick's updates change, and a motion-capture
+    frame reaches the controller a millisecond or more after its time, so an event between two
+    ticks never needs the second one's messages.  The same events run at the same simulated
+    times on the same values (a replay's commands are bit-identical, tested); only where the
+    wall-clock time is spent moves.  The controller has no continuous state, so stopping one
+    double short of ``next_tick`` changes nothing either.
+    """
+    # To the last double before the next tick, and the updates pending there: a 240 Hz event
+    # that meets the 1 kHz clock every 25 ms lands, by rounding, an ulp before the tick's time.
+    simulator.AdvanceTo(max(simulator.get_context().get_time(), math.nextafter(next_tick, -math.inf)))
+    simulator.AdvancePendingEvents()
+
 
 class StatusPacedLoop:
     """Tick ``diagram`` (the controller, with its own ``LcmInterfaceSystem`` on ``lcm``) on each
     status of the first arm (``IIWA_STATUS_<first suffix>``).
+
+    The objects alive when it starts are kept out of the garbage collector's reach until
+    :meth:`close` (:func:`freeze_startup_objects`); use it as a context manager.
 
     Args:
         diagram: the controller diagram (:func:`~handover_drake.hardware.controller.build_controller`).
@@ -59,6 +121,7 @@ class StatusPacedLoop:
         config.validate()
         self.simulator = Simulator(diagram)
         self.simulator.Initialize()
+        freeze_startup_objects()
         self.lcm = lcm
         self.period = config.status_period
         self.deadline = config.command_period
@@ -75,18 +138,31 @@ class StatusPacedLoop:
         self._late_port = diagram.GetInputPort("status_late") if diagram.HasInputPort("status_late") else None
         if self._late_port is not None:
             self._late_port.FixValue(self.simulator.get_mutable_context(), [0.0])
-        self.ticks_us = []
+        self.ticks_us, self.between_ticks_us = [], []
+        self._last_tick = -float("inf")  # the last tick's time [s] (the Simulator's runs ahead)
+        self._last_index = -1  # the last tick's status period (see _tick_index)
         self.missed_deadlines = self.late_status = self.stale_status = 0
         self.status_gap_max = 0.0
         lcm.Subscribe(f"IIWA_STATUS_{config.suffixes()[0]}", self._on_status)
+
+    def close(self) -> None:
+        """End the loop: the startup objects are the garbage collector's again."""
+        release_startup_objects()
+
+    def __enter__(self) -> "StatusPacedLoop":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     def _on_status(self, data) -> None:
         self._arrivals.append((lcmt_iiwa_status.decode(data).utime, self._clock(), time.perf_counter()))
 
     @property
     def time(self) -> float:
-        """The controller's time [s]."""
-        return self.simulator.get_context().get_time()
+        """The controller's time: the last tick's [s] (0 before the first; its Simulator runs up
+        to a status period ahead, the work between ticks done)."""
+        return max(self._last_tick, 0.0)
 
     def poll(self, timeout_ms: int = 0) -> int:
         """Handle what the bus holds (waiting up to ``timeout_ms`` for it) and tick once per new
@@ -101,6 +177,13 @@ class StatusPacedLoop:
         """How long ago (watchdog clock) the last status came [s] (inf before the first)."""
         return float("inf") if self._last_arrival is None else self._clock() - self._last_arrival
 
+    def _tick_index(self, utime: int) -> int:
+        """The status period a status stamped ``utime`` belongs to, counted from the first
+        status's: its stamp rounded to the period grid (a driver that truncates its clock to
+        µs stamps 999 or 1001 µs apart); the controller's tick for it is at ``(index + 1)``
+        periods, and the next status's at ``(index + 2)``, computed alike to the bit."""
+        return round((utime - self._utime_zero) * 1e-6 / self.period)
+
     def _handle(self, utime: int, arrived: float, wall: float) -> int:
         if self._last_arrival is not None:
             gap = arrived - self._last_arrival
@@ -109,10 +192,11 @@ class StatusPacedLoop:
         self._last_arrival = arrived
         if self._utime_zero is None:
             self._utime_zero = utime
-        t = (utime - self._utime_zero) * 1e-6 + self.period
-        if t <= self.time + 1e-9:
+        index = self._tick_index(utime)
+        if index <= self._last_index:  # a duplicate, or overtaken by a later status: stale
             self.stale_status += 1
             return 0
+        t = (index + 1) * self.period
         offset = arrived - utime * 1e-6
         self._offset_min = min(self._offset_min, offset)
         latency = offset - self._offset_min
@@ -122,8 +206,12 @@ class StatusPacedLoop:
         if self._late_port is not None:
             self._late_port.FixValue(self.simulator.get_mutable_context(), [float(late)])
         self.simulator.AdvanceTo(t)
-        tick_us = (time.perf_counter() - wall) * 1e6
+        self._last_tick, self._last_index = t, index
+        done = time.perf_counter()
+        tick_us = (done - wall) * 1e6
         self.ticks_us.append(tick_us)
+        advance_between_ticks(self.simulator, (index + 2) * self.period)
+        self.between_ticks_us.append((time.perf_counter() - done) * 1e6)
         if tick_us > self.deadline * 1e6:
             self.missed_deadlines += 1
             if self.missed_deadlines <= LOGGED:
@@ -134,9 +222,10 @@ class StatusPacedLoop:
 
     def summary(self) -> dict:
         """The figures of the module docstring, as JSON-ready numbers."""
-        from handover_drake.evaluation.control_loop_bench import tick_figures
-
-        figures = tick_figures(np.asarray(self.ticks_us))
+        ticks, between = np.asarray(self.ticks_us), np.asarray(self.between_ticks_us)
+        figures = tick_figures(ticks)
+        figures.update(tick_figures(between, "between_"))
+        figures.update(tick_figures(ticks + between, "cycle_"))
         figures.update(missed_deadlines=self.missed_deadlines, late_status=self.late_status,
                        stale_status=self.stale_status, status_gap_ms_max=self.status_gap_max * 1e3,
                        status_latency_ms_max=self.status_latency_max * 1e3, late_ticks=self.late_ticks,

@@ -5,7 +5,8 @@ import math
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults
-from pydrake.systems.framework import LeafSystem
+
+from handover_drake.leaf_system import LeafSystem
 
 
 class PaddleContactMonitor(LeafSystem):

@@ -1,9 +1,9 @@
 """PaddlePositions: where the paddle contact points are, from the joint encoders."""
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
 
 from handover_drake.scene.arms_dynamics_kernel import arms_dynamics_model, paddle_positions
+from handover_drake.leaf_system import LeafSystem
 
 
 class PaddlePositions(LeafSystem):

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
 
 from handover_drake.rotations import quaternion_to_rotation
+from handover_drake.leaf_system import LeafSystem
 
 
 class BodyPoints(LeafSystem):

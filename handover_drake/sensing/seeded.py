@@ -1,9 +1,10 @@
 """SeededSystem: a LeafSystem base whose randomness comes from its Context."""
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector
 
 from handover_drake.sensing.tick_generator import TickGenerator
+from handover_drake.leaf_system import LeafSystem
 
 
 class SeededSystem(LeafSystem):

@@ -9,10 +9,10 @@ import numpy as np
 from pydrake.math import RotationMatrix
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import LeafSystem
 
 from handover_drake.rotations import rotation_error
 from handover_drake.surface.config import SurfaceControllerConfig
+from handover_drake.leaf_system import LeafSystem
 
 MAX_TASK_INERTIA = 50.0
 """The largest eigenvalue the pad's task-space inertia may take [kg, kg m^2] (a few times the

@@ -1,7 +1,8 @@
 """PaddleMarker: where a paddle's pad face and its motion-capture marker are, from the encoders."""
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+
+from handover_drake.leaf_system import LeafSystem
 
 
 class PaddleMarker(LeafSystem):

@@ -7,11 +7,11 @@ from enum import IntEnum
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import LeafSystem
 
 from handover_drake.handover.human_carrier import minimum_jerk
 from handover_drake.rotations import quaternion_multiply, quaternion_to_rotation_vector, rotation_vector_to_quaternion
 from handover_drake.surface.config import SurfaceTaskConfig
+from handover_drake.leaf_system import LeafSystem
 
 
 class SurfacePhase(IntEnum):
