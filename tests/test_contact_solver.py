@@ -21,6 +21,7 @@ from pydrake.common.yaml import yaml_load_typed
 
 from handover_drake.contact import grasp
 from handover_drake.contact.internal_wrench_solver import (
+    SEARCH_OFFSET,
     ContactLimits,
     DedicatedContactSolver,
     MathematicalProgramContactSolver,
@@ -350,6 +351,53 @@ def test_bounded_solver_keeps_each_tick_within_its_steps_and_answers_late_with_t
     assert late >= 6 and "pending" in methods, methods
     with pytest.raises(ValueError, match="steps_per_tick must be an integer >= 0, got -1"):
         DedicatedContactSolver(LIMITS, steps_per_tick=-1)
+
+
+def test_a_search_between_ticks_leaves_each_tick_the_fast_path_and_answers_with_the_optimum():
+    """``search_between_ticks``: a tick that does not certify starts the search and runs none of
+    its steps (the packed search in the memory is what the tick found); ``advance_search``,
+    between ticks, runs at most the bound; its answer is the optimum of the program it started
+    on, the next tick's warm start; and the memory carries it all (a fresh solver restored from
+    it, tick and update alike, gives the same)."""
+    rng = np.random.default_rng(5)
+    states = []
+    while len(states) < 12:
+        A, w0, _ = random_grasp_state(rng)
+        exact = solve_internal_wrench(Q_INTERNAL, ZEROS, A, w0, LIMITS)
+        if exact.ok and exact.method == "barrier+newton":
+            states.append((A, w0, exact.xi))
+    bound = 6
+
+    def fresh(memory):
+        solver = DedicatedContactSolver(LIMITS, steps_per_tick=bound, search_between_ticks=True)
+        solver.set_cost(Q_INTERNAL, ZEROS)
+        solver.restore_memory(memory)
+        return solver
+
+    solver = fresh(DedicatedContactSolver.initial_memory())
+    memory, searched = solver.memory().copy(), 0
+    for A, w0, optimum in states:
+        for _ in range(200):
+            twin = fresh(memory)
+            ok = solver.solve(None, None, A, w0)
+            assert twin.solve(None, None, A, w0) == ok and np.array_equal(twin.xi, solver.xi)
+            if solver.last_method != "pending":
+                break
+            tick_memory = solver.memory().copy()
+            if np.any(memory[SEARCH_OFFSET:]):  # a search in progress: the tick left it untouched
+                assert np.array_equal(tick_memory[SEARCH_OFFSET:], memory[SEARCH_OFFSET:])
+            assert solver.advance_search() and twin.advance_search()
+            assert solver.last_steps <= bound and np.array_equal(solver.memory(), twin.memory())
+            memory = solver.memory().copy()
+            if solver.last_method == "late":
+                searched += 1
+                np.testing.assert_allclose(solver.xi, optimum, rtol=0, atol=1e-9 * (1.0 + LIMITS.f_max))
+        else:
+            raise AssertionError("never answered")
+        memory = solver.memory().copy()
+        np.testing.assert_allclose(solver.xi, optimum, rtol=0, atol=1e-9 * (1.0 + LIMITS.f_max))
+    assert searched >= 6
+    assert not fresh(DedicatedContactSolver.initial_memory()).advance_search()  # nothing to run
 
 
 def test_bounded_search_gives_the_unbounded_answer_when_its_polish_fits():

@@ -73,6 +73,11 @@ class ContactControllerConfig:
     (~0.1 ms each) beyond the compiled fast path.  When a tick's program does not certify within
     them, the tick keeps the last certified internal wrench and the search goes on in the next
     ticks (``DedicatedContactSolver``).  0: unbounded (the whole search in one tick, 2-10 ms)."""
+    search_between_ticks: bool = True
+    """Run the bounded search's steps in the controller's periodic update, after the tick's
+    command, instead of in the next ticks' torque computation (which then only tries the fast
+    path and Newton on the remembered active sets): on real arms the search is off the path
+    from a status to its command (docs/design.md, 'Bounded per tick').  False: in the ticks."""
     pyramid_facets: int = 8
     """Facets of the inscribed friction pyramid used with "osqp" (>= 3)."""
     cost: str = "internal_wrench"

@@ -622,15 +622,19 @@ class DedicatedContactSolver:
     the general Newton is skipped (the fast path still runs, and a certified fast path ends the
     search).  Its answer, the optimum of that older program, is taken at the tick it finishes
     (``last_method`` "late", solve returns False: not this tick's optimum) and its active set
-    is the next tick's warm start.  0: unbounded, the search finishes in the tick."""
+    is the next tick's warm start.  0: unbounded, the search finishes in the tick.  With
+    ``search_between_ticks`` a tick never runs the search: it starts it, and
+    :meth:`advance_search`, called between ticks, runs its steps (the same bound) and takes its
+    answer as the next tick's warm start."""
 
     RECENT = RECENT_SETS
     """How many distinct certified active sets are remembered."""
 
-    def __init__(self, limits: ContactLimits, steps_per_tick: int = 0):
+    def __init__(self, limits: ContactLimits, steps_per_tick: int = 0, search_between_ticks: bool = False):
         if isinstance(steps_per_tick, bool) or not (isinstance(steps_per_tick, int) and steps_per_tick >= 0):
             raise ValueError(f"steps_per_tick must be an integer >= 0, got {steps_per_tick!r}")
         self._steps_per_tick = steps_per_tick
+        self._between = bool(search_between_ticks) and steps_per_tick > 0
         self._search = None  # the interior-point search in progress (bounded solves only)
         self.last_steps = 0
         """Newton and centering steps the last solve took (bounded solves only)."""
@@ -765,6 +769,10 @@ class DedicatedContactSolver:
                     method = "warm" if warm is not None and (rows, cones) == warm[:2] else "recent"
                     return self._accept((rows, cones, out[0], out[1]), method)
             self._search = _Search.start(p, warm[2] if warm is not None else np.zeros(6))
+        if self._between:  # the search's steps are advance_search's, between ticks
+            self._search.pack(self._memory[SEARCH_OFFSET:])
+            self.last_method = "pending"
+            return False
         outcome = self._search.run(budget, min(NEWTON_MAX_STEPS, self._steps_per_tick))
         if outcome is None:  # unfinished: keep the last certified wrench, go on next tick
             self._search.pack(self._memory[SEARCH_OFFSET:])
@@ -776,6 +784,26 @@ class DedicatedContactSolver:
         if late and ok:
             self.last_method = "late"
         return ok and not late
+
+    def advance_search(self) -> bool:
+        """With ``search_between_ticks``: run the search in progress by up to ``steps_per_tick``
+        steps (after a tick, before the next); when it ends, its answer (the optimum of the
+        program it started on) becomes the next tick's warm start (``last_method`` "late").
+        Returns whether there was a search to run; :meth:`memory` then holds its progress."""
+        if not self._between or self._search is None:
+            return False
+        budget = [self._steps_per_tick]
+        outcome = self._search.run(budget, min(NEWTON_MAX_STEPS, self._steps_per_tick))
+        self.last_steps = self._steps_per_tick - budget[0]
+        if outcome is None:
+            self._search.pack(self._memory[SEARCH_OFFSET:])
+            self.last_method = "pending"
+            return True
+        self._search = None
+        self._memory[SEARCH_OFFSET:] = 0.0
+        if self._take(*outcome):
+            self.last_method = "late"
+        return True
 
     def _take(self, ok, x, rows, cones, mult, method) -> bool:
         """Take an outcome of the search (or of :func:`_solve`); returns ok."""

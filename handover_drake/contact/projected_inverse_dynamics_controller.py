@@ -310,7 +310,7 @@ class ProjectedInverseDynamicsController(LeafSystem):
             d_x=d_x, d_y=d_y,
         )
         if c.solver == "dedicated":
-            self._program_solver = DedicatedContactSolver(limits, c.solver_steps_per_tick)
+            self._program_solver = DedicatedContactSolver(limits, c.solver_steps_per_tick, c.search_between_ticks)
         else:
             self._program_solver = MathematicalProgramContactSolver(limits, c.solver,
                                                                     c.pyramid_facets)
@@ -331,10 +331,17 @@ class ProjectedInverseDynamicsController(LeafSystem):
     # ------------------------------------------------------------------------------------------
     def _remember(self, context, discrete_state):
         """The periodic update: save the memory this tick's solve leaves (the cache entry the
-        plant's simultaneous update evaluates too), unless ``active`` says the controller is off."""
+        plant's simultaneous update evaluates too), a search in progress advanced by its steps
+        (``search_between_ticks``), unless ``active`` says the controller is off."""
         if self._active.HasValue(context) and self._active.Eval(context)[0] < 0.5:
             return EventStatus.DidNothing()
-        discrete_state.set_value(self._memory, self._solution(context)[27:])
+        memory = self._solution(context)[27:]
+        solver = self._program_solver
+        if isinstance(solver, DedicatedContactSolver):  # a search in progress takes its steps here
+            solver.restore_memory(memory)
+            if solver.advance_search():
+                memory = solver.memory()
+        discrete_state.set_value(self._memory, memory)
         return EventStatus.Succeeded()
 
     def memory(self, context) -> np.ndarray:
