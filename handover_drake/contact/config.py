@@ -77,7 +77,7 @@ class ContactControllerConfig:
     """Run the bounded search's steps in the controller's periodic update, after the tick's
     command, instead of in the next ticks' torque computation (which then only tries the fast
     path and Newton on the remembered active sets): on real arms the search is off the path
-    from a status to its command (docs/design.md, 'Bounded per tick').  False: in the ticks."""
+    from a status to its command (docs/design.md, 'u1: contact').  False: in the ticks."""
     pyramid_facets: int = 8
     """Facets of the inscribed friction pyramid used with "osqp" (>= 3)."""
     cost: str = "internal_wrench"
