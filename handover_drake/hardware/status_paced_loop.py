@@ -12,10 +12,10 @@ What is watched:
 
 - ``tick_us_*``: wall time from the status's handling to the return of the tick (the command is
   published inside it), percentiles as ``bench control-loop`` reports them;
-- ``between_ticks_us_*``: the work done after the command and before the next status
-  (:func:`advance_between_ticks`: the pending updates and the 240 Hz events), and
-  ``cycle_us_*`` the two together: the loop keeps up while a cycle fits in a status period
-  (``cycles_over_1ms``);
+- ``between_tick_us_*`` (and ``between_ticks_over_*``): the work done after the command and
+  before the next status (:func:`advance_between_ticks`: the pending updates and the 240 Hz
+  events), and ``cycle_tick_us_*`` the two together: the loop keeps up while a cycle fits in a
+  status period (``cycle_ticks_over_1ms`` counts those that do not);
 - ``missed_deadlines``: ticks longer than ``deadline`` (the command came late); each is logged,
   the first ``LOGGED`` of them in full;
 - ``late_status``: statuses that came more than ``late_after`` after the previous one (by the
