@@ -312,6 +312,18 @@ def test_fast_path_kernel_certifies_only_the_optimum_and_refuses_other_structure
     assert certified >= own_set_certified
 
 
+def _states_that_need_the_search(count: int = 12, seed: int = 5) -> list:
+    """(A, w0, optimum) of random grasp states whose optimum only the interior-point search finds."""
+    rng = np.random.default_rng(seed)
+    states = []
+    while len(states) < count:
+        A, w0, _ = random_grasp_state(rng)
+        exact = solve_internal_wrench(Q_INTERNAL, ZEROS, A, w0, LIMITS)
+        if exact.ok and exact.method == "barrier+newton":
+            states.append((A, w0, exact.xi))
+    return states
+
+
 def test_bounded_solver_keeps_each_tick_within_its_steps_and_answers_late_with_the_optimum():
     """``steps_per_tick`` bounds a solve's general Newton and interior-point work.  On jumps
     between random grasp states (each jump needs the search), no tick takes more than the bound;
@@ -319,13 +331,7 @@ def test_bounded_solver_keeps_each_tick_within_its_steps_and_answers_late_with_t
     search's answer, taken at a later tick ("late"), is the optimum of the program it started
     on (the unbounded solver's, to rounding); and the search state survives the Context round
     trip: a fresh solver restored from the memory at every tick gives the same ticks."""
-    rng = np.random.default_rng(5)
-    states = []
-    while len(states) < 12:
-        A, w0, _ = random_grasp_state(rng)
-        exact = solve_internal_wrench(Q_INTERNAL, ZEROS, A, w0, LIMITS)
-        if exact.ok and exact.method == "barrier+newton":
-            states.append((A, w0, exact.xi))
+    states = _states_that_need_the_search()
     bound = 6
     solver = DedicatedContactSolver(LIMITS, steps_per_tick=bound)
     solver.set_cost(Q_INTERNAL, ZEROS)
@@ -359,13 +365,7 @@ def test_a_search_between_ticks_leaves_each_tick_the_fast_path_and_answers_with_
     between ticks, runs at most the bound; its answer is the optimum of the program it started
     on, the next tick's warm start; and the memory carries it all (a fresh solver restored from
     it, tick and update alike, gives the same)."""
-    rng = np.random.default_rng(5)
-    states = []
-    while len(states) < 12:
-        A, w0, _ = random_grasp_state(rng)
-        exact = solve_internal_wrench(Q_INTERNAL, ZEROS, A, w0, LIMITS)
-        if exact.ok and exact.method == "barrier+newton":
-            states.append((A, w0, exact.xi))
+    states = _states_that_need_the_search()
     bound = 6
 
     def fresh(memory):

@@ -314,6 +314,8 @@ class ProjectedInverseDynamicsController(LeafSystem):
         else:
             self._program_solver = MathematicalProgramContactSolver(limits, c.solver,
                                                                     c.pyramid_facets)
+        # Whether the periodic update advances a search (decided once, not per tick).
+        self._search_between_ticks = c.solver == "dedicated" and c.search_between_ticks and c.solver_steps_per_tick > 0
         # |xi_f|^2 + |xi_m / l|^2 (constant: set once, not per tick).
         length = max(max(c.cop_half_sizes), 1e-3)
         self._Q_internal = 2.0 * np.diag([1.0 / length**2] * 3 + [1.0] * 3)
@@ -336,11 +338,10 @@ class ProjectedInverseDynamicsController(LeafSystem):
         if self._active.HasValue(context) and self._active.Eval(context)[0] < 0.5:
             return EventStatus.DidNothing()
         memory = self._solution(context)[27:]
-        solver = self._program_solver
-        if isinstance(solver, DedicatedContactSolver):  # a search in progress takes its steps here
-            solver.restore_memory(memory)
-            if solver.advance_search():
-                memory = solver.memory()
+        if self._search_between_ticks:  # a search in progress takes its steps here
+            self._program_solver.restore_memory(memory)
+            if self._program_solver.advance_search():
+                memory = self._program_solver.memory()
         discrete_state.set_value(self._memory, memory)
         return EventStatus.Succeeded()
 

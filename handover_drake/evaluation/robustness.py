@@ -652,11 +652,16 @@ def format_table(summary, rows=None) -> str:
                  num(s["release_delay_p95_s"]), num(s["peak_free_space_force_n"], digits=0),
                  num(s["box_speed_at_touch_p95_mps"], digits=3), str(s["false_contact_runs"]), str(s["dropped_runs"]),
                  str(s["gave_up_runs"]), str(s["slip_events"])]
-        if rows is not None:
-            counts = failure_counts(rows, s["name"])
-            cells.append(", ".join(f"{reason} ×{n}" for reason, n in counts.items()) or "–")
-        lines.append("| " + " | ".join(cells) + " |")
+        lines.append(_table_row(cells, rows, s["name"]))
     return "\n".join(lines)
+
+
+def _table_row(cells, rows, name) -> str:
+    """A markdown row of ``cells``, with the condition's failure counts last when ``rows`` are given."""
+    if rows is not None:
+        counts = failure_counts(rows, name)
+        cells = cells + [", ".join(f"{reason} ×{n}" for reason, n in counts.items()) or "–"]
+    return "| " + " | ".join(cells) + " |"
 
 
 def _format_surface_table(summary, rows, num) -> str:
@@ -670,10 +675,7 @@ def _format_surface_table(summary, rows, num) -> str:
                  f"{num(s['make_delay_p50_s'], 1e3, 0)} / {num(s['make_delay_p95_s'], 1e3, 0)}",
                  num(s["break_delay_p95_s"], 1e3, 0), num(s["peak_impact_force_n"], digits=1),
                  num(s["impact_ratio_max"]), str(s["false_contact_runs"])]
-        if rows is not None:
-            counts = failure_counts(rows, s["name"])
-            cells.append(", ".join(f"{reason} ×{n}" for reason, n in counts.items()) or "–")
-        lines.append("| " + " | ".join(cells) + " |")
+        lines.append(_table_row(cells, rows, s["name"]))
     return "\n".join(lines)
 
 

@@ -139,8 +139,7 @@ class StatusPacedLoop:
         if self._late_port is not None:
             self._late_port.FixValue(self.simulator.get_mutable_context(), [0.0])
         self.ticks_us, self.between_ticks_us = [], []
-        self._last_tick = -float("inf")  # the last tick's time [s] (the Simulator's runs ahead)
-        self._last_index = -1  # the last tick's status period (see _tick_index)
+        self._last_index = -1  # the last tick's status period (see _tick_index); -1: none yet
         self.missed_deadlines = self.late_status = self.stale_status = 0
         self.status_gap_max = 0.0
         lcm.Subscribe(f"IIWA_STATUS_{config.suffixes()[0]}", self._on_status)
@@ -162,7 +161,7 @@ class StatusPacedLoop:
     def time(self) -> float:
         """The controller's time: the last tick's [s] (0 before the first; its Simulator runs up
         to a status period ahead, the work between ticks done)."""
-        return max(self._last_tick, 0.0)
+        return (self._last_index + 1) * self.period
 
     def poll(self, timeout_ms: int = 0) -> int:
         """Handle what the bus holds (waiting up to ``timeout_ms`` for it) and tick once per new
@@ -206,7 +205,7 @@ class StatusPacedLoop:
         if self._late_port is not None:
             self._late_port.FixValue(self.simulator.get_mutable_context(), [float(late)])
         self.simulator.AdvanceTo(t)
-        self._last_tick, self._last_index = t, index
+        self._last_index = index
         done = time.perf_counter()
         tick_us = (done - wall) * 1e6
         self.ticks_us.append(tick_us)
