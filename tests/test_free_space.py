@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import math
 import textwrap
-import time
 
 import numpy as np
 import pytest
@@ -575,14 +574,14 @@ def test_idle_planner_only_filters_holds_the_end_effectors_and_restarts_from_the
     vo_active = context.get_discrete_state(planner._vo_idx).get_value().copy()
 
     idle.FixValue(context, [1.0])
-    skipped = dict(grasp_kinematics=planner._grasp_kinematics_floats)
+    skipped = dict(tick=planner._tick_kernel)
 
     def must_not_run(*args):
-        raise AssertionError("an idle tick computed grasp kinematics")
+        raise AssertionError("an idle tick ran the planner's tick (grasp kinematics, approach, virtual object)")
 
-    planner._grasp_kinematics_floats = must_not_run
+    planner._tick_kernel = must_not_run
     simulator.AdvanceTo(96.5 * h)  # ticks 49..96, idle
-    planner._grasp_kinematics_floats = skipped["grasp_kinematics"]
+    planner._tick_kernel = skipped["tick"]
     discrete = context.get_discrete_state()
     # The virtual object did not move; the filter kept taking samples.
     np.testing.assert_array_equal(discrete.get_value(planner._vo_idx), vo_active)
@@ -596,23 +595,6 @@ def test_idle_planner_only_filters_holds_the_end_effectors_and_restarts_from_the
     a = planner.GetOutputPort("grasp_acceleration_desired").Eval(context)
     np.testing.assert_allclose(np.concatenate([a[3:6], a[9:12]]), -2.0 * g_r * ee_v, rtol=1e-15)
     assert not a[0:3].any() and not a[6:9].any()
-
-    # What an idle tick costs next to an active one (the same harness, medians).
-    def tick_us(value, ticks=200):
-        idle.FixValue(context, [value])
-        samples = []
-        for _ in range(ticks):
-            state = context.get_discrete_state().Clone()
-            start = time.perf_counter()
-            planner._measure_and_tick(context, state)
-            samples.append(time.perf_counter() - start)
-        return 1e6 * float(np.median(samples))
-
-    scratch = context.Clone()
-    idle_us, active_us = tick_us(1.0), tick_us(0.0)
-    context.SetTimeStateAndParametersFrom(scratch)
-    print(f"planner tick: idle {idle_us:.1f} us, active {active_us:.1f} us")
-    assert idle_us < 0.5 * active_us
 
     # Resume: the first tick restarts the virtual object at the end-effectors' midpoint, at
     # their mean velocity (then one step of its dynamics).

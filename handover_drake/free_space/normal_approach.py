@@ -47,11 +47,15 @@ import math
 from typing import ClassVar, Optional
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from handover_drake import scenario_file as sf
 from handover_drake.errors import InputError
+from handover_drake.kernel_mode import kernel
 
 __all__ = ["NormalApproachParameters", "NormalApproach", "PREGRASP", "CLOSE", "face_errors", "keep_out_offset",
-           "smooth_relative_velocity"]
+           "dodge_offset", "smooth_relative_velocity", "relative_velocity_step", "pack_approach_constants",
+           "approach_step"]
 
 PREGRASP = 0.0
 """Phase: hover at the pre-grasp offset (also the phase after a back-off)."""
@@ -167,6 +171,7 @@ class NormalApproachParameters:
                              f"got {self.clearance_normal!r}")
 
 
+@kernel
 def face_errors(p, v, face, normal_in, axis_x, axis_y, v_box):
     """A paddle point against a box face, on 3-sequences of floats (world).
 
@@ -176,30 +181,40 @@ def face_errors(p, v, face, normal_in, axis_x, axis_y, v_box):
     outside the face), the lateral offsets along the face axes, and the paddle's speed relative
     to the box (all of it, and its in-plane part) [m, m/s].
     """
-    d = [p[k] - face[k] for k in range(3)]
-    gap = -(d[0] * normal_in[0] + d[1] * normal_in[1] + d[2] * normal_in[2])
-    lx = d[0] * axis_x[0] + d[1] * axis_x[1] + d[2] * axis_x[2]
-    ly = d[0] * axis_y[0] + d[1] * axis_y[1] + d[2] * axis_y[2]
-    w = [v[k] - v_box[k] for k in range(3)]
-    wn = w[0] * normal_in[0] + w[1] * normal_in[1] + w[2] * normal_in[2]
-    speed2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+    d0, d1, d2 = p[0] - face[0], p[1] - face[1], p[2] - face[2]
+    gap = -(d0 * normal_in[0] + d1 * normal_in[1] + d2 * normal_in[2])
+    lx = d0 * axis_x[0] + d1 * axis_x[1] + d2 * axis_x[2]
+    ly = d0 * axis_y[0] + d1 * axis_y[1] + d2 * axis_y[2]
+    w0, w1, w2 = v[0] - v_box[0], v[1] - v_box[1], v[2] - v_box[2]
+    wn = w0 * normal_in[0] + w1 * normal_in[1] + w2 * normal_in[2]
+    speed2 = w0 * w0 + w1 * w1 + w2 * w2
     return gap, lx, ly, math.sqrt(speed2), math.sqrt(max(0.0, speed2 - wn * wn))
 
 
-def smooth_relative_velocity(w_filtered, w, h: float, time_constant: float):
-    """One tick of the first-order low-pass on a relative velocity (3-sequences, world).
-
-    ``w_filtered``: the filter's value after the last tick (None: none yet, start at ``w``);
-    ``w``: this tick's paddle-minus-box velocity; ``h``: the tick [s]; ``time_constant`` [s]
-    (0: no filtering).  Exact discretization of w_f' = (w - w_f) / time_constant for ``w``
-    held over the tick, so it is stable at any tick.  Returns the new value (a list of 3).
-    """
-    if w_filtered is None or time_constant <= 0.0:
-        return [float(c) for c in w]
+@kernel
+def relative_velocity_step(w_filtered, w, h, time_constant):
+    """One tick of the first-order low-pass on a relative velocity (3-tuples of floats, world),
+    once started: ``w_filtered`` its value after the last tick, ``w`` this tick's input, ``h`` the
+    tick [s], ``time_constant`` [s] (0: no filtering, the result is ``w``).  Exact
+    discretization of w_f' = (w - w_f) / time_constant for ``w`` held over the tick, so it is
+    stable at any tick.  Returns the new value (3-tuple)."""
+    if time_constant <= 0.0:
+        return (w[0], w[1], w[2])
     k = 1.0 - math.exp(-h / time_constant)
-    return [w_filtered[j] + k * (w[j] - w_filtered[j]) for j in range(3)]
+    return (w_filtered[0] + k * (w[0] - w_filtered[0]), w_filtered[1] + k * (w[1] - w_filtered[1]),
+            w_filtered[2] + k * (w[2] - w_filtered[2]))
 
 
+def smooth_relative_velocity(w_filtered, w, h: float, time_constant: float):
+    """:func:`relative_velocity_step` on any 3-sequences; ``w_filtered`` None: none yet, the
+    filter starts at ``w``.  Returns the new value (a list of 3)."""
+    w = tuple(float(c) for c in w)
+    if w_filtered is None:
+        return list(w)
+    return list(relative_velocity_step(tuple(float(c) for c in w_filtered), w, float(h), float(time_constant)))
+
+
+@kernel
 def keep_out_offset(paddle, target, half_size):
     """The shift of ``target`` that keeps a paddle at ``paddle`` out of a box (box frame, 3-sequences).
 
@@ -208,17 +223,35 @@ def keep_out_offset(paddle, target, half_size):
     the paddle is nearest to (the paddle may still slide along the other two axes); otherwise,
     and when the target is already outside along that axis, no shift.  Returns the shift (3).
     """
-    depths = [half_size[k] - abs(paddle[k]) for k in range(3)]
-    if min(depths) <= 0.0:
+    axis, depth = 0, half_size[0] - abs(paddle[0])
+    for k in (1, 2):
+        d = half_size[k] - abs(paddle[k])
+        if d < depth:  # the first of equal depths, as min() picks it
+            axis, depth = k, d
+    if depth <= 0.0:
         return (0.0, 0.0, 0.0)
-    axis = depths.index(min(depths))
     side = 1.0 if paddle[axis] >= 0.0 else -1.0
-    shift = [0.0, 0.0, 0.0]
-    shift[axis] = side * max(0.0, half_size[axis] - side * target[axis])
-    return tuple(shift)
+    shift = side * max(0.0, half_size[axis] - side * target[axis])
+    if axis == 0:
+        return (shift, 0.0, 0.0)
+    if axis == 1:
+        return (0.0, shift, 0.0)
+    return (0.0, 0.0, shift)
 
 
-def dodge_offset(paddle, target, velocity, axes, half_size, horizon: float, side):
+@kernel
+def _support(half_size, axes, d):
+    """The half-width of a box (half-extents ``half_size`` along its world ``axes``) along the
+    unit direction ``d``."""
+    s = 0.0
+    for j in range(3):
+        a = axes[j]
+        s += half_size[j] * abs(a[0] * d[0] + a[1] * d[1] + a[2] * d[2])
+    return s
+
+
+@kernel
+def dodge_offset(paddle, target, velocity, axes, half_size, horizon, side):
     """The sideways shift of ``target`` that takes a paddle out of a moving box's path (world
     3-sequences, both relative to the box centre; ``velocity`` the box's, nonzero).
 
@@ -230,36 +263,120 @@ def dodge_offset(paddle, target, velocity, axes, half_size, horizon: float, side
     held at that support; otherwise no shift.  ``side`` (3) picks the direction for a paddle
     right on the line.  Returns the shift (3).
     """
-    speed = math.sqrt(sum(c * c for c in velocity))
-    u = [c / speed for c in velocity]
-    along = sum(paddle[k] * u[k] for k in range(3))
-    support = lambda d: sum(h * abs(sum(a[k] * d[k] for k in range(3))) for h, a in zip(half_size, axes))  # noqa: E731
-    if not -support(u) < along < support(u) + speed * horizon:
+    speed = math.sqrt(velocity[0] * velocity[0] + velocity[1] * velocity[1] + velocity[2] * velocity[2])
+    u = (velocity[0] / speed, velocity[1] / speed, velocity[2] / speed)
+    along = paddle[0] * u[0] + paddle[1] * u[1] + paddle[2] * u[2]
+    reach = _support(half_size, axes, u)
+    if not -reach < along < reach + speed * horizon:
         return (0.0, 0.0, 0.0)
-    across = [paddle[k] - along * u[k] for k in range(3)]
-    distance = math.sqrt(sum(c * c for c in across))
+    across = (paddle[0] - along * u[0], paddle[1] - along * u[1], paddle[2] - along * u[2])
+    distance = math.sqrt(across[0] * across[0] + across[1] * across[1] + across[2] * across[2])
     direction, length = across, distance
     if distance < 1e-6:  # on the centre line: the side of ``side``
-        along_side = sum(side[k] * u[k] for k in range(3))
-        direction = [side[k] - along_side * u[k] for k in range(3)]
-        length = math.sqrt(sum(c * c for c in direction))
+        along_side = side[0] * u[0] + side[1] * u[1] + side[2] * u[2]
+        direction = (side[0] - along_side * u[0], side[1] - along_side * u[1], side[2] - along_side * u[2])
+        length = math.sqrt(direction[0] * direction[0] + direction[1] * direction[1] + direction[2] * direction[2])
         if length < 1e-9:
             return (0.0, 0.0, 0.0)
-    n = [c / length for c in direction]
-    width = support(n)
+    n = (direction[0] / length, direction[1] / length, direction[2] / length)
+    width = _support(half_size, axes, n)
     if distance >= width:
         return (0.0, 0.0, 0.0)
-    target_across = sum(target[k] * n[k] for k in range(3))
-    push = max(0.0, width - target_across)
-    return tuple(push * n[k] for k in range(3))
+    push = max(0.0, width - (target[0] * n[0] + target[1] * n[1] + target[2] * n[2]))
+    return (push * n[0], push * n[1], push * n[2])
+
+
+# The approach's numbers as the kernels take them (pack_approach_constants), by index.
+PREGRASP_STANDOFF, LATERAL_TOLERANCE, GAP_TOLERANCE, SPEED_TOLERANCE = 0, 1, 2, 3
+ORIENTATION_TOLERANCE, COORDINATION_THRESHOLD, ALIGN_DWELL, BACKOFF_LATERAL = 4, 5, 6, 7
+BACKOFF_ORIENTATION, BACKOFF_SPEED, BACKOFF_COORDINATION, CLOSING_SPEED = 8, 9, 10, 11
+CLOSING_GAIN, TOUCH_ZONE, TOUCH_SPEED, TRACKING_GAIN, RETREAT_SPEED = 12, 13, 14, 15, 16
+ACCELERATION_LIMIT, SMOOTHING_GAIN, STANDOFF = 17, 18, 19
+_PACKED = ("pregrasp_standoff", "lateral_tolerance", "gap_tolerance", "speed_tolerance", "orientation_tolerance",
+           "coordination_threshold", "align_dwell", "backoff_lateral", "backoff_orientation", "backoff_speed",
+           "backoff_coordination", "closing_speed", "closing_gain", "touch_zone", "touch_speed", "tracking_gain",
+           "retreat_speed", "acceleration_limit", "smoothing_gain")
+
+
+def pack_approach_constants(parameters: NormalApproachParameters, standoff: float) -> np.ndarray:
+    """The ``ap`` argument of the approach's kernels: the fields of ``parameters`` at the
+    indices above, then ``standoff`` (the final offset the closing goes to)."""
+    return np.array([float(getattr(parameters, name)) for name in _PACKED] + [float(standoff)])
+
+
+@kernel
+def approach_aligned(ap, errors, orientation_error, gamma):
+    """The entry condition of ``CLOSE`` at one instant; ``errors`` (2 x 5): both paddles'
+    :func:`face_errors`."""
+    if gamma < ap[COORDINATION_THRESHOLD] or orientation_error > ap[ORIENTATION_TOLERANCE]:
+        return False
+    for i in range(2):
+        if math.hypot(errors[i, 1], errors[i, 2]) > ap[LATERAL_TOLERANCE]:
+            return False
+        if errors[i, 0] > ap[PREGRASP_STANDOFF] + ap[GAP_TOLERANCE] or errors[i, 3] > ap[SPEED_TOLERANCE]:
+            return False
+    return True
+
+
+@kernel
+def approach_must_back_off(ap, errors, orientation_error, gamma):
+    """The back-off condition while closing (``errors`` as in :func:`approach_aligned`)."""
+    if gamma < ap[BACKOFF_COORDINATION] or orientation_error > ap[BACKOFF_ORIENTATION]:
+        return True
+    for i in range(2):
+        if math.hypot(errors[i, 1], errors[i, 2]) > ap[BACKOFF_LATERAL] or errors[i, 4] > ap[BACKOFF_SPEED]:
+            return True
+    return False
+
+
+@kernel
+def approach_step(ap, state, t, h, errors, orientation_error, gamma, pregrasp_offset, pregrasp_rate):
+    """Advance the approach's ``state`` (array of 6, see :class:`NormalApproach`) in place over
+    one tick of length ``h`` at time ``t``.
+
+    ``ap``: :func:`pack_approach_constants`; ``errors`` (2 x 5): both paddles'
+    :func:`face_errors`; ``orientation_error``: virtual vs measured box [rad];
+    ``pregrasp_offset`` / ``pregrasp_rate``: the pre-grasp offset ``pregrasp_standoff + opening
+    (1 - gamma)`` and its time derivative.  Returns the offsets' accelerations
+    ``(c_ddot_L, c_ddot_R)`` over the tick.
+    """
+    if state[0] == PREGRASP:
+        if approach_aligned(ap, errors, orientation_error, gamma):
+            if state[1] != state[1]:
+                state[1] = t
+            if t - state[1] >= ap[ALIGN_DWELL] - 1e-12:
+                state[0] = CLOSE
+        else:
+            state[1] = math.nan
+    elif approach_must_back_off(ap, errors, orientation_error, gamma):
+        state[0], state[1] = PREGRASP, math.nan
+    standoff = ap[STANDOFF]
+    accelerations = np.empty(2)
+    for i in range(2):
+        c, c_dot = state[2 + 2 * i], state[3 + 2 * i]
+        if state[0] == CLOSE:
+            if c > standoff:
+                desired = -min(ap[CLOSING_SPEED], ap[TOUCH_SPEED] + ap[CLOSING_GAIN] * max(0.0, c - ap[TOUCH_ZONE]))
+            else:  # closed: hold at the standoff
+                desired = ap[CLOSING_GAIN] * (standoff - c)
+        else:
+            desired = pregrasp_rate + ap[TRACKING_GAIN] * (pregrasp_offset - c)
+            desired = max(-ap[RETREAT_SPEED], min(ap[RETREAT_SPEED], desired))
+        c_ddot = ap[SMOOTHING_GAIN] * (desired - c_dot)
+        c_ddot = max(-ap[ACCELERATION_LIMIT], min(ap[ACCELERATION_LIMIT], c_ddot))
+        c_dot += h * c_ddot
+        state[2 + 2 * i], state[3 + 2 * i] = c + h * c_dot, c_dot
+        accelerations[i] = c_ddot
+    return accelerations[0], accelerations[1]
 
 
 class NormalApproach:
     """The along-the-normal approach of both paddles (see the module docstring).
 
-    State (a list of floats, kept by the caller, e.g. in a LeafSystem's discrete state):
+    State (floats, kept by the caller, e.g. in a LeafSystem's discrete state):
     ``[phase, aligned_since, c_L, c_dot_L, c_R, c_dot_R]``; ``aligned_since`` is NaN while not
-    aligned.  :meth:`initial_state` makes one; :meth:`step` advances it by one tick.
+    aligned.  :meth:`initial_state` makes one; :meth:`step` advances it by one tick (the kernel
+    :func:`approach_step`, which the planner's compiled tick calls directly).
     """
 
     STATE_SIZE = 6
@@ -269,66 +386,30 @@ class NormalApproach:
         self.parameters = parameters
         self.standoff = float(standoff)
         """The final offset the closing goes to [m] (the planner's ``standoff``)."""
+        self.constants = pack_approach_constants(parameters, standoff)
+        """The kernels' ``ap`` (:func:`pack_approach_constants`)."""
 
     def initial_state(self, offset: float) -> list:
         """Both paddles at ``offset`` (at rest), in ``PREGRASP``."""
         return [PREGRASP, math.nan, float(offset), 0.0, float(offset), 0.0]
 
     def aligned(self, errors, orientation_error: float, gamma: float) -> bool:
-        """The entry condition of ``CLOSE`` at one instant; ``errors`` are both paddles'
-        :func:`face_errors`."""
-        p = self.parameters
-        if gamma < p.coordination_threshold or orientation_error > p.orientation_tolerance:
-            return False
-        for gap, lx, ly, speed, _ in errors:
-            if math.hypot(lx, ly) > p.lateral_tolerance or gap > p.pregrasp_standoff + p.gap_tolerance:
-                return False
-            if speed > p.speed_tolerance:
-                return False
-        return True
+        """:func:`approach_aligned`; ``errors``: both paddles' :func:`face_errors`."""
+        return bool(approach_aligned(self.constants, np.array(errors, dtype=float), float(orientation_error),
+                                     float(gamma)))
 
     def must_back_off(self, errors, orientation_error: float, gamma: float) -> bool:
-        """The back-off condition while closing."""
-        p = self.parameters
-        if gamma < p.backoff_coordination or orientation_error > p.backoff_orientation:
-            return True
-        return any(math.hypot(lx, ly) > p.backoff_lateral or tangential > p.backoff_speed
-                   for _, lx, ly, _, tangential in errors)
+        """:func:`approach_must_back_off`."""
+        return bool(approach_must_back_off(self.constants, np.array(errors, dtype=float), float(orientation_error),
+                                           float(gamma)))
 
     def step(self, state, t: float, h: float, errors, orientation_error: float, gamma: float,
              pregrasp_offset: float, pregrasp_rate: float) -> list:
-        """Advance ``state`` (in place) over one tick of length ``h`` at time ``t``.
-
-        ``errors``: both paddles' :func:`face_errors`; ``orientation_error``: virtual vs measured
-        box [rad]; ``pregrasp_offset`` / ``pregrasp_rate``: the pre-grasp offset
-        ``pregrasp_standoff + opening (1 - gamma)`` and its time derivative.  Returns the
-        offsets' accelerations ``[c_ddot_L, c_ddot_R]`` over the tick.
-        """
-        p = self.parameters
-        if state[0] == PREGRASP:
-            if self.aligned(errors, orientation_error, gamma):
-                if state[1] != state[1]:
-                    state[1] = t
-                if t - state[1] >= p.align_dwell - 1e-12:
-                    state[0] = CLOSE
-            else:
-                state[1] = math.nan
-        elif self.must_back_off(errors, orientation_error, gamma):
-            state[0], state[1] = PREGRASP, math.nan
-        accelerations = []
-        for i in range(2):
-            c, c_dot = state[2 + 2 * i], state[3 + 2 * i]
-            if state[0] == CLOSE:
-                if c > self.standoff:
-                    desired = -min(p.closing_speed, p.touch_speed + p.closing_gain * max(0.0, c - p.touch_zone))
-                else:  # closed: hold at the standoff
-                    desired = p.closing_gain * (self.standoff - c)
-            else:
-                desired = pregrasp_rate + p.tracking_gain * (pregrasp_offset - c)
-                desired = max(-p.retreat_speed, min(p.retreat_speed, desired))
-            c_ddot = p.smoothing_gain * (desired - c_dot)
-            c_ddot = max(-p.acceleration_limit, min(p.acceleration_limit, c_ddot))
-            c_dot += h * c_ddot
-            state[2 + 2 * i], state[3 + 2 * i] = c + h * c_dot, c_dot
-            accelerations.append(c_ddot)
-        return accelerations
+        """:func:`approach_step` on a list ``state`` (changed in place); returns
+        ``[c_ddot_L, c_ddot_R]``."""
+        values = np.array(state, dtype=float)
+        accelerations = approach_step(self.constants, values, float(t), float(h), np.array(errors, dtype=float),
+                                      float(orientation_error), float(gamma), float(pregrasp_offset),
+                                      float(pregrasp_rate))
+        state[:] = values.tolist()
+        return list(accelerations)

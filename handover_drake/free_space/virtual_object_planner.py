@@ -13,22 +13,9 @@ from typing import Optional
 import numpy as np
 from pydrake.math import RigidTransform
 
-from handover_drake.free_space.normal_approach import (
-    CLOSE,
-    NormalApproach,
-    NormalApproachParameters,
-    face_errors,
-    dodge_offset,
-    smooth_relative_velocity,
-    keep_out_offset,
-)
-from handover_drake.rotations import (
-    quaternion_conjugate,
-    quaternion_multiply,
-    quaternion_to_rotation,
-    quaternion_to_rotation_vector,
-    rotation_vector_to_quaternion,
-)
+from handover_drake.free_space import planner_kernel
+from handover_drake.free_space.normal_approach import NormalApproach, NormalApproachParameters
+from handover_drake.rotations import quaternion_multiply
 from handover_drake.leaf_system import LeafSystem
 
 __all__ = [
@@ -84,24 +71,12 @@ class AlphaBetaGammaFilter:
     def step(self, state: np.ndarray, y: np.ndarray) -> None:
         """Advance ``state`` (3 x 3 array, rows p, v, a; columns x, y, z) in place by one sample
         ``y`` (3,); NaN entries of ``y`` mean no measurement."""
-        state.flat[:] = self.step_floats(state.ravel().tolist(), None if np.any(np.isnan(y)) else list(y))
-
-    def step_floats(self, f, y):
-        """:meth:`step` on floats, the planner's per-sample path: ``f`` the 9 values
-        [p (3), v (3), a (3)], ``y`` the sample (3) or None; returns the new 9 as a list.  Predict
-        with F, then correct by K (y - p) (numpy on 3 x 3 arrays costs more than the arithmetic)."""
-        T = self.period
-        half_T2 = 0.5 * T * T
-        p = [f[k] + T * f[3 + k] + half_T2 * f[6 + k] for k in range(3)]
-        v = [f[3 + k] + T * f[6 + k] for k in range(3)]
-        a = list(f[6:9])
-        if y is not None:
-            k0, k1, k2 = self._gains
-            r = [y[k] - p[k] for k in range(3)]
-            p = [p[k] + k0 * r[k] for k in range(3)]
-            v = [v[k] + k1 * r[k] for k in range(3)]
-            a = [a[k] + k2 * r[k] for k in range(3)]
-        return p + v + a
+        f = np.array(state, dtype=float).ravel()
+        y = np.asarray(y, dtype=float)
+        k0, k1, k2 = self._gains
+        planner_kernel.filter_step(self.period, k0, k1, k2, f, float(y[0]), float(y[1]), float(y[2]),
+                                   not np.any(np.isnan(y)))
+        state.flat[:] = f
 
 
 # ---------------------------------------------------------------------------------------------
@@ -119,27 +94,8 @@ def coordination(x_rel: np.ndarray, v: np.ndarray, a: np.ndarray, radius: float,
     ||x_rel|| = r from both sides); gamma_ddot jumps there by -2 c (u . v)^2, which the paper's
     "class C^1" allows.  Returns (gamma, gamma_dot, gamma_ddot).
     """
-    as_floats = lambda a: np.asarray(a, dtype=float).tolist()  # noqa: E731
-    return _coordination_floats(as_floats(x_rel), as_floats(v), as_floats(a), radius, sharpness)
-
-
-def _coordination_floats(x_rel, v, a, radius: float, sharpness: float):
-    """:func:`coordination` on 3-sequences of floats."""
-    x0, x1, x2 = x_rel
-    d = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
-    s = d - radius
-    if s <= 0.0 or d == 0.0:
-        return 1.0, 0.0, 0.0
-    gamma = math.exp(-sharpness * s * s)
-    u = (x0 / d, x1 / d, x2 / d)
-    sdot = u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
-    f = -2.0 * sharpness * s * gamma  # d gamma / d s
-    gamma_dot = f * sdot
-    fdot = -2.0 * sharpness * (sdot * gamma + s * gamma_dot)
-    udot = [(v[k] - u[k] * sdot) / d for k in range(3)]
-    sddot = (udot[0] * v[0] + udot[1] * v[1] + udot[2] * v[2]) + (u[0] * a[0] + u[1] * a[1] + u[2] * a[2])
-    gamma_ddot = fdot * sdot + f * sddot
-    return gamma, gamma_dot, gamma_ddot
+    as_tuple = lambda a: tuple(float(c) for c in np.asarray(a, dtype=float))  # noqa: E731
+    return planner_kernel.coordination(as_tuple(x_rel), as_tuple(v), as_tuple(a), float(radius), float(sharpness))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -305,28 +261,26 @@ class VirtualObjectPlanner(LeafSystem):
         self._p_bg = [np.asarray(X.translation(), dtype=float) for X in grasp_offsets]
         self._z_bg = [X.rotation().matrix()[:, 2].copy() for X in grasp_offsets]
         self._q_bg = [X.rotation().ToQuaternion().wxyz() for X in grasp_offsets]
-        # The same as float tuples for the tick.
-        self._x_i_f = tuple(self._x_i.tolist())
-        self._q_i_f = tuple(self._q_i.tolist())
-        self._q_i_conj_f = quaternion_conjugate(self._q_i_f)
-        self._grasps_f = [
-            (tuple(p_bg.tolist()), tuple(z_bg.tolist()), tuple(q_bg.tolist()))
-            for p_bg, z_bg, q_bg in zip(self._p_bg, self._z_bg, self._q_bg)
-        ]
-        # The grasp frames' in-plane axes in the box frame (the approach's lateral offsets).
-        self._xy_bg_f = [
-            (tuple(X.rotation().matrix()[:, 0].tolist()), tuple(X.rotation().matrix()[:, 1].tolist()))
-            for X in grasp_offsets
-        ]
         self._approach = None if p.approach is None else NormalApproach(p.approach, p.standoff)
+        keep_out_half = (0.0, 0.0, 0.0)
         if self._approach is not None:
             # The inflated box the pre-grasping paddles keep out of (box frame): clearance_normal
             # along the grasp axis (the one the grasp normals point along), clearance across it.
             a = p.approach
             grasp_axis = int(np.argmax(np.abs(self._z_bg[0])))
-            self._keep_out_half = tuple(
+            keep_out_half = tuple(
                 h + (a.clearance_normal if k == grasp_axis else a.clearance) for k, h in enumerate(a.box_half_size)
             )
+        # The compiled tick's numbers (free_space/planner_kernel.py); the grasp frames' in-plane
+        # axes are the approach's lateral offsets.
+        grasps = [(p_bg, z_bg, q_bg, X.rotation().matrix()[:, 0], X.rotation().matrix()[:, 1])
+                  for p_bg, z_bg, q_bg, X in zip(self._p_bg, self._z_bg, self._q_bg, grasp_offsets)]
+        self._constants = planner_kernel.pack_planner_constants(
+            self._h, self._a1, self._a2, self._a1r, self._a2r, p.coordination_radius, p.coordination_sharpness,
+            p.standoff, self._x_i, self._q_i, grasps, p.approach, keep_out_half, self._filter.period,
+            self._filter.K, self._delay)
+        self._approach_constants = np.zeros(0) if self._approach is None else self._approach.constants
+        self._tick_kernel = planner_kernel.planner_tick
 
         self._pose_in = self.DeclareVectorInputPort("box_pose_measured", 7)
         self._ee_p = self.DeclareVectorInputPort("end_effector_position", 6)
@@ -388,23 +342,10 @@ class VirtualObjectPlanner(LeafSystem):
     # -- motion capture --------------------------------------------------------------------------
 
     def _measure(self, context, discrete_state):
-        y = self._pose_in.Eval(context).tolist()
-        meta = discrete_state.get_mutable_value(self._filt_meta_idx)
-        filt = discrete_state.get_mutable_value(self._filt_idx)
-        valid = not any(c != c for c in y)
-        if meta[1] == 0.0:
-            if not valid:
-                return
-            filt[:] = y[4:7] + [0.0] * 6
-            meta[1] = 1.0
-        else:
-            filt[:] = self._filter.step_floats(filt.tolist(), y[4:7] if valid else None)
-        meta[0] = context.get_time() - self._delay  # the sample's capture time
-        if valid:
-            qw, qx, qy, qz = y[0:4]
-            norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-            if norm > 0.0:
-                discrete_state.get_mutable_value(self._quat_idx)[:] = (qw / norm, qx / norm, qy / norm, qz / norm)
+        planner_kernel.measure(self._constants, self._pose_in.Eval(context), context.get_time(),
+                               discrete_state.get_mutable_value(self._filt_idx),
+                               discrete_state.get_mutable_value(self._filt_meta_idx),
+                               discrete_state.get_mutable_value(self._quat_idx))
 
     def _measure_and_tick(self, context, discrete_state):
         self._measure(context, discrete_state)
@@ -430,176 +371,16 @@ class VirtualObjectPlanner(LeafSystem):
 
     # -- planner ----------------------------------------------------------------------------------
 
-    def _object_estimate(self, context):
-        """(x_e relative to x_I, xdot_e, xddot_e, q_e) at the current time."""
-        x_e, v_e, a_e, q_e, seen = self._object_estimate_floats(context)
-        return np.array(x_e), np.array(v_e), np.array(a_e), np.array(q_e), seen
-
-    def _object_estimate_floats(self, context, values=None):
-        """:meth:`_object_estimate` as tuples of floats, from ``values`` (the DiscreteValues
-        being updated) or, by default, the context's state."""
-        values = context.get_discrete_state() if values is None else values
-        meta = values.get_value(self._filt_meta_idx)
-        if meta[1] == 0.0:
-            z = (0.0, 0.0, 0.0)
-            return z, z, z, self._q_i_f, False
-        f = values.get_value(self._filt_idx).tolist()
-        dt = context.get_time() - meta[0]  # extrapolate from the last filter update
-        half_dt2 = 0.5 * dt * dt
-        x_i = self._x_i_f
-        x_e = tuple(f[k] + dt * f[3 + k] + half_dt2 * f[6 + k] - x_i[k] for k in range(3))
-        v_e = tuple(f[3 + k] + dt * f[6 + k] for k in range(3))
-        q_e = tuple(values.get_value(self._quat_idx).tolist())
-        return x_e, v_e, tuple(f[6:9]), q_e, True
-
-    def _grasp_kinematics(self, q_v, w_v, alpha_v, gamma, gamma_dot, gamma_ddot, opening):
-        """Per grasp point: offset r_i (world), its velocity and acceleration relative to the
-        reference point, and the desired paddle quaternion (the paper's offsets along the
-        normals, ``standoff + opening (1 - gamma)``)."""
-        as_floats = lambda a: tuple(np.asarray(a, dtype=float).tolist())  # noqa: E731
-        offsets = self._paper_offsets(gamma, gamma_dot, gamma_ddot, opening)
-        out = self._grasp_kinematics_floats(as_floats(q_v), as_floats(w_v), as_floats(alpha_v), offsets)
-        return [tuple(np.array(x) for x in grasp) for grasp in out]
-
-    def _paper_offsets(self, gamma, gamma_dot, gamma_ddot, opening):
-        """Both grasp points' (c, c_dot, c_ddot) along the normals: ``standoff + opening (1 - gamma)``."""
-        c = self._params.standoff + opening * (1.0 - gamma)
-        offset = (c, -opening * gamma_dot, -opening * gamma_ddot)
-        return (offset, offset)
-
-    def _grasp_kinematics_floats(self, q_v, w_v, alpha_v, offsets):
-        """:meth:`_grasp_kinematics` on tuples of floats (written out: this runs 4 x a tick);
-        ``offsets``: per grasp point (c, c_dot, c_ddot), its offset out along the face normal."""
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = quaternion_to_rotation(q_v)
-        wx, wy, wz = w_v
-        ax, ay, az = alpha_v
-        out = []
-        for ((px, py, pz), (zx, zy, zz), q_bg), (c, c_dot, c_ddot) in zip(self._grasps_f, offsets):
-            bx, by, bz = px - c * zx, py - c * zy, pz - c * zz
-            rx, ry, rz = r00 * bx + r01 * by + r02 * bz, r10 * bx + r11 * by + r12 * bz, r20 * bx + r21 * by + r22 * bz
-            nx, ny, nz = r00 * zx + r01 * zy + r02 * zz, r10 * zx + r11 * zy + r12 * zz, r20 * zx + r21 * zy + r22 * zz
-            dx, dy, dz = -c_dot * nx, -c_dot * ny, -c_dot * nz  # rdot_body
-            ux, uy, uz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx  # w x r
-            v_rel = (ux + dx, uy + dy, uz + dz)
-            a_rel = (
-                (ay * rz - az * ry) + (wy * uz - wz * uy) + 2.0 * (wy * dz - wz * dy) - c_ddot * nx,
-                (az * rx - ax * rz) + (wz * ux - wx * uz) + 2.0 * (wz * dx - wx * dz) - c_ddot * ny,
-                (ax * ry - ay * rx) + (wx * uy - wy * ux) + 2.0 * (wx * dy - wy * dx) - c_ddot * nz,
-            )
-            out.append(((rx, ry, rz), v_rel, a_rel, quaternion_multiply(q_v, q_bg)))
-        return out
-
     def _initialize_outputs(self, context, discrete_state):
         # Outputs must be meaningful before the first tick: hold the current end-effector
         # poses (if connected) so the IK starts at rest.
         if self._ee_p.HasValue(context):
             discrete_state.get_mutable_value(self._out_p)[:] = self._ee_p.Eval(context)
 
-    def _approach_tick(self, context, discrete_state, x_e, v_e, q_e, seen, phi, gamma, gamma_dot, opening, ee_p, ee_v):
-        """Advance the :class:`NormalApproach` by one tick; returns the grasp points' offsets
-        (c, c_dot, c_ddot) at t and at t + h.  ``x_e`` is relative to x_I."""
-        approach = self._approach
-        p = approach.parameters
-        state = discrete_state.get_mutable_value(self._approach_idx)
-        s = state.tolist()
-        before = [(s[2], s[3]), (s[4], s[5])]
-        x_i = self._x_i_f
-        R_e = quaternion_to_rotation(q_e)  # row by row
-        rotate = lambda R, b: tuple(R[3 * r] * b[0] + R[3 * r + 1] * b[1] + R[3 * r + 2] * b[2] for r in range(3))  # noqa: E731
-        errors = []
-        relative = discrete_state.get_mutable_value(self._relative_idx)
-        w_f = relative.tolist()
-        for i, ((p_bg, z_bg, _), (x_bg, y_bg)) in enumerate(zip(self._grasps_f, self._xy_bg_f)):
-            r_e, n_e = rotate(R_e, p_bg), rotate(R_e, z_bg)
-            face = tuple(x_i[k] + x_e[k] + r_e[k] for k in range(3))
-            # The gate judges the paddle's velocity relative to the box low-passed (the box
-            # estimate's noise is not relative motion): paddle velocity = box + filtered relative.
-            w = [ee_v[3 * i + k] - v_e[k] for k in range(3)]
-            if seen:
-                w_f[3 * i : 3 * i + 3] = smooth_relative_velocity(
-                    w_f[3 * i : 3 * i + 3] if w_f[6] else None, w, self._h, p.relative_speed_time)
-            v_paddle = [v_e[k] + w_f[3 * i + k] for k in range(3)]
-            err = face_errors(ee_p[3 * i : 3 * i + 3], v_paddle, face, n_e,
-                              rotate(R_e, x_bg), rotate(R_e, y_bg), v_e)
-            if not seen:  # no box yet: nothing to align with, nothing to clear
-                err = (math.inf, math.inf, math.inf, math.inf, math.inf)
-            errors.append(err)
-        if seen:
-            w_f[6] = 1.0
-        relative[:] = w_f
-        orientation_error = (1.0 - gamma) * math.sqrt(phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2])
-        accelerations = approach.step(s, context.get_time(), self._h, errors, orientation_error, gamma,
-                                      p.pregrasp_standoff + opening * (1.0 - gamma), -opening * gamma_dot)
-        state[:] = s
-        discrete_state.get_mutable_value(self._approach_out)[:] = [
-            s[0], s[2], s[4], s[3], s[5],
-            errors[0][0], errors[1][0], math.hypot(errors[0][1], errors[0][2]), math.hypot(errors[1][1], errors[1][2]),
-            errors[0][3], errors[1][3], orientation_error,
-        ] if seen else [s[0], s[2], s[4], s[3], s[5]] + [math.nan] * 7
-        now = tuple((c, c_dot, a) for (c, c_dot), a in zip(before, accelerations))
-        after = ((s[2], s[3], accelerations[0]), (s[4], s[5], accelerations[1]))
-        return now, after
-
-    def _keep_out_tick(self, discrete_state, x_e, v_e, q_e, seen, x_v, grasps, ee_p):
-        """Advance the keep-out shifts of the two targets (see
-        :func:`~handover_drake.free_space.normal_approach.keep_out_offset`) by one tick, through a
-        critically damped filter; returns per paddle ((shift, rate, acceleration) at t, at t + h),
-        world.  No shift while closing or before the box is seen."""
-        h = self._h
-        k = self._approach.parameters.clearance_gain
-        ahead = self._approach.parameters.clearance_lookahead
-        dodge = self._approach.parameters.dodge_speed
-        x_box = [x_e[j] + ahead * v_e[j] for j in range(3)]  # where the box will be
-        kk, k2 = k * k, 2.0 * k
-        state = discrete_state.get_mutable_value(self._keep_out_idx)
-        f = state.tolist()
-        closing = discrete_state.get_value(self._approach_idx)[0] == CLOSE
-        R = quaternion_to_rotation(q_e)  # row by row
-        to_box = lambda w: tuple(R[r] * w[0] + R[3 + r] * w[1] + R[6 + r] * w[2] for r in range(3))  # noqa: E731
-        # A fast box: both paddles clear its path sideways (the box's axes: the columns of R).
-        fast = dodge is not None and v_e[0] * v_e[0] + v_e[1] * v_e[1] + v_e[2] * v_e[2] > dodge * dodge
-        axes = [(R[c], R[3 + c], R[6 + c]) for c in range(3)] if fast else None
-        out = []
-        for i in range(2):
-            desired = (0.0, 0.0, 0.0)
-            if seen and not closing:
-                r = grasps[i][0]
-                if fast:
-                    paddle_w = [ee_p[3 * i + j] - self._x_i_f[j] - x_e[j] for j in range(3)]
-                    target_w = [x_v[j] + r[j] - x_e[j] for j in range(3)]
-                    desired = dodge_offset(paddle_w, target_w, v_e, axes, self._keep_out_half,
-                                           self._approach.parameters.dodge_horizon, r)
-                else:
-                    paddle = to_box([ee_p[3 * i + j] - self._x_i_f[j] - x_box[j] for j in range(3)])
-                    target = to_box([x_v[j] + r[j] - x_box[j] for j in range(3)])
-                    shift_box = keep_out_offset(paddle, target, self._keep_out_half)
-                    desired = tuple(R[3 * j] * shift_box[0] + R[3 * j + 1] * shift_box[1] + R[3 * j + 2] * shift_box[2] for j in range(3))
-            pos, rate = f[3 * i : 3 * i + 3], f[6 + 3 * i : 9 + 3 * i]
-            acc = [kk * (desired[j] - pos[j]) - k2 * rate[j] for j in range(3)]
-            rate1 = [rate[j] + h * acc[j] for j in range(3)]
-            pos1 = [pos[j] + h * rate1[j] for j in range(3)]
-            f[3 * i : 3 * i + 3], f[6 + 3 * i : 9 + 3 * i] = pos1, rate1
-            out.append(((pos, rate, acc), (pos1, rate1, acc)))
-        state[:] = f
-        return out
-
-    @staticmethod
-    def _shifted(grasps, shifts):
-        """The grasp kinematics with each target moved by its (shift, rate, acceleration)."""
-        return [
-            (tuple(r[k] + d[k] for k in range(3)), tuple(v[k] + dv[k] for k in range(3)),
-             tuple(a[k] + da[k] for k in range(3)), q)
-            for (r, v, a, q), (d, dv, da) in zip(grasps, shifts)
-        ]
-
     def _tick(self, context, discrete_state):
-        # Scalar arithmetic on tuples of floats throughout (the same operations, element by
-        # element, as on numpy 3-vectors, at a fraction of the per-call overhead).
         if self._is_idle(context):
             self._hold(context, discrete_state)
             return
-        h = self._h
-        a1, a2, a1r, a2r = self._a1, self._a2, self._a1r, self._a2r
         ee_p_arr = self._ee_p.Eval(context)
         ee_v_arr = self._ee_v.Eval(context)
         vo = discrete_state.get_mutable_value(self._vo_idx)
@@ -621,99 +402,14 @@ class VirtualObjectPlanner(LeafSystem):
                 discrete_state.get_mutable_value(self._keep_out_idx)[:] = 0.0
                 discrete_state.get_mutable_value(self._relative_idx)[:] = 0.0
             vo_meta[0] = 1.0
-        opening = float(vo_meta[1])
-        ee_p, ee_v, ee_a = ee_p_arr.tolist(), ee_v_arr.tolist(), self._ee_a.Eval(context).tolist()
-        x_i = self._x_i_f
-
         # In the merged event the filter has just taken this instant's sample: read the state
         # being updated (as two events, the context's, i.e. the last sample before).
-        x_e, v_e, a_e, q_e, seen = self._object_estimate_floats(context, discrete_state if self._merged else None)
-        p = self._params
-        if seen:
-            gamma, gd, gdd = _coordination_floats(x_e, v_e, a_e, p.coordination_radius, p.coordination_sharpness)
-        else:  # no measurement yet: wait at the intercept point
-            gamma, gd, gdd = 0.0, 0.0, 0.0
-        # Orientation: geodesic blend from the intercept orientation towards the measured one.
-        phi = quaternion_to_rotation_vector(quaternion_multiply(q_e, self._q_i_conj_f))
-
-        def orientation(g, g_dot, g_ddot):
-            q = quaternion_multiply(rotation_vector_to_quaternion((g * phi[0], g * phi[1], g * phi[2])), self._q_i_f)
-            return q, tuple(g_dot * c for c in phi), tuple(g_ddot * c for c in phi)
-
-        vo_now = vo.tolist()
-        x_v = [vo_now[k] - x_i[k] for k in range(3)]
-        v_v = vo_now[3:6]
-        q_v, w_v, al_v = orientation(gamma, gd, gdd)
-        if self._approach is None:
-            offsets = self._paper_offsets(gamma, gd, gdd, opening)
-        else:
-            offsets, offsets1 = self._approach_tick(context, discrete_state, x_e, v_e, q_e, seen, phi, gamma, gd,
-                                                    opening, ee_p, ee_v)
-        grasps = self._grasp_kinematics_floats(q_v, w_v, al_v, offsets)
-        if self._approach is not None:
-            keep_out = self._keep_out_tick(discrete_state, x_e, v_e, q_e, seen, x_v, grasps, ee_p)
-            grasps = self._shifted(grasps, [now for now, _ in keep_out])
-
-        # Eq. (15) at the reference point, eq. (14).
-        u_sum = [0.0, 0.0, 0.0]
-        for i, (r, v_rel, a_rel, _) in enumerate(grasps):
-            for k in range(3):
-                j = 3 * i + k
-                x_vi = x_v[k] + x_i[k] + r[k]
-                v_vi = v_v[k] + v_rel[k]
-                u_sum[k] += (ee_a[j] - a_rel[k]) + a2r * (v_vi - ee_v[j]) + a1r * (x_vi - ee_p[j])
-        two_gd = 2.0 * gd
-        acc_v = [
-            (
-                gamma * a_e[k]
-                + two_gd * v_e[k]
-                + gdd * x_e[k]
-                + a2 * (v_v[k] - gd * x_e[k] - gamma * v_e[k])
-                + a1 * (x_v[k] - gamma * x_e[k])
-                + u_sum[k]
-            )
-            / 3.0
-            for k in range(3)
-        ]
-
-        # Integrate the virtual object to the next tick (semi-implicit Euler).
-        v_v = [v_v[k] + h * acc_v[k] for k in range(3)]
-        x_v = [x_v[k] + h * v_v[k] for k in range(3)]
-        vo[:] = [x_v[k] + x_i[k] for k in range(3)] + v_v
-
-        # Publish the references for the NEXT tick: a system reading these outputs at a tick
-        # sees them one tick late (simultaneous discrete updates read the previous state), so
-        # the grasp points, orientations and eq. (16) are evaluated at t + h, with the object
-        # estimate and the end-effector states predicted to t + h (constant acceleration).
-        half_h2 = 0.5 * h * h
-        x_e1 = [x_e[k] + h * v_e[k] + half_h2 * a_e[k] for k in range(3)]
-        v_e1 = [v_e[k] + h * a_e[k] for k in range(3)]
-        if seen:
-            g1, gd1, gdd1 = _coordination_floats(x_e1, v_e1, a_e, p.coordination_radius, p.coordination_sharpness)
-        else:
-            g1, gd1, gdd1 = 0.0, 0.0, 0.0
-        q_v1, w_v1, al_v1 = orientation(g1, gd1, gdd1)
-        if self._approach is None:
-            offsets1 = self._paper_offsets(g1, gd1, gdd1, opening)
-        grasps1 = self._grasp_kinematics_floats(q_v1, w_v1, al_v1, offsets1)
-        if self._approach is not None:
-            grasps1 = self._shifted(grasps1, [after for _, after in keep_out])
-        ee_p1 = [ee_p[j] + h * ee_v[j] + half_h2 * ee_a[j] for j in range(6)]
-        ee_v1 = [ee_v[j] + h * ee_a[j] for j in range(6)]
-        out_p, out_q, out_v, out_a = [], [], [], []
-        for i, (r, v_rel, a_rel, q_paddle) in enumerate(grasps1):
-            x_vi = [x_v[k] + x_i[k] + r[k] for k in range(3)]
-            v_vi = [v_v[k] + v_rel[k] for k in range(3)]
-            acc_d = [
-                acc_v[k] + a_rel[k] - a2r * (v_vi[k] - ee_v1[3 * i + k]) - a1r * (x_vi[k] - ee_p1[3 * i + k])
-                for k in range(3)
-            ]
-            out_p += x_vi
-            out_q += q_paddle
-            out_v += [*w_v1, *v_vi]
-            out_a += [*al_v1, *acc_d]
-        discrete_state.get_mutable_value(self._out_p)[:] = out_p
-        discrete_state.get_mutable_value(self._out_q)[:] = out_q
-        discrete_state.get_mutable_value(self._out_v)[:] = out_v
-        discrete_state.get_mutable_value(self._out_a)[:] = out_a
-        discrete_state.get_mutable_value(self._out_gamma)[:] = (gamma, gd, gdd)
+        estimate = discrete_state if self._merged else context.get_discrete_state()
+        self._tick_kernel(
+            self._constants, self._approach_constants, context.get_time(), ee_p_arr, ee_v_arr, self._ee_a.Eval(context),
+            estimate.get_value(self._filt_idx), estimate.get_value(self._filt_meta_idx),
+            estimate.get_value(self._quat_idx), vo, vo_meta, discrete_state.get_mutable_value(self._approach_idx),
+            discrete_state.get_mutable_value(self._keep_out_idx), discrete_state.get_mutable_value(self._relative_idx),
+            discrete_state.get_mutable_value(self._approach_out), discrete_state.get_mutable_value(self._out_p),
+            discrete_state.get_mutable_value(self._out_q), discrete_state.get_mutable_value(self._out_v),
+            discrete_state.get_mutable_value(self._out_a), discrete_state.get_mutable_value(self._out_gamma))

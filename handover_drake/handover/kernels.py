@@ -16,7 +16,7 @@ import time
 @functools.cache
 def load_compiled_kernels() -> float:
     """Load (or compile, if the cache is empty) every kernel a hand-over runs, by running the
-    same code paths once (an IK tick, eq. (18), a few contact-controller ticks, a sensor's
+    same code paths once (an IK tick, eq. (18), planner ticks, a few contact-controller ticks, a sensor's
     generator, the paddle positions, an estimator tick); once per process.
     Returns the seconds it took (0 with ``HANDOVER_DRAKE_KERNELS=reference``: nothing to load)."""
     from handover_drake import kernel_mode
@@ -29,13 +29,14 @@ def load_compiled_kernels() -> float:
     from handover_drake.criterion.contact_probability_estimator import ContactProbabilityEstimator
     from handover_drake.criterion.stats import CriterionParameters
     from pydrake.systems.analysis import Simulator
-    from handover_drake.free_space.ik_kernel_warmup import compile_ik_kernel
+    from handover_drake.free_space.ik_kernel_warmup import compile_ik_kernel, compile_planner_kernel
     from handover_drake.scene.controller_plant import make_arms_plant
     from handover_drake.scene.paddle_positions import PaddlePositions
     from handover_drake.sensing.tick_generator import TickGenerator
 
     start = time.perf_counter()
     compile_ik_kernel()
+    compile_planner_kernel()
     compile_contact_kernels()
     TickGenerator().at(0, 0)  # the sensors' per-sample generator
     arms = make_arms_plant()
