@@ -124,32 +124,44 @@ class PointToGeometryDistance(LeafSystem):
             prerequisites = {self._points.ticket(), self._pose.ticket()}
         else:
             inverse = pose.inverse()
-            self._R_GW, self._p_GW = inverse.rotation().matrix(), inverse.translation()
+            self._X_GW = _floats_of(inverse)
             prerequisites = {self._points.ticket()}
         self.DeclareVectorOutputPort("distance", 1, self._calc, prerequisites)
 
     def distance(self, points_W, pose_WG: RigidTransform | None = None) -> float:
         """The output for stacked world points ``points_W`` (3k) and, when measured, the shape's
         pose ``pose_WG``: the reduced signed distance minus the offset (NaN if any is NaN)."""
-        if pose_WG is None:
-            R_GW, p_GW = self._R_GW, self._p_GW
-        else:
-            inverse = pose_WG.inverse()
-            R_GW, p_GW = inverse.rotation().matrix(), inverse.translation()
-        points_G = np.reshape(points_W, (self._k, 3)) @ R_GW.T + p_GW
-        if np.isnan(points_G).any():
-            return math.nan
-        return self._reduce(self.shape.signed_distance(p) for p in points_G) - self._offset
+        X_GW = self._X_GW if pose_WG is None else _floats_of(pose_WG.inverse())
+        return self._distance_floats(np.asarray(points_W, dtype=float).ravel().tolist(), X_GW)
+
+    def _distance_floats(self, points_W: list, X_GW) -> float:
+        """:meth:`distance` on a list of floats, with ``X_GW`` as :func:`_floats_of` gives it
+        (scalar arithmetic: numpy's per-call cost on 3-vectors would be most of a sample's work)."""
+        (r00, r01, r02, r10, r11, r12, r20, r21, r22), (px, py, pz) = X_GW
+        distances = []
+        for i in range(0, len(points_W), 3):
+            x, y, z = points_W[i], points_W[i + 1], points_W[i + 2]
+            p_G = (r00 * x + r01 * y + r02 * z + px, r10 * x + r11 * y + r12 * z + py, r20 * x + r21 * y + r22 * z + pz)
+            if p_G[0] != p_G[0] or p_G[1] != p_G[1] or p_G[2] != p_G[2]:
+                return math.nan
+            distances.append(self.shape.signed_distance(p_G))
+        return self._reduce(distances) - self._offset
 
     def _calc(self, context, output):
-        pose = None
-        if self._pose is not None:
-            x = self._pose.Eval(context)
-            if np.isnan(x).any():
-                output.SetAtIndex(0, math.nan)
-                return
-            pose = pose_from_vector(x)
-        output.SetAtIndex(0, self.distance(self._points.Eval(context), pose))
+        if self._pose is None:
+            output.SetAtIndex(0, self._distance_floats(self._points.Eval(context).tolist(), self._X_GW))
+            return
+        x = self._pose.Eval(context)
+        if np.isnan(x).any():
+            output.SetAtIndex(0, math.nan)
+            return
+        output.SetAtIndex(0, self._distance_floats(self._points.Eval(context).tolist(),
+                                                   _floats_of(pose_from_vector(x).inverse())))
+
+
+def _floats_of(X: RigidTransform):
+    """(R row by row as 9 floats, p as 3 floats) of a RigidTransform."""
+    return X.rotation().matrix().ravel().tolist(), X.translation().tolist()
 
 
 def pose_from_vector(x) -> RigidTransform:

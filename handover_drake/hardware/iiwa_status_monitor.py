@@ -52,6 +52,7 @@ class IiwaStatusMonitor(LeafSystem):
         # All 21 bounds as one box, for one comparison per status (NaN fails it too).
         self._low = np.concatenate([self._q_min, -self._v_max, -self._tau_max])
         self._high = np.concatenate([self._q_max, self._v_max, self._tau_max])
+        self._bounds = list(zip(self._low.tolist(), self._high.tolist()))  # for the per-status check
         self._stamp = self.DeclareVectorInputPort("time_measured", 1)
         self._q = self.DeclareVectorInputPort("position_measured", 7)
         self._v = self.DeclareVectorInputPort("velocity_estimated", 7)
@@ -76,10 +77,13 @@ class IiwaStatusMonitor(LeafSystem):
 
     def problem(self, q, v, tau) -> str:
         """Why a status is rejected ('' when it is valid)."""
-        values = np.concatenate([q, v, tau])
-        inside = (values >= self._low) & (values <= self._high)
-        if inside.all():  # the common case: one check; the reasons only for a bad status
+        values = q.tolist() + v.tolist() + tau.tolist()
+        for x, (low, high) in zip(values, self._bounds):
+            if not low <= x <= high:  # NaN fails it too
+                break
+        else:  # the common case (on floats: numpy's per-call cost is most of it); reasons only for a bad status
             return ""
+        q, v, tau = np.asarray(q), np.asarray(v), np.asarray(tau)
         if not np.all(np.isfinite(values)):
             return "non-finite values"
         if np.any(q > self._q_max) or np.any(q < self._q_min):

@@ -29,18 +29,26 @@ class BodyPoints(LeafSystem):
         if points.ndim != 2 or points.shape[1] != 3 or points.shape[0] < 1 or not np.isfinite(points).all():
             raise ValueError(f"BodyPoints: points_in_body must be k x 3 finite values (k >= 1), got {points.tolist()!r}")
         self._points_B = points
+        self._points_B_f = [tuple(p) for p in points.tolist()]  # as floats, for the per-sample path
         self._pose = self.DeclareVectorInputPort("pose", 7)
         self.DeclareVectorOutputPort("points", points.size, self._calc, {self._pose.ticket()})
 
     def points(self, pose) -> np.ndarray:
         """The stacked world points for a pose [qw qx qy qz x y z] (NaN if it holds a NaN)."""
-        pose = np.asarray(pose, dtype=float)
-        q = pose[:4]
-        norm = float(np.sqrt(q @ q))
-        if not norm > 0:  # NaN or zero: no pose
-            return np.full(self._points_B.size, np.nan)
-        rotation = np.reshape(quaternion_to_rotation(q), (3, 3))  # normalises q itself
-        return (self._points_B @ rotation.T + pose[4:7]).ravel()
+        return np.array(self._points_floats(np.asarray(pose, dtype=float).tolist()))
+
+    def _points_floats(self, pose: list) -> list:
+        """:meth:`points` on a list of floats, as a list (a sample's path: numpy's per-call cost
+        on 3-vectors is most of the work)."""
+        qw, qx, qy, qz, x, y, z = pose
+        if not qw * qw + qx * qx + qy * qy + qz * qz > 0:  # NaN or zero: no pose
+            return [float("nan")] * (3 * len(self._points_B_f))
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = quaternion_to_rotation((qw, qx, qy, qz))  # normalises q
+        out = []
+        for bx, by, bz in self._points_B_f:
+            out += (r00 * bx + r01 * by + r02 * bz + x, r10 * bx + r11 * by + r12 * bz + y,
+                    r20 * bx + r21 * by + r22 * bz + z)
+        return out
 
     def _calc(self, context, output):
-        output.SetFromVector(self.points(self._pose.Eval(context)))
+        output.SetFromVector(self._points_floats(self._pose.Eval(context).tolist()))
