@@ -53,7 +53,9 @@ def matvec(A, x):  # pragma: no cover (compiled)
 @kernel
 def solve(A, B):  # pragma: no cover (compiled)
     """A^{-1} B for square A (n x n) and 2-D B (n x m): Gaussian elimination with partial
-    pivoting (as LAPACK's dgesv).  A and B are not modified."""
+    pivoting (as LAPACK's dgesv).  A and B are not modified.  A zero pivot (A singular, where
+    dgesv reports an error) gives NaN everywhere, in both kernel modes (a compiled division by
+    zero would raise instead)."""
     n = A.shape[0]
     U = A.copy()
     X = B.copy()
@@ -71,6 +73,9 @@ def solve(A, B):  # pragma: no cover (compiled)
             for j in range(m):
                 X[c, j], X[p, j] = X[p, j], X[c, j]
         pivot = U[c, c]
+        if pivot == 0.0:
+            X[:, :] = np.nan
+            return X
         for r in range(c + 1, n):
             f = U[r, c] / pivot
             if f != 0.0:

@@ -3,7 +3,9 @@
 :func:`compile_contact_kernels` runs a few :class:`ProjectedInverseDynamicsController` ticks at a
 grasp: the controller's tick algebra (:mod:`~handover_drake.contact.projected_id_kernel`) and
 the solver's fast path (:mod:`~handover_drake.contact.fast_path_kernel`), with the argument
-types of a diagram, so Numba compiles them (or loads them from its cache) now.
+types of a diagram, and the solver's general Newton
+(:meth:`~handover_drake.contact.internal_wrench_solver.DedicatedContactSolver.compile_kernels`),
+so Numba compiles them (or loads them from its cache) now.
 """
 
 from __future__ import annotations
@@ -37,3 +39,5 @@ def compile_contact_kernels() -> None:
         controller.GetInputPort("arm_state").FixValue(context, np.concatenate((q, np.full(14, 1e-4 * k))))
         simulator.AdvanceTo(k * period)
         controller.GetOutputPort("tau").Eval(context)
+    if hasattr(controller.program_solver, "compile_kernels"):  # the dedicated solver's (not Clarabel's)
+        controller.program_solver.compile_kernels()

@@ -45,7 +45,8 @@ polish cannot certify (a degenerate, weakly active constraint), the barrier poin
 Infeasible programs return ``ok = False`` (the controller's ``solver_ok`` = 0), as Clarabel's
 unsuccessful result does.
 
-Numpy, and Numba for the fast path's kernel (:mod:`~handover_drake.contact.fast_path_kernel`);
+Numpy, and Numba for the fast path's kernel (:mod:`~handover_drake.contact.fast_path_kernel`) and
+the general Newton's (:mod:`~handover_drake.contact.active_set_kernel`);
 no Drake import.  :class:`MathematicalProgramContactSolver` (below) poses the same
 program to Clarabel (or the OSQP inscribed-pyramid variant) through Drake's MathematicalProgram;
 the tests use it as the oracle and the controller keeps it selectable.
@@ -58,8 +59,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from handover_drake.contact import active_set_kernel
 from handover_drake.contact.fast_path_kernel import pack_constants, solve_fast_path
-from handover_drake.contact.grasp import solve as _lu_solve, solve_spd as _spd_solve
+from handover_drake.contact.grasp import solve_spd as _spd_solve
 
 __all__ = [
     "ContactLimits",
@@ -154,14 +156,8 @@ class _Program(NamedTuple):
 
 
 def _program(Q, b, A, w0, S_blk, s0_blk, cone_scale, reserve) -> _Program:
-    C = S_blk @ A
-    d = s0_blk - S_blk @ w0
-    U = cone_scale[:, None] * A[CONE_ROWS]
-    v = cone_scale * w0[CONE_ROWS]
-    v[0] -= reserve
-    v[3] -= reserve
-    scale = 1.0 + float(np.abs(d).max())
-    return _Program(Q, b, C, d, U, v, scale)
+    C, d, U, v, scale = active_set_kernel.program_data(A, w0, S_blk, s0_blk, cone_scale, float(reserve))
+    return _Program(Q, b, C, d, U, v, float(scale))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -173,88 +169,26 @@ NEWTON_MAX_STEPS = 15
 
 
 def _newton(p: _Program, rows, cones, x, mult, max_steps=NEWTON_MAX_STEPS, budget=None):
-    """Root of the KKT system of the active set (rows, cones) from (x, mult).  Returns
-    (x, mult) or None if Newton fails (singular system, cone axis, no convergence, or the
-    step ``budget`` -- a one-element list of steps left, shared by a tick's work -- runs out)."""
-    n_rows = len(rows)
-    bd = [k for k in (0, 1) if cones[k] == BOUNDARY]
-    ap = [k for k in (0, 1) if cones[k] == APEX]
-    m = n_rows + len(bd) + 3 * len(ap)
-    K = np.zeros((6 + m, 6 + m))
-    C_act = p.C[list(rows)] if n_rows else None
-    tol = 1e-13 * p.scale
-    for _ in range(max_steps):
-        if budget is not None:
-            if budget[0] <= 0:
-                return None
-            budget[0] -= 1
-        E = np.empty((m, 6))
-        e = np.empty(m)
-        L = p.Q.copy()
-        if n_rows:
-            E[:n_rows] = C_act
-            e[:n_rows] = C_act @ x - p.d[list(rows)]
-        i = n_rows
-        for k in bd:
-            Uk = p.U[3 * k : 3 * k + 3]
-            u = Uk @ x + p.v[3 * k : 3 * k + 3]
-            nt = math.hypot(u[1], u[2])
-            if nt < 1e-12 * p.scale:
-                return None  # on the cone's axis: phi is not smooth there
-            t1, t2 = u[1] / nt, u[2] / nt
-            E[i] = Uk[0] - t1 * Uk[1] - t2 * Uk[2]
-            e[i] = u[0] - nt
-            c = t1 * Uk[2] - t2 * Uk[1]  # U_t^T t_perp: the cone's curvature direction
-            L += (mult[i] / nt) * np.outer(c, c)
-            i += 1
-        for k in ap:
-            E[i : i + 3] = p.U[3 * k : 3 * k + 3]
-            e[i : i + 3] = p.U[3 * k : 3 * k + 3] @ x + p.v[3 * k : 3 * k + 3]
-            i += 3
-        r = p.Q @ x + p.b - E.T @ mult
-        K[:6, :6] = L
-        K[:6, 6:] = -E.T
-        K[6:, :6] = E
-        try:
-            step = _lu_solve(K, -np.concatenate((r, e)))
-        except np.linalg.LinAlgError:
-            return None
-        if not np.all(np.isfinite(step)):
-            return None
-        x = x + step[:6]
-        mult = mult + step[6:]
-        if np.abs(step[:6]).max() < tol and (m == 0 or np.abs(e).max() < 1e-9 * p.scale):
-            return x, mult
-    return None
+    """Root of the KKT system of the active set (rows, cones) from (x, mult)
+    (:func:`~handover_drake.contact.active_set_kernel.newton`).  Returns (x, mult) or None if
+    Newton fails (singular system, cone axis, no convergence, or the step ``budget`` -- a
+    one-element list of steps left, shared by a tick's work, each step taking one -- runs out)."""
+    steps = max_steps if budget is None else min(max_steps, budget[0])
+    if steps <= 0:
+        return None
+    converged, x, mult, taken = active_set_kernel.newton(
+        p.Q, p.b, p.C, p.d, p.U, p.v, p.scale, np.array(rows, dtype=np.int64), np.array(cones, dtype=np.int64),
+        np.asarray(x, dtype=float), np.asarray(mult, dtype=float), steps)
+    if budget is not None:
+        budget[0] -= taken
+    return (x, mult) if converged else None
 
 
 def _certified(p: _Program, rows, cones, x, mult) -> bool:
-    """KKT certificate: primal feasibility of every row and cone, dual feasibility of the
-    active set's multipliers.  Stationarity holds by construction (Newton's root)."""
-    tol = 1e-9 * p.scale
-    if (p.C @ x - p.d).min() < -tol:
-        return False
-    u = p.U @ x + p.v
-    for k in (0, 1):
-        if u[3 * k] - math.hypot(u[3 * k + 1], u[3 * k + 2]) < -tol:
-            return False
-    n_rows = len(rows)
-    dual_tol = 1e-9 * (1.0 + float(np.abs(mult).max())) if len(mult) else 0.0
-    if n_rows and mult[:n_rows].min() < -dual_tol:
-        return False
-    i = n_rows
-    for k in (0, 1):
-        if cones[k] == BOUNDARY:
-            if mult[i] < -dual_tol:
-                return False
-            i += 1
-    for k in (0, 1):
-        if cones[k] == APEX:
-            z = mult[i : i + 3]
-            if z[0] - math.hypot(z[1], z[2]) < -dual_tol:
-                return False
-            i += 3
-    return True
+    """KKT certificate (:func:`~handover_drake.contact.active_set_kernel.certified`): primal
+    feasibility of every row and cone, dual feasibility of the active set's multipliers."""
+    return bool(active_set_kernel.certified(p.C, p.d, p.U, p.v, p.scale, len(rows), np.array(cones, dtype=np.int64),
+                                            np.asarray(x, dtype=float), np.asarray(mult, dtype=float)))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -675,11 +609,11 @@ class DedicatedContactSolver:
         """Continue from ``memory`` (as :meth:`memory` gave it, e.g. read from a Context): the
         next :meth:`solve` then gives exactly what it would give after the solves that left it.
         Unpacking is exact (floats copied, active rows sorted as the solver keeps them), so
-        skipping it when ``memory`` equals the solver's own is a pure shortcut."""
+        skipping it when ``memory`` is the solver's own, byte for byte, is a pure shortcut."""
         memory = np.asarray(memory, dtype=float)
         if memory.shape != (MEMORY_SIZE,):
             raise ValueError(f"DedicatedContactSolver memory must have {MEMORY_SIZE} values, got {memory.shape}")
-        if np.array_equal(memory, self._memory):
+        if memory.tobytes() == self._memory.tobytes():  # (np.array_equal costs ten times more)
             return
         self._memory = memory.copy()
         self.xi = memory[:6].copy()
@@ -784,6 +718,16 @@ class DedicatedContactSolver:
         if late and ok:
             self.last_method = "late"
         return ok and not late
+
+    def compile_kernels(self) -> None:
+        """Compile, or load from Numba's cache, the general Newton's kernels
+        (:mod:`~handover_drake.contact.active_set_kernel`) with a solve's argument types: one
+        program, one Newton step and one certificate on made-up data (the fast path's kernel
+        loads with the controller's first ticks)."""
+        A, w0 = np.vstack((np.eye(6), np.eye(6))), np.zeros(12)
+        p = _program(np.eye(6), np.zeros(6), A, w0, self._S_blk, self._s0_blk, self._cone_scale, self._limits.reserve)
+        _newton(p, (0,), (BOUNDARY, APEX), np.ones(6), np.zeros(5), max_steps=1)  # 1 row + 1 + 3 multipliers
+        _certified(p, (0,), (BOUNDARY, APEX), np.ones(6), np.zeros(5))
 
     def advance_search(self) -> bool:
         """With ``search_between_ticks``: run the search in progress by up to ``steps_per_tick``

@@ -30,6 +30,11 @@ class Phase(IntEnum):
     PRESENT = 8  # task.finish "present": hold the box at the present pose until a person takes it
 
 
+# The phases as plain ints for the per-tick code: reading an IntEnum member through its class
+# costs about a microsecond here, and a tick reads several.
+_APPROACH, _HOLD, _CARRY, _LOWER, _SETTLE, _RELEASE, _RETREAT, _GAVE_UP, _PRESENT = (int(p) for p in Phase)
+
+
 class HandoverSupervisor(LeafSystem):
     """Sequences the hand-over; the transition itself stays with the selector.
 
@@ -182,9 +187,9 @@ class HandoverSupervisor(LeafSystem):
         before = s[0]
         self._advance(context, s)
         wanted = self._stiff
-        if s[0] == Phase.PRESENT:
+        if s[0] == _PRESENT:
             wanted = self._presenting_scale  # yield to a taker's pull (the box is at rest: no ramp)
-        if s[0] == Phase.HOLD:
+        if s[0] == _HOLD:
             # Compliant while the person holds, ramping in from the switch and back out from the
             # let-go (a step of the damping with the box still moving bumps the squeeze).
             t, ramp = context.get_time(), self._ramp
@@ -202,9 +207,9 @@ class HandoverSupervisor(LeafSystem):
             # The phase's own output groups follow the phase (written only on a change).
             discrete_state.get_mutable_value(self._phase_state)[0] = phase
             discrete_state.get_mutable_value(self._release_state)[0] = float(_released(phase))
-            discrete_state.get_mutable_value(self._retreat_state)[0] = float(phase == Phase.RETREAT)
-            discrete_state.get_mutable_value(self._presenting_state)[0] = float(phase == Phase.PRESENT)
-        if phase == Phase.GAVE_UP and context.get_time() - s[1] >= self._opening_duration:
+            discrete_state.get_mutable_value(self._retreat_state)[0] = float(phase == _RETREAT)
+            discrete_state.get_mutable_value(self._presenting_state)[0] = float(phase == _PRESENT)
+        if phase == _GAVE_UP and context.get_time() - s[1] >= self._opening_duration:
             discrete_state.get_mutable_value(self._retreat_state)[0] = 1.0  # backed off: go home
 
     def _advance(self, context, s) -> None:
@@ -215,9 +220,9 @@ class HandoverSupervisor(LeafSystem):
         phase = int(phase)
         t = context.get_time()
 
-        if phase == Phase.APPROACH:
+        if phase == _APPROACH:
             if self._mode.Eval(context)[0] >= 0.5:
-                s[0], s[1] = float(Phase.HOLD), t
+                s[0], s[1] = float(_HOLD), t
                 s[3:10] = s[10:17] = self._pose.Eval(context)
                 return
             entered = s[17]
@@ -227,8 +232,8 @@ class HandoverSupervisor(LeafSystem):
                 if (pose[4] - c[0]) ** 2 + (pose[5] - c[1]) ** 2 + (pose[6] - c[2]) ** 2 <= self._reach_radius ** 2:
                     s[17] = t
             elif t - entered >= self._timeout:
-                s[0], s[1] = float(Phase.GAVE_UP), t
-        elif phase == Phase.HOLD:
+                s[0], s[1] = float(_GAVE_UP), t
+        elif phase == _HOLD:
             if let_go != let_go and self._released.Eval(context)[0] >= 0.5:
                 s[2] = let_go = t
                 # The hold turns stiff from here: hold the box where it is now, not where
@@ -238,22 +243,22 @@ class HandoverSupervisor(LeafSystem):
                 s[first:10] = s[first + 7:17] = pose[first - 3:]
             if (let_go == let_go and t - let_go >= self._load_delay
                     and (not self._stable.HasValue(context) or self._stable.Eval(context)[0] >= 0.5)):
-                s[0], s[1] = float(Phase.CARRY), t
+                s[0], s[1] = float(_CARRY), t
                 s[10:17] = np.concatenate([_upright(s[3:7]), self._above if self._finish == "place" else self._present])
-        elif phase == Phase.LOWER and self._touchdown.HasValue(context) and self._touchdown.Eval(context)[0] >= 0.5:
-            s[0], s[1] = float(Phase.SETTLE), t  # the box is down (detected): let the table take it
+        elif phase == _LOWER and self._touchdown.HasValue(context) and self._touchdown.Eval(context)[0] >= 0.5:
+            s[0], s[1] = float(_SETTLE), t  # the box is down (detected): let the table take it
             s[3:10] = s[10:17]
         elif phase in self._durations:
             if t - start >= self._durations[phase]:
-                following = Phase.PRESENT if phase == Phase.CARRY and self._finish == "present" else Phase(phase + 1)
+                following = _PRESENT if phase == _CARRY and self._finish == "present" else phase + 1
                 s[0], s[1] = float(following), t
                 s[3:10] = s[10:17]
-                if following == Phase.LOWER:
+                if following == _LOWER:
                     s[14:17] = self._down
-        elif phase == Phase.RELEASE and not self._mode.Eval(context)[0] >= 0.5:
-            s[0], s[1] = float(Phase.RETREAT), t
-        elif phase == Phase.PRESENT and self._take.HasValue(context) and self._take.Eval(context)[0] >= 0.5:
-            s[0], s[1] = float(Phase.RELEASE), t  # a person has it: let go
+        elif phase == _RELEASE and not self._mode.Eval(context)[0] >= 0.5:
+            s[0], s[1] = float(_RETREAT), t
+        elif phase == _PRESENT and self._take.HasValue(context) and self._take.Eval(context)[0] >= 0.5:
+            s[0], s[1] = float(_RELEASE), t  # a person has it: let go
 
     def _segment(self, context, s):
         """Pose, velocity, acceleration on the current segment at the context time."""
@@ -263,9 +268,9 @@ class HandoverSupervisor(LeafSystem):
         """[pose (7), velocity (6), acceleration (6)] on the current segment at time t, as one
         list of floats (scalar arithmetic: numpy calls on 3- and 4-vectors cost more than the
         arithmetic)."""
-        phase = Phase(int(s[0]))
+        phase = int(s[0])
         duration = self._durations.get(phase)
-        if duration is None or phase == Phase.SETTLE:
+        if duration is None or phase == _SETTLE:
             return s[10:17].tolist() + [0.0] * 12
         x, dx, ddx = minimum_jerk((t - s[1]) / duration)
         start, end = s[3:10].tolist(), s[10:17].tolist()
@@ -279,7 +284,7 @@ class HandoverSupervisor(LeafSystem):
     def _calc_reference(self, context, output) -> None:
         """[pose (7) | velocity (6) | acceleration (6)] desired at the context time."""
         s = context.get_discrete_state(self._state).get_value()
-        if int(s[0]) in (Phase.APPROACH, Phase.GAVE_UP):  # nothing held: the measured pose
+        if int(s[0]) in (_APPROACH, _GAVE_UP):  # nothing held: the measured pose
             ref = np.zeros(19)
             ref[:7] = self._pose.Eval(context)
         else:
@@ -296,7 +301,7 @@ class HandoverSupervisor(LeafSystem):
 
 def _released(phase) -> bool:
     """Whether the paddles are to open in ``phase``: after placing, after a take, at a give-up."""
-    return phase in (Phase.RELEASE, Phase.RETREAT, Phase.GAVE_UP)
+    return phase in (_RELEASE, _RETREAT, _GAVE_UP)
 
 
 def _split(ref):
@@ -319,7 +324,8 @@ def _slerp(q0, q1, s):
 
 def _slerp_floats(q0, q1, s):
     """:func:`_slerp` on lists of floats (returns two lists)."""
-    n0 = math.sqrt(sum(c * c for c in q0))
+    w, x, y, z = q0
+    n0 = math.sqrt(w * w + x * x + y * y + z * z)
     a = [c / n0 for c in q0]
     # The relative rotation in world axes, q1 = dq q0, as a rotation vector of angle <= pi (q1's
     # sign does not matter: the log picks the shorter way); then a fraction s of it from q0.

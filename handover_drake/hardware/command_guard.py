@@ -1,6 +1,7 @@
 """CommandGuard: the last line before the robots; finite, clamped commands, and a hold on lost data."""
 
 import logging
+import math
 
 import numpy as np
 
@@ -66,7 +67,9 @@ class CommandGuard(LeafSystem):
         self._status_late = self.DeclareVectorInputPort("status_late", 1)
         # [holding, last good command (14), hold position (14), hold episodes]
         self._state = self.DeclareDiscreteState(np.zeros(30))
-        self.DeclareVectorOutputPort("tau", 14, self._calc_tau)
+        # Inputs and state only (not time): a clock tick alone does not invalidate the command.
+        self.DeclareVectorOutputPort("tau", 14, self._calc_tau,
+                                     {self.all_input_ports_ticket(), self.discrete_state_ticket(self._state)})
         self.DeclareVectorOutputPort(
             "holding", 1, lambda c, o: o.SetAtIndex(0, c.get_discrete_state(self._state).GetAtIndex(0)),
             {self.discrete_state_ticket(self._state)})
@@ -89,7 +92,7 @@ class CommandGuard(LeafSystem):
         status_ok = status[0] >= 0.5 and status[1] >= 0.5
         late = status_ok and self._late(context)
         mocap_ok = self._mocap_ok.Eval(context)[0] >= 0.5
-        finite = bool(np.isfinite(tau).all())
+        finite = all(map(math.isfinite, tau.tolist()))  # (a third of numpy's .all() on 14 numbers)
         if status_ok and not late and mocap_ok and finite:  # every tick but a fault's: no strings
             return True, tau, ""
         reasons = [why for why, bad in (("status lost", not status_ok), ("status late", late),
