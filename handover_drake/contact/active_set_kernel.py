@@ -134,3 +134,112 @@ def certified(C, d, U, v, scale, n_rows, cones, x, mult):
                 return False
             i += 3
     return True
+
+
+# ----------------------------------------------------------------------------------------------
+# The interior-point search's centering step (primal log barrier)
+
+
+@kernel
+def _barrier_terms(C, d, U, v, x):
+    """(strictly inside, slacks C x - d, cone vectors U x + v, the cones' determinants)."""
+    s = matvec(C, x) - d
+    u = matvec(U, x) + v
+    q0 = u[0] * u[0] - u[1] * u[1] - u[2] * u[2]
+    q1 = u[3] * u[3] - u[4] * u[4] - u[5] * u[5]
+    inside = s.min() > 0.0 and u[0] > 0.0 and u[3] > 0.0 and q0 > 0.0 and q1 > 0.0
+    return inside, s, u, q0, q1
+
+
+@kernel
+def _barrier_value(Q, has_q, b, t, x, s, q0, q1):
+    """t f(x) - sum log(slacks) - sum log(cone determinants); f = 1/2 x^T Q x + b^T x (b^T x
+    without Q)."""
+    f = b @ x
+    if has_q:
+        f += 0.5 * (x @ matvec(Q, x))
+    return t * f - np.log(s).sum() - math.log(q0) - math.log(q1)
+
+
+@kernel
+def _max_step(C, U, dx, s, u):
+    """The largest alpha with x + alpha dx still inside every row and cone (inf if none)."""
+    alpha = math.inf
+    ds = matvec(C, dx)
+    for i in range(ds.shape[0]):
+        if ds[i] < 0.0:
+            alpha = min(alpha, -s[i] / ds[i])
+    du = matvec(U, dx)
+    for k in range(2):
+        u0, u1, u2 = u[3 * k], u[3 * k + 1], u[3 * k + 2]
+        d0, d1, d2 = du[3 * k], du[3 * k + 1], du[3 * k + 2]
+        # q(a) = u0(a)^2 - |u12(a)|^2 = q0 + 2 b1 a + a2 a^2 > 0 and u0(a) > 0.
+        q0 = u0 * u0 - u1 * u1 - u2 * u2
+        b1 = u0 * d0 - u1 * d1 - u2 * d2
+        a2 = d0 * d0 - d1 * d1 - d2 * d2
+        if d0 < 0.0:
+            alpha = min(alpha, -u0 / d0)
+        if abs(a2) < 1e-300:
+            if b1 < 0.0:
+                alpha = min(alpha, -q0 / (2.0 * b1))
+            continue
+        disc = b1 * b1 - a2 * q0
+        if disc < 0.0:
+            continue  # q never reaches 0 (a2 > 0 here)
+        root = math.sqrt(disc)
+        for r in ((-b1 - root) / a2, (-b1 + root) / a2):
+            if r > 0.0:
+                alpha = min(alpha, r)
+    return alpha
+
+
+@kernel
+def center_step(Q, has_q, b, C, d, U, v, t, x):
+    """One damped Newton step on t f(x) - sum log(slacks) - sum log(cone determinants) from a
+    strictly feasible x (n variables: the program's 6, or phase I's 7 with its cost b^T x,
+    ``has_q`` False).  Returns (x, finished): finished when no step improves (the centre)."""
+    n = x.shape[0]
+    _, s, u, q0, q1 = _barrier_terms(C, d, U, v, x)
+    value = _barrier_value(Q, has_q, b, t, x, s, q0, q1)
+    inv_s = 1.0 / s
+    grad = t * b - matvec(C.T, inv_s)
+    H = np.zeros((n, n))
+    for r in range(C.shape[0]):  # C^T diag(1 / s^2) C
+        w = inv_s[r] * inv_s[r]
+        for i in range(n):
+            a = w * C[r, i]
+            if a != 0.0:
+                for j in range(n):
+                    H[i, j] += a * C[r, j]
+    if has_q:
+        grad += t * matvec(Q, x)
+        H += t * Q
+    # Cones: -log(u^T J u) has gradient -2 U^T J u / q, Hessian U^T (4 Ju Ju^T / q^2 -
+    # 2 J / q) U, J = diag(1, -1, -1).
+    for k in range(2):
+        inv_q = 1.0 / (q0 if k == 0 else q1)
+        Uk = U[3 * k : 3 * k + 3]
+        g = u[3 * k] * Uk[0] - u[3 * k + 1] * Uk[1] - u[3 * k + 2] * Uk[2]  # U_k^T J u_k
+        grad -= 2.0 * inv_q * g
+        H += 4.0 * inv_q * inv_q * np.outer(g, g)
+        H -= 2.0 * inv_q * (np.outer(Uk[0], Uk[0]) - np.outer(Uk[1], Uk[1]) - np.outer(Uk[2], Uk[2]))
+    trace = 0.0
+    for i in range(n):
+        trace += H[i, i]
+    for i in range(n):
+        H[i, i] += 1e-14 * trace / n
+    dx = -solve_vector(H, grad)
+    if not np.all(np.isfinite(dx)):
+        return x, True
+    decrement = -(grad @ dx)
+    if decrement < 1e-10:
+        return x, True
+    step = min(1.0, 0.99 * _max_step(C, U, dx, s, u))
+    while True:  # backtracking: stay strictly inside, Armijo decrease
+        x_new = x + step * dx
+        inside, s_new, _, q0_new, q1_new = _barrier_terms(C, d, U, v, x_new)
+        if inside and _barrier_value(Q, has_q, b, t, x_new, s_new, q0_new, q1_new) <= value - 0.25 * step * decrement:
+            return x_new, False
+        step *= 0.5
+        if step < 1e-12:
+            return x, True

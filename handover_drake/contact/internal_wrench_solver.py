@@ -61,7 +61,6 @@ import numpy as np
 
 from handover_drake.contact import active_set_kernel
 from handover_drake.contact.fast_path_kernel import pack_constants, solve_fast_path
-from handover_drake.contact.grasp import solve_spd as _spd_solve
 
 __all__ = [
     "ContactLimits",
@@ -197,97 +196,18 @@ def _certified(p: _Program, rows, cones, x, mult) -> bool:
 _DEGREE = NUM_ROWS + 2 * 2  # barrier parameter: 1 per row, 2 per Lorentz cone
 
 
-def _barrier_terms(C, d, U, v, x):
-    """Slacks and cone vectors at x, or None if x is not strictly inside."""
-    s = C @ x - d
-    if s.min() <= 0.0:
-        return None
-    u = U @ x + v
-    q = (u[0] * u[0] - u[1] * u[1] - u[2] * u[2], u[3] * u[3] - u[4] * u[4] - u[5] * u[5])
-    if u[0] <= 0.0 or u[3] <= 0.0 or q[0] <= 0.0 or q[1] <= 0.0:
-        return None
-    return s, u, q
-
-
-def _max_step(C, U, dx, terms):
-    """The largest alpha with x + alpha dx still inside every row and cone (inf if none)."""
-    s, u, _ = terms
-    alpha = math.inf
-    ds = C @ dx
-    shrinking = ds < 0.0
-    if shrinking.any():
-        alpha = float((-s[shrinking] / ds[shrinking]).min())
-    du = U @ dx
-    for k in (0, 1):
-        u0, u1, u2 = u[3 * k : 3 * k + 3]
-        d0, d1, d2 = du[3 * k : 3 * k + 3]
-        # q(a) = u0(a)^2 - |u12(a)|^2 = q0 + 2 b1 a + a2 a^2 > 0 and u0(a) > 0.
-        q0 = u0 * u0 - u1 * u1 - u2 * u2
-        b1 = u0 * d0 - u1 * d1 - u2 * d2
-        a2 = d0 * d0 - d1 * d1 - d2 * d2
-        if d0 < 0.0:
-            alpha = min(alpha, -u0 / d0)
-        if abs(a2) < 1e-300:
-            if b1 < 0.0:
-                alpha = min(alpha, -q0 / (2.0 * b1))
-            continue
-        disc = b1 * b1 - a2 * q0
-        if disc < 0.0:
-            continue  # q never reaches 0 (a2 > 0 here)
-        root = math.sqrt(disc)
-        for r in ((-b1 - root) / a2, (-b1 + root) / a2):
-            if r > 0.0:
-                alpha = min(alpha, r)
-    return alpha
-
-
-def _barrier_value(Q, b, t, x, terms):
-    s, _, q = terms
-    f = 0.5 * x @ Q @ x + b @ x if Q is not None else b @ x
-    return t * f - np.log(s).sum() - math.log(q[0]) - math.log(q[1])
-
-
 CENTER_MAX_STEPS = 60
 """Damped Newton steps one centering gets."""
 
 
 def _center_step(Q, b, C, d, U, v, t, x):
-    """One damped Newton step on t f(x) - sum log(slacks) - sum log(cone determinants) from a
-    strictly feasible x.  Returns (x, finished): finished when no step improves (the centre)."""
-    n = len(x)
-    Jsign = np.array([1.0, -1.0, -1.0, 1.0, -1.0, -1.0])
-    terms = _barrier_terms(C, d, U, v, x)
-    value = _barrier_value(Q, b, t, x, terms)
-    s, u, q = terms
-    inv_s = 1.0 / s
-    grad = t * (Q @ x + b if Q is not None else b) - C.T @ inv_s
-    H = (C.T * inv_s**2) @ C
-    if Q is not None:
-        H += t * Q
-    # Cones: -log(u^T J u) has gradient -2 U^T J u / q, Hessian U^T (4 Ju Ju^T / q^2 -
-    # 2 J / q) U; both cones at once (g_u rows are U_k^T J u_k).
-    inv_q = np.array([1.0 / q[0], 1.0 / q[0], 1.0 / q[0], 1.0 / q[1], 1.0 / q[1], 1.0 / q[1]])
-    Ju = Jsign * u
-    g_u = np.stack((Ju[:3] @ U[:3], Ju[3:] @ U[3:]))
-    grad -= 2.0 * (inv_q[::3] @ g_u)
-    H += 4.0 * (g_u.T * inv_q[::3] ** 2) @ g_u - 2.0 * (U.T * (Jsign * inv_q)) @ U
-    H.flat[:: n + 1] += 1e-14 * H.trace() / n
-    try:
-        dx = -_spd_solve(H, grad)
-    except np.linalg.LinAlgError:
-        return x, True
-    decrement = -grad @ dx
-    if decrement < 1e-10:
-        return x, True
-    step = min(1.0, 0.99 * _max_step(C, U, dx, terms))
-    while True:  # backtracking: stay strictly inside, Armijo decrease
-        x_new = x + step * dx
-        new_terms = _barrier_terms(C, d, U, v, x_new)
-        if new_terms is not None and _barrier_value(Q, b, t, x_new, new_terms) <= value - 0.25 * step * decrement:
-            return x_new, False
-        step *= 0.5
-        if step < 1e-12:
-            return x, True
+    """One damped Newton step of the barrier from a strictly feasible x
+    (:func:`~handover_drake.contact.active_set_kernel.center_step`; ``Q`` None: the cost is
+    b^T x, phase I's).  Returns (x, finished): finished when no step improves (the centre)."""
+    has_q = Q is not None
+    if not has_q:
+        Q = np.zeros((len(x), len(x)))
+    return active_set_kernel.center_step(Q, has_q, b, C, d, U, v, float(t), np.asarray(x, dtype=float))
 
 
 IDLE, PHASE_ONE, PHASE_TWO = 0, 1, 2
@@ -720,14 +640,18 @@ class DedicatedContactSolver:
         return ok and not late
 
     def compile_kernels(self) -> None:
-        """Compile, or load from Numba's cache, the general Newton's kernels
+        """Compile, or load from Numba's cache, the general Newton's and the search's kernels
         (:mod:`~handover_drake.contact.active_set_kernel`) with a solve's argument types: one
-        program, one Newton step and one certificate on made-up data (the fast path's kernel
-        loads with the controller's first ticks)."""
+        program, one Newton step, one certificate and centering steps of both phases on made-up
+        data (the fast path's kernel loads with the controller's first ticks)."""
         A, w0 = np.vstack((np.eye(6), np.eye(6))), np.zeros(12)
         p = _program(np.eye(6), np.zeros(6), A, w0, self._S_blk, self._s0_blk, self._cone_scale, self._limits.reserve)
         _newton(p, (0,), (BOUNDARY, APEX), np.ones(6), np.zeros(5), max_steps=1)  # 1 row + 1 + 3 multipliers
         _certified(p, (0,), (BOUNDARY, APEX), np.ones(6), np.zeros(5))
+        search = _Search.start(p, np.zeros(6))
+        search.run([2])  # a centering step of phase I
+        search._to_phase_two(np.zeros(6))
+        search.run([2])  # and of phase II
 
     def advance_search(self) -> bool:
         """With ``search_between_ticks``: run the search in progress by up to ``steps_per_tick``
