@@ -45,3 +45,15 @@ def test_solve_leaves_its_arguments_alone():
     solve(A, B)
     solve_vector(A, B[:, 0])
     assert np.array_equal(A, A0) and np.array_equal(B, B0)
+
+
+def test_a_singular_matrix_gives_nan_not_an_exception():
+    """Where LAPACK's dgesv reports a zero pivot, the solve returns NaN (compiled, a division by
+    zero would raise ZeroDivisionError); a nonsingular matrix right next to it still solves."""
+    A = np.array([[1.0, 2.0, 0.0], [2.0, 4.0, 0.0], [0.0, 0.0, 1.0]])  # rows 0 and 1 dependent
+    with pytest.raises(np.linalg.LinAlgError):
+        np.linalg.solve(A, np.ones(3))
+    assert np.isnan(solve_vector(A, np.ones(3))).all()
+    assert np.isnan(solve(A, np.ones((3, 2)))).all()
+    A[1, 1] = 4.5
+    np.testing.assert_allclose(solve_vector(A, np.ones(3)), np.linalg.solve(A, np.ones(3)), rtol=1e-12)

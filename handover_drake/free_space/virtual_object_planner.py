@@ -1,7 +1,8 @@
 """VirtualObjectPlanner: the virtual-object motion generator of the paper's Appendix A, eqs. (14)-(16).
 
-Pure-numpy pieces (the alpha-beta-gamma filter, the coordination parameter) sit next to the
-LeafSystem so they can be tested and reused without a Diagram.
+The alpha-beta-gamma filter and the coordination parameter sit next to the LeafSystem so they can
+be tested and reused without a Diagram; their arithmetic, and the whole tick's, is the compiled
+:mod:`~handover_drake.free_space.planner_kernel` (one call per tick).
 """
 
 # No ``from __future__ import annotations``: PlannerParameters' field types stay real types (as
