@@ -692,13 +692,18 @@ class DedicatedContactSolver:
         if self._search is not None:
             self._search = None
             self._memory[SEARCH_OFFSET:] = 0.0
-        self.xi = solution[2]
-        self._warm = solution
-        self.last_method = method
         key = solution[:2]
         memory = self._memory
         memory[:6] = solution[2]
-        _pack_set(solution, memory[6 : 6 + SET_SIZE])
+        if self._warm is not None and self._warm[:2] == key:  # the same set: only its point moved
+            _, _, x, mult = solution
+            memory[9 + NUM_ROWS : 15 + NUM_ROWS] = x
+            memory[15 + NUM_ROWS : 15 + NUM_ROWS + len(mult)] = mult
+        else:
+            _pack_set(solution, memory[6 : 6 + SET_SIZE])
+        self.xi = solution[2]
+        self._warm = solution
+        self.last_method = method
         if not self._recent or self._recent[0][:2] != key:
             self._recent = [solution] + [r for r in self._recent if r[:2] != key][: self.RECENT - 1]
             recent = memory[6 + SET_SIZE :]
