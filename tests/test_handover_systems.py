@@ -326,9 +326,9 @@ def test_supervisor_phase_flags_are_state_and_follow_the_phase():
 _COMPILE_THEN_RUN = """
 import dataclasses, json, sys
 from handover_drake.cli.main import main
-from handover_drake.contact import fast_path_kernel, projected_id_kernel
+from handover_drake.contact import active_set_kernel, fast_path_kernel, projected_id_kernel
 from handover_drake.criterion import estimator_kernel
-from handover_drake.free_space import ik_kernel
+from handover_drake.free_space import ik_kernel, normal_approach, planner_kernel
 from handover_drake.scene import arms_dynamics_kernel
 from handover_drake.sensing import tick_generator
 from handover_drake.handover.builder import simulate_handover
@@ -339,7 +339,10 @@ kernels = (projected_id_kernel.projected_id_terms, fast_path_kernel.solve_fast_p
            ik_kernel.tick_outputs,
            arms_dynamics_kernel.arms_terms, arms_dynamics_kernel.joint_impedance_torque,
            arms_dynamics_kernel.paddle_kinematics, arms_dynamics_kernel.paddle_positions,
-           tick_generator.seed_sequence_words, estimator_kernel.estimator_tick)
+           tick_generator.seed_sequence_words, estimator_kernel.estimator_tick,
+           planner_kernel.planner_tick, planner_kernel.measure, normal_approach.approach_step,
+           active_set_kernel.program_data, active_set_kernel.newton, active_set_kernel.certified,
+           active_set_kernel.center_step)
 prepared = [[str(sig) for sig in kernel.signatures] for kernel in kernels]
 result = simulate_handover(dataclasses.replace(load_handover(), duration=4.0), show_progress=False)
 after = [[str(sig) for sig in kernel.signatures] for kernel in kernels]
