@@ -376,3 +376,19 @@ def test_hard_condition_hands_over_touching_only_with_the_pads(hard_runs, name):
     touched = [s for s in oracle["touch_speed"] if s is not None]
     assert touched, name
     assert max(touched) <= 0.15, name
+
+
+def test_the_packed_constants_sit_at_the_indices_the_kernels_read():
+    """Each field of NormalApproachParameters that the approach's kernels read is at its named
+    index of pack_approach_constants (distinct values, so a swapped pair would show)."""
+    import dataclasses
+
+    from handover_drake.free_space import normal_approach as na
+
+    names = [f.name for f in dataclasses.fields(NormalApproachParameters)]
+    fields = {name: 1.0 + 0.001 * k for k, name in enumerate(names) if name in na._PACKED}
+    p = dataclasses.replace(NormalApproachParameters(), **fields)
+    ap = na.pack_approach_constants(p, -0.004)
+    assert ap.size == len(na._PACKED) + 1 and ap[na.STANDOFF] == -0.004
+    for name, value in fields.items():
+        assert ap[getattr(na, name.upper())] == value, name

@@ -627,17 +627,25 @@ class DedicatedContactSolver:
             self._search.pack(self._memory[SEARCH_OFFSET:])
             self.last_method = "pending"
             return False
-        outcome = self._search.run(budget, min(NEWTON_MAX_STEPS, self._steps_per_tick))
-        if outcome is None:  # unfinished: keep the last certified wrench, go on next tick
-            self._search.pack(self._memory[SEARCH_OFFSET:])
-            self.last_method = "pending"
+        ok = self._continue_search(budget)
+        if ok is None:  # unfinished: keep the last certified wrench, go on next tick
             return False
-        self._search = None
-        self._memory[SEARCH_OFFSET:] = 0.0
-        ok = self._take(*outcome)
         if late and ok:
             self.last_method = "late"
         return ok and not late
+
+    def _continue_search(self, budget):
+        """Run the search in progress within ``budget``: None while it is unfinished (its
+        progress packed into the memory, ``last_method`` "pending"), else whether its outcome
+        was taken ok (the search is over)."""
+        outcome = self._search.run(budget, min(NEWTON_MAX_STEPS, self._steps_per_tick))
+        if outcome is None:
+            self._search.pack(self._memory[SEARCH_OFFSET:])
+            self.last_method = "pending"
+            return None
+        self._search = None
+        self._memory[SEARCH_OFFSET:] = 0.0
+        return self._take(*outcome)
 
     def compile_kernels(self) -> None:
         """Compile, or load from Numba's cache, the general Newton's and the search's kernels
@@ -661,15 +669,9 @@ class DedicatedContactSolver:
         if not self._between or self._search is None:
             return False
         budget = [self._steps_per_tick]
-        outcome = self._search.run(budget, min(NEWTON_MAX_STEPS, self._steps_per_tick))
+        ok = self._continue_search(budget)
         self.last_steps = self._steps_per_tick - budget[0]
-        if outcome is None:
-            self._search.pack(self._memory[SEARCH_OFFSET:])
-            self.last_method = "pending"
-            return True
-        self._search = None
-        self._memory[SEARCH_OFFSET:] = 0.0
-        if self._take(*outcome):
+        if ok:
             self.last_method = "late"
         return True
 

@@ -39,9 +39,8 @@ from pydrake.systems.analysis import Simulator
 from handover_drake.handover.scenario import HandoverScenario, load_handover
 from handover_drake.hardware.config import LcmBoundaryConfig
 from handover_drake.hardware.session_log import RecordedSession, SessionRecorder
-from handover_drake.hardware.status_paced_loop import (DEADLINE_US, advance_between_ticks,  # noqa: F401
-                                                       freeze_startup_objects, release_startup_objects,
-                                                       tick_figures)
+from handover_drake.hardware.status_paced_loop import (advance_between_ticks, freeze_startup_objects,
+                                                       loop_figures, release_startup_objects, tick_figures)
 from handover_drake.paths import DIAGRAMS_DIR
 from handover_drake.progress import Progress
 
@@ -162,10 +161,8 @@ def bench_scenario(scenario: HandoverScenario, prefix: str = "", paced: bool = T
     tick figures (all ticks, and ``contact_`` ones) and ``command_max_difference``."""
     session = record_session(scenario, show_progress=show_progress)
     run = replay_ticks(scenario, session, paced=paced, show_progress=show_progress)
-    figures = tick_figures(run["ticks"], prefix)
+    figures = loop_figures(run["ticks"], run["between"], prefix)
     figures.update(tick_figures(run["ticks"][run["contact"]], f"{prefix}contact_"))
-    figures.update(tick_figures(run["between"], f"{prefix}between_"))
-    figures.update(tick_figures(run["ticks"] + run["between"], f"{prefix}cycle_"))
     figures[f"{prefix}command_max_difference"] = command_difference(session.commands, run["commands"])
     pauses = [us for _, us in run["collections"]]
     figures[f"{prefix}gc_collections"] = len(pauses)

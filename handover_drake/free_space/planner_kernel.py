@@ -281,6 +281,16 @@ def _shift(grasps, shifts):
 
 
 @kernel
+def _paper_offsets(const, opening, gamma, gamma_dot, gamma_ddot, out):
+    """The paper's offsets along both normals into ``out`` (2 x 3: c, c_dot, c_ddot):
+    ``standoff + opening (1 - gamma)`` and its derivatives."""
+    for i in range(2):
+        out[i, 0] = const[STANDOFF] + opening * (1.0 - gamma)
+        out[i, 1] = -opening * gamma_dot
+        out[i, 2] = -opening * gamma_ddot
+
+
+@kernel
 def planner_tick(const, ap, t, ee_p, ee_v, ee_a, filt, filt_meta, quat, vo, vo_meta, approach, keep_out, relative,
                  report, out_p, out_q, out_v, out_a, out_gamma):
     """One tick of eqs. (14)-(16) (see the planner's class docstring) after its first: the box
@@ -320,10 +330,8 @@ def planner_tick(const, ap, t, ee_p, ee_v, ee_a, filt, filt_meta, quat, vo, vo_m
     if has_approach:
         _approach_tick(const, ap, t, x_e, v_e, q_e, seen, phi, gamma, gd, opening, ee_p, ee_v, approach, relative,
                        report, offsets, offsets1)
-    else:  # the paper's offsets: standoff + opening (1 - gamma)
-        for i in range(2):
-            offsets[i, 0], offsets[i, 1], offsets[i, 2] = const[STANDOFF] + opening * (1.0 - gamma), -opening * gd, \
-                -opening * gdd
+    else:
+        _paper_offsets(const, opening, gamma, gd, gdd, offsets)
     grasps = np.empty((2, 13))
     grasp_kinematics(const, q_v, w_v, al_v, offsets, grasps)
     shifts, shifts1 = np.empty((2, 9)), np.empty((2, 9))
@@ -364,9 +372,7 @@ def planner_tick(const, ap, t, ee_p, ee_v, ee_a, filt, filt_meta, quat, vo, vo_m
         g1, gd1, gdd1 = 0.0, 0.0, 0.0
     q_v1, w_v1, al_v1 = _blend(const, phi, g1, gd1, gdd1)
     if not has_approach:
-        for i in range(2):
-            offsets1[i, 0], offsets1[i, 1], offsets1[i, 2] = const[STANDOFF] + opening * (1.0 - g1), -opening * gd1, \
-                -opening * gdd1
+        _paper_offsets(const, opening, g1, gd1, gdd1, offsets1)
     grasp_kinematics(const, q_v1, w_v1, al_v1, offsets1, grasps)
     if has_approach:
         _shift(grasps, shifts1)

@@ -63,6 +63,16 @@ def tick_figures(ticks_us, prefix: str = "") -> dict:
             f"{prefix}ticks": int(ticks_us.size)}
 
 
+def loop_figures(ticks_us, between_us, prefix: str = "") -> dict:
+    """:func:`tick_figures` of the ticks, of the work between ticks (``between_``) and of the two
+    together (``cycle_``), per-tick arrays of the same length [µs]."""
+    ticks_us, between_us = np.asarray(ticks_us, dtype=float), np.asarray(between_us, dtype=float)
+    figures = tick_figures(ticks_us, prefix)
+    figures.update(tick_figures(between_us, f"{prefix}between_"))
+    figures.update(tick_figures(ticks_us + between_us, f"{prefix}cycle_"))
+    return figures
+
+
 def freeze_startup_objects() -> None:
     """Collect once, then move every object alive (the diagram, its Context, pydrake, numpy,
     the compiled kernels: hundreds of thousands) out of the garbage collector's reach
@@ -221,10 +231,7 @@ class StatusPacedLoop:
 
     def summary(self) -> dict:
         """The figures of the module docstring, as JSON-ready numbers."""
-        ticks, between = np.asarray(self.ticks_us), np.asarray(self.between_ticks_us)
-        figures = tick_figures(ticks)
-        figures.update(tick_figures(between, "between_"))
-        figures.update(tick_figures(ticks + between, "cycle_"))
+        figures = loop_figures(self.ticks_us, self.between_ticks_us)
         figures.update(missed_deadlines=self.missed_deadlines, late_status=self.late_status,
                        stale_status=self.stale_status, status_gap_ms_max=self.status_gap_max * 1e3,
                        status_latency_ms_max=self.status_latency_max * 1e3, late_ticks=self.late_ticks,
